@@ -1,0 +1,278 @@
+"""Eigen-solvers of the gyroscopic system, fastest first (see shared design notes).
+
+* ``isotropic``: kxx = kyy, no cross-coupling, no damping. In complex coordinates
+  r = (ux + i uy, ry - i rx) one plane suffices: (Kp - w^2 Mp + w Omega Gp) R = 0. With
+  S = w R this is the real symmetric pencil
+
+      [[0, Kp], [Kp, Omega Gp]] y = w diag(Kp, Mp) y,
+
+  whose N eigenvalues w are signed whirl frequencies: w > 0 forward, w < 0 backward.
+* ``hermitian``: no damping, symmetric K. With y = [q; q'], (-i A) y = w B y for
+  A = [[0, K], [-K, -Omega G]] (skew) and B = diag(K, M): a Hermitian pencil, eigenvalues +-w.
+* ``general``: damping or cross-coupling: the state matrix [[0, I], [-M^-1 K, -M^-1 (C + Omega G)]].
+
+Pencils are reduced to standard form with Cholesky factors L_K, L_M of K and M, once per model
+(`prepare`); every speed then costs one dense eigendecomposition.
+
+Derivatives: eigenvalues are differentiated by first-order perturbation theory
+(dw = v^H dA v), which stays finite for the degenerate pairs of an isotropic rotor at rest;
+eigenvectors (mode shapes, whirl labels, tracking) are treated as constants.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import jax.scipy.linalg as jsl
+
+from ._errors import AnalysisError
+from ._pytree import pytree_dataclass, static
+from .assembly import assemble, isotropic_plane_system
+from .model import Rotor
+
+SOLVERS = ("isotropic", "hermitian", "general")
+_ORDER = {"isotropic": 0, "hermitian": 1, "general": 2}
+
+
+# ---------------------------------------------------------------------------------------
+# eigendecompositions with safe derivatives
+@jax.custom_jvp
+def eigh_values_vectors(A):
+    """`jnp.linalg.eigh` whose eigenvalue derivative is v^H dA v and vectors are constants."""
+    return jnp.linalg.eigh(A)
+
+
+@eigh_values_vectors.defjvp
+def _eigh_jvp(primals, tangents):
+    (A,), (dA,) = primals, tangents
+    w, V = eigh_values_vectors(A)
+    dw = jnp.real(jnp.einsum("ji,jk,ki->i", jnp.conj(V), dA, V))
+    return (w, V), (dw, jnp.zeros_like(V))
+
+
+@jax.custom_jvp
+def eig_values_vectors(S):
+    """`jnp.linalg.eig` (CPU) whose eigenvalue derivative is diag(V^-1 dS V); vectors constant."""
+    return jnp.linalg.eig(S)
+
+
+@eig_values_vectors.defjvp
+def _eig_jvp(primals, tangents):
+    (S,), (dS,) = primals, tangents
+    lam, V = eig_values_vectors(S)
+    dlam = jnp.diagonal(jnp.linalg.solve(V, dS.astype(V.dtype) @ V))
+    return (lam, V), (dlam, jnp.zeros_like(V))
+
+
+# ---------------------------------------------------------------------------------------
+@pytree_dataclass
+class Factors:
+    """Speed-independent data of one solver path (built once per model by `prepare`)."""
+
+    F: jax.Array  # L_M^-1 L_K (isotropic, hermitian) or M^-1 K (general)
+    H: jax.Array  # L_M^-1 G L_M^-T (isotropic, hermitian) or M^-1 G (general)
+    D: jax.Array  # unused (zeros) or M^-1 C (general)
+    LK: jax.Array  # Cholesky factor of K (isotropic: of Kp); general: identity
+    solver: str = static()
+    n_nodes: int = static()
+
+
+def choose_solver(rotor: Rotor, solver: str | None) -> str:
+    """The solver path: the model's `structure`, or a more general one if asked for."""
+    if solver is None:
+        return rotor.structure
+    if solver not in SOLVERS:
+        raise AnalysisError(f"solver: must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    if _ORDER[solver] < _ORDER[rotor.structure]:
+        raise AnalysisError(
+            f"solver: {solver!r} cannot solve this model: its supports need {rotor.structure!r} "
+            "(anisotropy, cross-coupling or damping)"
+        )
+    return solver
+
+
+def prepare(rotor: Rotor, solver: str | None = None) -> Factors:
+    """Build the speed-independent factors of the chosen solver path for `rotor`."""
+    solver = choose_solver(rotor, solver)
+    if solver == "isotropic":
+        pm = isotropic_plane_system(rotor)
+        LK = jnp.linalg.cholesky(pm.K)
+        LM = jnp.linalg.cholesky(pm.M)
+        F = jsl.solve_triangular(LM, LK, lower=True)
+        H = _congruence(LM, pm.G)
+        return Factors(F=F, H=H, D=jnp.zeros(()), LK=LK, solver=solver, n_nodes=rotor.n_nodes)
+    sysm = assemble(rotor)
+    if solver == "hermitian":
+        K = 0.5 * (sysm.K + sysm.K.T)
+        LK = jnp.linalg.cholesky(K)
+        LM = jnp.linalg.cholesky(sysm.M)
+        F = jsl.solve_triangular(LM, LK, lower=True)
+        H = _congruence(LM, sysm.G)
+        return Factors(F=F, H=H, D=jnp.zeros(()), LK=LK, solver=solver, n_nodes=rotor.n_nodes)
+    cM = jsl.cho_factor(sysm.M, lower=True)
+    return Factors(
+        F=jsl.cho_solve(cM, sysm.K),
+        H=jsl.cho_solve(cM, sysm.G),
+        D=jsl.cho_solve(cM, sysm.C),
+        LK=jnp.eye(sysm.K.shape[0]),
+        solver=solver,
+        n_nodes=rotor.n_nodes,
+    )
+
+
+def _congruence(L, A):
+    """L^-1 A L^-T for lower-triangular L."""
+    X = jsl.solve_triangular(L, A, lower=True)
+    return jsl.solve_triangular(L, X.T, lower=True).T
+
+
+# ---------------------------------------------------------------------------------------
+@pytree_dataclass
+class Eigensolution:
+    """All N modes of the full model at one speed, ascending in damped frequency.
+
+    Fields: `omega_d` damped natural frequency (rad/s), `whirl` (+1 forward, -1 backward,
+    0 none: at rest or planar), `damping_ratio`, `eigenvalue` (complex, rad/s), `shape`
+    (modes x N complex displacement vectors, largest component 1) and `state` (modes x 2N,
+    unit-norm vectors used to track modes across speeds).
+    """
+
+    omega_d: jax.Array
+    whirl: jax.Array
+    damping_ratio: jax.Array
+    eigenvalue: jax.Array
+    shape: jax.Array
+    state: jax.Array
+
+
+def whirl_of_shapes(shapes, n_nodes: int, omega):
+    """+1 forward / -1 backward / 0 none for displacement shapes (modes x N), time e^{+i w t}.
+
+    The orbit at the node of largest amplitude turns counter-clockwise about +z when
+    Im(conj(ux) uy) < 0; forward means turning with the spin (sign of omega).
+    """
+    n1 = 2 * n_nodes
+    ux = shapes[..., : n1 : 2]
+    uy = shapes[..., n1::2]
+    size = jnp.abs(ux) ** 2 + jnp.abs(uy) ** 2
+    k = jnp.argmax(size, axis=-1)
+    pick = lambda a: jnp.take_along_axis(a, k[..., None], axis=-1)[..., 0]
+    h = -jnp.imag(jnp.conj(pick(ux)) * pick(uy))  # > 0: counter-clockwise
+    planar = jnp.abs(h) <= 1e-9 * pick(size)
+    direction = jnp.where(planar, 0, jnp.sign(h)).astype(jnp.int32)
+    return (direction * jnp.sign(omega)).astype(jnp.int32)
+
+
+def _normalise(shapes):
+    k = jnp.argmax(jnp.abs(shapes), axis=-1)
+    ref = jnp.take_along_axis(shapes, k[..., None], axis=-1)
+    return shapes / ref
+
+
+def _unit(v):
+    return v / jnp.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def solve(f: Factors, omega) -> Eigensolution:
+    """All modes at spin speed `omega` (rad/s) from prepared factors."""
+    omega = jnp.asarray(omega, dtype=float)
+    if f.solver == "isotropic":
+        n1 = f.F.shape[0]
+        Z = jnp.zeros_like(f.F)
+        A = jnp.block([[Z, f.F.T], [f.F, omega * f.H]])
+        w, V = eigh_values_vectors(A)
+        order = jnp.argsort(jnp.abs(w))
+        w, V = w[order], V[:, order]
+        R = jsl.solve_triangular(f.LK.T, V[:n1, :], lower=False).T  # modes x n1
+        s = jnp.sign(w)
+        shape = jnp.concatenate([R, -1j * s[:, None] * R], axis=1)
+        whirl = (s * jnp.sign(omega)).astype(jnp.int32)
+        return Eigensolution(
+            omega_d=jnp.abs(w),
+            whirl=whirl,
+            damping_ratio=jnp.zeros_like(w),
+            eigenvalue=1j * jnp.abs(w),
+            shape=_normalise(shape.astype(complex)),
+            state=V.T.astype(complex),
+        )
+    if f.solver == "hermitian":
+        N = f.F.shape[0]
+        Z = jnp.zeros_like(f.F)
+        S = jnp.block([[Z, f.F.T], [-f.F, -omega * f.H]])
+        w, V = eigh_values_vectors(-1j * S)
+        w, V = w[N:], V[:, N:]  # the positive half, ascending
+        q = jsl.solve_triangular(f.LK.T, V[:N, :], lower=False).T
+        return Eigensolution(
+            omega_d=w,
+            whirl=whirl_of_shapes(q, f.n_nodes, omega),
+            damping_ratio=jnp.zeros_like(w),
+            eigenvalue=1j * w,
+            shape=_normalise(q),
+            state=V.T,
+        )
+    N = f.F.shape[0]
+    I, Z = jnp.eye(N), jnp.zeros((N, N))
+    S = jnp.block([[Z, I], [-f.F, -(f.D + omega * f.H)]])
+    lam, V = eig_values_vectors(S)
+    order = jnp.argsort(-jnp.imag(lam))[:N]  # the N with largest imaginary part
+    lam, V = lam[order], V[:, order]
+    order = jnp.argsort(jnp.imag(lam))
+    lam, V = lam[order], V[:, order]
+    wd = jnp.maximum(jnp.imag(lam), 0.0)
+    q = V[:N, :].T
+    return Eigensolution(
+        omega_d=wd,
+        whirl=jnp.where(wd > 0, whirl_of_shapes(q, f.n_nodes, omega), 0),
+        damping_ratio=-jnp.real(lam) / jnp.abs(lam),
+        eigenvalue=lam,
+        shape=_normalise(q),
+        state=_unit(V.T),
+    )
+
+
+# ---------------------------------------------------------------------------------------
+@pytree_dataclass
+class CriticalSolution:
+    """Candidate synchronous critical speeds (rad/s), `inf` where a mode never becomes
+    critical; `whirl` +1 forward / -1 backward."""
+
+    omega: jax.Array
+    whirl: jax.Array
+
+
+def critical(rotor: Rotor, order, solver: str | None = None) -> CriticalSolution:
+    """Critical speeds for whirl frequency w = order * Omega, without sweep or iteration.
+
+    Isotropic: Kp R = Omega^2 (n^2 Mp - s n Gp) R for whirl sign s = +-1. Otherwise the
+    Hermitian pencil K q = Omega^2 (n^2 M - i n G) q, classified by eigenvector. Damping is
+    ignored and cross-coupled stiffness replaced by its symmetric part (undamped critical
+    speeds); the reported solver says so.
+    """
+    solver = choose_solver(rotor, solver)
+    n = jnp.asarray(order, dtype=float)
+
+    def speeds(mu):
+        pos = mu > 0
+        return jnp.where(pos, 1.0 / jnp.sqrt(jnp.where(pos, mu, 1.0)), jnp.inf)
+
+    if solver == "isotropic":
+        pm = isotropic_plane_system(rotor)
+        LK = jnp.linalg.cholesky(pm.K)
+        mu_f, _ = eigh_values_vectors(_congruence(LK, n**2 * pm.M - n * pm.G))
+        mu_b, _ = eigh_values_vectors(_congruence(LK, n**2 * pm.M + n * pm.G))
+        om = jnp.concatenate([speeds(mu_f), speeds(mu_b)])
+        wh = jnp.concatenate([jnp.ones(mu_f.shape, jnp.int32), -jnp.ones(mu_b.shape, jnp.int32)])
+    else:
+        sysm = assemble(rotor)
+        K = 0.5 * (sysm.K + sysm.K.T)
+        LK = jnp.linalg.cholesky(K)
+        P = n**2 * sysm.M - 1j * n * sysm.G
+        X = jsl.solve_triangular(LK.astype(complex), P, lower=True)
+        Q = jsl.solve_triangular(LK.astype(complex), jnp.conj(X.T), lower=True)
+        Q = 0.5 * (Q + jnp.conj(Q.T))
+        mu, V = eigh_values_vectors(Q)
+        q = jsl.solve_triangular(LK.T.astype(complex), V, lower=False).T
+        om = speeds(mu)
+        wh = whirl_of_shapes(q, rotor.n_nodes, 1.0)
+    order_ = jnp.argsort(om)
+    return CriticalSolution(omega=om[order_], whirl=wh[order_])
