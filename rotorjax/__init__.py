@@ -18,3 +18,14 @@ from .model import (  # noqa: E402
     value_paths,
 )
 from . import examples  # noqa: E402
+from .analyses import (  # noqa: E402
+    Campbell,
+    CriticalSpeeds,
+    Modes,
+    campbell,
+    critical_speeds,
+    modes,
+)
+from .assembly import assemble, gravity_load, static_deflection  # noqa: E402
+
+__version__ = "0.1.0"

@@ -39,7 +39,8 @@ _ORDER = {"isotropic": 0, "hermitian": 1, "general": 2}
 @jax.custom_jvp
 def eigh_values_vectors(A):
     """`jnp.linalg.eigh` whose eigenvalue derivative is v^H dA v and vectors are constants."""
-    return jnp.linalg.eigh(A)
+    w, V = jnp.linalg.eigh(A)
+    return w, V
 
 
 @eigh_values_vectors.defjvp
@@ -53,7 +54,8 @@ def _eigh_jvp(primals, tangents):
 @jax.custom_jvp
 def eig_values_vectors(S):
     """`jnp.linalg.eig` (CPU) whose eigenvalue derivative is diag(V^-1 dS V); vectors constant."""
-    return jnp.linalg.eig(S)
+    lam, V = jnp.linalg.eig(S)
+    return lam, V
 
 
 @eig_values_vectors.defjvp

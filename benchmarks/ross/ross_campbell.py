@@ -1,0 +1,121 @@
+"""Time ROSS (ross-rotordynamics) on the ACWW trial geometry: Campbell diagram
+and critical speeds.  Runs inside the separate ROSS environment:
+
+    ROSS_PY=$(bash benchmarks/ross/setup_ross_env.sh | tail -n 1)
+    "$ROSS_PY" benchmarks/ross/ross_campbell.py --elements 24 --speeds 20
+
+Model: uniform solid steel shaft od 0.070 m, 1.2 m, split into N equal
+elements (Rayleigh by default: shear_effects=False, rotary inertia and
+gyroscopics on; --element timoshenko for shear), coupling disk at z = 0,
+separator disk at z = 1.2 m, isotropic bearings 1e8 N/m at z = 0.15 m and
+z = 0.45 m.  The bearings must fall on nodes, so N must be a multiple of 8
+(e.g. 24, 96, 400).
+
+Prints one JSON line: timings (s) of `import ross`, the model build,
+rotor.run_campbell(speed_range, frequencies=F) over K speeds in
+0..--max-rpm, and rotor.run_critical_speed(), plus the first Campbell
+frequencies at the last speed for cross-checking.
+"""
+
+import argparse
+import time
+
+_t0 = time.perf_counter()
+import contextlib  # noqa: E402
+import io  # noqa: E402
+
+# ross (through ccp/CoolProp) prints a REFPROP banner on stdout when imported;
+# keep stdout for the JSON line.
+with contextlib.redirect_stdout(io.StringIO()):
+    import ross as rs  # noqa: E402
+IMPORT_S = time.perf_counter() - _t0
+
+import json  # noqa: E402
+import os  # noqa: E402
+import platform  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+RPM = np.pi / 30.0
+HZ = 1.0 / (2.0 * np.pi)
+
+LENGTH = 1.2
+OD = 0.070
+DISKS = [(0.0, 20.43, 0.1491, 0.2808), (1.2, 202.6, 19.95, 24.83)]  # z, m, Id, Ip
+BEARING_Z = (0.15, 0.45)
+K_BEARING = 1e8
+
+
+def build(n_elements, element="rayleigh"):
+    if n_elements % 8:
+        raise SystemExit(f"--elements must be a multiple of 8 so bearings land on nodes (got {n_elements})")
+    steel = rs.Material(name="ACWW_steel", rho=7850.0, E=2.1e11, Poisson=0.3)
+    le = LENGTH / n_elements
+    shaft = [
+        rs.ShaftElement(L=le, idl=0.0, odl=OD, material=steel,
+                        shear_effects=(element == "timoshenko"), rotary_inertia=True, gyroscopic=True)
+        for _ in range(n_elements)
+    ]
+    node = lambda z: int(round(z / le))
+    disks = [rs.DiskElement(n=node(z), m=m, Id=Id, Ip=Ip) for z, m, Id, Ip in DISKS]
+    bearings = [rs.BearingElement(n=node(z), kxx=K_BEARING, kyy=K_BEARING, cxx=0.0) for z in BEARING_Z]
+    return rs.Rotor(shaft, disks, bearings)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--elements", type=int, default=24, help="shaft elements N (multiple of 8)")
+    ap.add_argument("--speeds", type=int, default=20, help="number of speeds K in 0..max-rpm")
+    ap.add_argument("--frequencies", type=int, default=6, help="frequencies per speed")
+    ap.add_argument("--max-rpm", type=float, default=10000.0)
+    ap.add_argument("--element", choices=("rayleigh", "timoshenko"), default="rayleigh")
+    ap.add_argument("--no-critical", action="store_true", help="skip run_critical_speed")
+    args = ap.parse_args()
+
+    t = time.perf_counter()
+    rotor = build(args.elements, args.element)
+    build_s = time.perf_counter() - t
+
+    speeds = np.linspace(0.0, args.max_rpm, args.speeds) * RPM
+
+    t = time.perf_counter()
+    camp = rotor.run_campbell(speeds, frequencies=args.frequencies)
+    campbell_s = time.perf_counter() - t
+
+    crit_s = None
+    crit_rpm = None
+    if not args.no_critical:
+        t = time.perf_counter()
+        cs = rotor.run_critical_speed()
+        crit_s = time.perf_counter() - t
+        crit_rpm = [round(float(v), 4) for v in cs.wd("rpm")]
+
+    last_hz = camp.wd[-1] * HZ
+    whirl = camp.whirl_values[-1]  # 0 forward, 1 backward, 0.5 mixed, nan not lateral
+    whirl_name = {0.0: "F", 1.0: "B", 0.5: "M"}
+    out = dict(
+        tool="ross",
+        ross_version=rs.__version__,
+        python=platform.python_version(),
+        cpus=os.cpu_count(),
+        elements=args.elements,
+        element=args.element,
+        ndof=int(rotor.ndof),
+        speeds=args.speeds,
+        frequencies=args.frequencies,
+        max_rpm=args.max_rpm,
+        import_s=round(IMPORT_S, 4),
+        build_s=round(build_s, 4),
+        campbell_s=round(campbell_s, 4),
+        campbell_per_speed_s=round(campbell_s / args.speeds, 5),
+        critical_speed_s=None if crit_s is None else round(crit_s, 4),
+        critical_speeds_rpm=crit_rpm,
+        last_speed_rpm=float(args.max_rpm),
+        last_speed_wd_hz=[round(float(v), 6) for v in last_hz],
+        last_speed_whirl=[whirl_name.get(float(w), "-") for w in whirl],
+    )
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()

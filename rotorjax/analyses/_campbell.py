@@ -1,0 +1,129 @@
+"""Campbell diagrams: all speeds in one compiled, vmapped call; branches tracked by MAC."""
+
+from __future__ import annotations
+
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .._errors import AnalysisError
+from .._pytree import pytree_dataclass, static
+from ..eigen import choose_solver, prepare, solve
+from ..model import Rotor
+from ._common import check_count, check_speeds, rpm_to_rad_s, whirl_names
+
+
+@pytree_dataclass
+class Campbell:
+    """Whirl frequencies of tracked mode branches over a speed grid.
+
+    Fields:
+        rpm: speeds (rpm), shape (S,).
+        frequency_hz: damped natural frequency of each branch (Hz), shape (S, B).
+        whirl: +1 forward / -1 backward / 0 planar, shape (S, B); at 0 rpm, where whirl has no
+            direction, each point carries its branch's label.
+        damping_ratio: shape (S, B).
+        branch_whirl: the label of each branch (its most common one), shape (B,).
+        solver: the eigen-solver path used.
+    """
+
+    rpm: jax.Array
+    frequency_hz: jax.Array
+    whirl: jax.Array
+    damping_ratio: jax.Array
+    branch_whirl: jax.Array
+    solver: str = static()
+
+    def whirl_labels(self):
+        return whirl_names(self.whirl)
+
+
+def _assign(mac, k: int):
+    """Greedy one-to-one assignment maximising MAC: rows (tracked) -> columns (candidates)."""
+
+    def body(_, carry):
+        m, out = carry
+        flat = jnp.argmax(m)
+        r, c = flat // m.shape[1], flat % m.shape[1]
+        out = out.at[r].set(c.astype(out.dtype))
+        m = m.at[r, :].set(-1.0).at[:, c].set(-1.0)
+        return m, out
+
+    _, out = jax.lax.fori_loop(0, k, body, (mac, jnp.zeros(k, jnp.int32)))
+    return out
+
+
+def track(states, values, k: int):
+    """Track `k` branches through a sequence of eigensolutions by the modal assurance criterion.
+
+    Arguments:
+        states: (S, N, D) unit eigenvectors per speed (modes ascending at each speed).
+        values: pytree of (S, N, ...) arrays to reorder along the branches.
+        k: number of branches, started from the k lowest modes at the first speed.
+
+    Returns:
+        `values` reordered to (S, k, ...) so that column j follows one branch.
+    """
+    first = jnp.arange(k)
+
+    def step(prev, cur_state):
+        mac = jnp.abs(jnp.conj(prev) @ cur_state.T) ** 2  # (k, N)
+        idx = _assign(mac, k)
+        return cur_state[idx], idx
+
+    _, idx = jax.lax.scan(step, states[0, :k], states[1:])
+    idx = jnp.concatenate([first[None, :], idx], axis=0)  # (S, k)
+    return jax.tree_util.tree_map(lambda v: jnp.take_along_axis(v, idx.reshape(idx.shape + (1,) * (v.ndim - 2)), axis=1), values)
+
+
+@partial(jax.jit, static_argnames=("count", "solver"))
+def _campbell(rotor, rpm, count, solver):
+    f = prepare(rotor, solver)
+    omegas = rpm_to_rad_s(rpm)
+    sols = jax.vmap(solve, in_axes=(None, 0))(f, omegas)
+    n = sols.omega_d.shape[1]
+    k = min(n, 2 * count + 4)  # track a margin of extra branches, report the lowest `count`
+    wd, wh, zeta = track(sols.state, (sols.omega_d, sols.whirl, sols.damping_ratio), k)
+    wd, wh, zeta = wd[:, :count], wh[:, :count], zeta[:, :count]
+    fwd = jnp.sum(wh == 1, axis=0)
+    bwd = jnp.sum(wh == -1, axis=0)
+    label = jnp.where(fwd > bwd, 1, jnp.where(bwd > fwd, -1, 0)).astype(jnp.int32)
+    wh = jnp.where((omegas == 0)[:, None], label[None, :], wh)
+    return Campbell(
+        rpm=jnp.asarray(rpm, dtype=float),
+        frequency_hz=wd / (2 * jnp.pi),
+        whirl=wh,
+        damping_ratio=zeta,
+        branch_whirl=label,
+        solver=solver,
+    )
+
+
+def campbell(rotor: Rotor, rpm, count: int = 6, solver: str | None = None) -> Campbell:
+    """Campbell diagram of `rotor` over the speed grid `rpm` (one compiled call).
+
+    Branches start from the `count` lowest modes at the first speed and are followed by
+    the modal assurance criterion of their state vectors, so they stay continuous through
+    crossings; a margin of further branches is tracked so that a branch is never lost when
+    others cross it.
+
+    Arguments:
+        rotor: the model.
+        rpm: 1-D array of speeds (rpm), in the order to track along.
+        count: number of branches (static).
+        solver: None (from the model) or a more general path.
+
+    Returns:
+        A `Campbell`.
+    """
+    rpm = jnp.asarray(rpm, dtype=float)
+    if rpm.ndim != 1 or rpm.shape[0] < 1:
+        raise AnalysisError(f"rpm: expected a 1-D array of speeds, got shape {tuple(rpm.shape)}")
+    check_speeds("rpm", rpm)
+    count = check_count(count, rotor.n_dof)
+    return _campbell(rotor, rpm, count, choose_solver(rotor, solver))
+
+
+__all__ = ["Campbell", "campbell", "track"]

@@ -1,0 +1,82 @@
+"""Modes at one speed: damped natural frequencies, whirl, damping ratios, mode shapes."""
+
+from __future__ import annotations
+
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+
+from .._pytree import pytree_dataclass, static
+from ..eigen import choose_solver, prepare, solve
+from ..model import Rotor
+from ._common import check_count, check_speeds, rpm_to_rad_s, whirl_names
+
+
+@pytree_dataclass
+class Modes:
+    """The lowest modes of a rotor at one speed, ascending in damped natural frequency.
+
+    Fields:
+        rpm: spin speed (rpm).
+        frequency_hz: damped natural frequency Im(lambda) / 2 pi (Hz), shape (count,).
+        whirl: +1 forward, -1 backward, 0 none (at rest or planar), shape (count,).
+        damping_ratio: -Re(lambda) / |lambda|, shape (count,).
+        eigenvalue: lambda (rad/s, complex), shape (count,).
+        shape: complex displacement vectors in the global DOF ordering (`rotorjax.assembly`),
+            largest component 1, shape (count, N).
+        solver: the eigen-solver path used ("isotropic", "hermitian" or "general").
+    """
+
+    rpm: jax.Array
+    frequency_hz: jax.Array
+    whirl: jax.Array
+    damping_ratio: jax.Array
+    eigenvalue: jax.Array
+    shape: jax.Array
+    solver: str = static()
+
+    @property
+    def log_decrement(self):
+        """Logarithmic decrement 2 pi zeta / sqrt(1 - zeta^2) of each mode."""
+        z = self.damping_ratio
+        return 2 * jnp.pi * z / jnp.sqrt(1 - z**2)
+
+    def whirl_labels(self):
+        """'forward' / 'backward' / 'none' for each mode."""
+        return whirl_names(self.whirl)
+
+
+@partial(jax.jit, static_argnames=("count", "solver"))
+def _modes(rotor, rpm, count, solver):
+    sol = solve(prepare(rotor, solver), rpm_to_rad_s(rpm))
+    take = lambda a: a[:count]
+    return Modes(
+        rpm=jnp.asarray(rpm, dtype=float),
+        frequency_hz=take(sol.omega_d) / (2 * jnp.pi),
+        whirl=take(sol.whirl),
+        damping_ratio=take(sol.damping_ratio),
+        eigenvalue=take(sol.eigenvalue),
+        shape=take(sol.shape),
+        solver=solver,
+    )
+
+
+def modes(rotor: Rotor, rpm=0.0, count: int = 6, solver: str | None = None) -> Modes:
+    """Lowest `count` lateral modes of `rotor` spinning at `rpm`.
+
+    Works under `jax.jit`, `jax.vmap` (over rotors or speeds) and `jax.grad`/`jax.jacfwd` of
+    the frequencies with respect to any numeric model value.
+
+    Arguments:
+        rotor: the model.
+        rpm: spin speed (rpm).
+        count: number of modes (static); an isotropic pair at rest counts as two.
+        solver: None (from the model's supports) or a more general path to force.
+
+    Returns:
+        A `Modes`.
+    """
+    check_speeds("rpm", rpm)
+    count = check_count(count, rotor.n_dof)
+    return _modes(rotor, rpm, count, choose_solver(rotor, solver))

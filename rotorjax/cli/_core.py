@@ -1,0 +1,113 @@
+"""`rotorjax modes | campbell | critical`."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import analyses
+from ..model import load_model
+from ._io import (
+    add_force,
+    add_model,
+    check_writable,
+    finite_float,
+    out,
+    positive_int,
+    speed_grid,
+    table,
+    write_json,
+)
+
+
+def register(sub):
+    p = sub.add_parser("modes", help="natural frequencies, whirl and damping at one speed")
+    add_model(p)
+    p.add_argument("--rpm", type=finite_float("rpm", nonnegative=True), default=0.0, help="spin speed (rpm), default 0")
+    p.add_argument("--count", type=positive_int, default=6, help="number of modes (default 6)")
+    p.add_argument("--solver", choices=("isotropic", "hermitian", "general"), help="force a solver path")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--plot", metavar="FILE.png", help="plot the mode shapes")
+    add_force(p)
+    p.set_defaults(func=run_modes)
+
+    p = sub.add_parser("campbell", help="Campbell diagram over a speed grid")
+    add_model(p)
+    p.add_argument("--rpm", type=speed_grid, required=True, metavar="START:STOP:NUM", help="speed grid (rpm)")
+    p.add_argument("--count", type=positive_int, default=6, help="number of branches (default 6)")
+    p.add_argument("--solver", choices=("isotropic", "hermitian", "general"), help="force a solver path")
+    p.add_argument("--json", metavar="FILE", help="write the diagram as JSON ('-' for stdout)")
+    p.add_argument("--plot", metavar="FILE.png", help="plot the diagram")
+    add_force(p)
+    p.set_defaults(func=run_campbell)
+
+    p = sub.add_parser("critical", help="critical speeds (computed directly)")
+    add_model(p)
+    p.add_argument("--max-rpm", type=finite_float("max-rpm", positive=True), default=10000.0, help="highest speed (rpm), default 10000")
+    p.add_argument("--order", type=finite_float("order", positive=True), default=1.0, help="excitation order (1 = 1X, default)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=run_critical)
+
+
+def run_modes(args):
+    check_writable(args.plot, args.force, "--plot")
+    rotor = load_model(args.model)
+    m = analyses.modes(rotor, args.rpm, count=min(args.count, rotor.n_dof), solver=args.solver)
+    f = np.asarray(m.frequency_hz)
+    z = np.asarray(m.damping_ratio)
+    labels = m.whirl_labels()
+    if args.json:
+        write_json(
+            {
+                "rpm": float(args.rpm),
+                "solver": m.solver,
+                "modes": [
+                    {"frequency_hz": float(fi), "whirl": w, "damping_ratio": float(zi)}
+                    for fi, w, zi in zip(f, labels, z)
+                ],
+            },
+            None,
+        )
+    else:
+        out(f"{rotor.name or args.model} at {args.rpm:g} rpm (solver: {m.solver})")
+        out(table(["mode", "frequency [Hz]", "whirl", "damping ratio"], [(i + 1, f"{fi:.6f}", w, f"{zi:.4g}") for i, (fi, w, zi) in enumerate(zip(f, labels, z))]))
+    if args.plot:
+        from ..plots import plot_mode_shapes
+
+        plot_mode_shapes(rotor, m, args.plot)
+    return 0
+
+
+def run_campbell(args):
+    check_writable(args.json, args.force, "--json")
+    check_writable(args.plot, args.force, "--plot")
+    rotor = load_model(args.model)
+    c = analyses.campbell(rotor, args.rpm, count=min(args.count, rotor.n_dof), solver=args.solver)
+    f = np.asarray(c.frequency_hz)
+    if args.json:
+        write_json({"rpm": [float(r) for r in args.rpm], "solver": c.solver, "frequency_hz": f.tolist(), "whirl": c.whirl_labels()}, args.json)
+    if not args.json or args.json != "-":
+        labels = c.whirl_labels()
+        idx = sorted(set(np.linspace(0, len(args.rpm) - 1, min(len(args.rpm), 11)).round().astype(int)))
+        out(f"{rotor.name or args.model}: Campbell diagram, {len(args.rpm)} speeds (solver: {c.solver})")
+        heads = ["rpm"] + [f"branch {j + 1}" for j in range(f.shape[1])]
+        rows = [[f"{args.rpm[i]:.6g}"] + [f"{f[i, j]:.4f} {labels[i][j][0].upper()}" for j in range(f.shape[1])] for i in idx]
+        out(table(heads, rows))
+        out("(F forward, B backward, N planar)")
+    if args.plot:
+        from ..plots import plot_campbell
+
+        crit = analyses.critical_speeds(rotor, 1.0, max_rpm=float(args.rpm[-1]))
+        plot_campbell(c, crit, args.plot, title=rotor.name or args.model)
+    return 0
+
+
+def run_critical(args):
+    rotor = load_model(args.model)
+    c = analyses.critical_speeds(rotor, args.order, max_rpm=args.max_rpm)
+    listed = c.listed()
+    if args.json:
+        write_json({"order": args.order, "solver": c.solver, "critical_speeds": [{"rpm": r, "whirl": w} for r, w in listed]}, None)
+    else:
+        out(f"{rotor.name or args.model}: critical speeds for {args.order:g}X excitation up to {args.max_rpm:g} rpm (solver: {c.solver})")
+        out(table(["#", "rpm", "Hz", "whirl"], [(i + 1, f"{r:.2f}", f"{r / 60:.4f}", w) for i, (r, w) in enumerate(listed)]) if listed else "none")
+    return 0

@@ -1,0 +1,11 @@
+import jax
+import pytest
+
+jax.config.update("jax_enable_x64", True)
+
+import rotorjax  # noqa: E402,F401  (enables x64 too)
+
+
+@pytest.fixture(scope="session")
+def acww():
+    return rotorjax.examples.acww1000()
