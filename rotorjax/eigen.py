@@ -74,7 +74,8 @@ class Factors:
     F: jax.Array  # L_M^-1 L_K (isotropic, hermitian) or M^-1 K (general)
     H: jax.Array  # L_M^-1 G L_M^-T (isotropic, hermitian) or M^-1 G (general)
     D: jax.Array  # unused (zeros) or M^-1 C (general)
-    LK: jax.Array  # Cholesky factor of K (isotropic: of Kp); general: identity
+    LK: jax.Array  # Cholesky factor of K (isotropic: of Kp); general: unused
+    V: jax.Array | None  # reduction basis (full DOFs x reduced DOFs) or None for the full model
     solver: str = static()
     n_nodes: int = static()
 
@@ -97,28 +98,43 @@ def prepare(rotor: Rotor, solver: str | None = None) -> Factors:
     """Build the speed-independent factors of the chosen solver path for `rotor`."""
     solver = choose_solver(rotor, solver)
     if solver == "isotropic":
-        pm = isotropic_plane_system(rotor)
-        LK = jnp.linalg.cholesky(pm.K)
-        LM = jnp.linalg.cholesky(pm.M)
-        F = jsl.solve_triangular(LM, LK, lower=True)
-        H = _congruence(LM, pm.G)
-        return Factors(F=F, H=H, D=jnp.zeros(()), LK=LK, solver=solver, n_nodes=rotor.n_nodes)
-    sysm = assemble(rotor)
+        return prepare_plane(isotropic_plane_system(rotor), rotor.n_nodes)
+    return prepare_system(assemble(rotor), solver, rotor.n_nodes)
+
+
+def prepare_plane(pm, n_nodes: int, V=None) -> Factors:
+    """Isotropic-path factors from one-plane matrices (Kp with bearings), optionally reduced.
+
+    Arguments:
+        pm: `PlaneMatrices` (M, K, G) of the full or reduced one-plane model.
+        n_nodes: nodes of the full model.
+        V: the one-plane reduction basis that produced `pm`, or None.
+    """
+    LK = jnp.linalg.cholesky(pm.K)
+    LM = jnp.linalg.cholesky(pm.M)
+    F = jsl.solve_triangular(LM, LK, lower=True)
+    H = _congruence(LM, pm.G)
+    return Factors(F=F, H=H, D=jnp.zeros(()), LK=LK, V=V, solver="isotropic", n_nodes=n_nodes)
+
+
+def prepare_system(sysm, solver: str, n_nodes: int, V=None) -> Factors:
+    """Hermitian- or general-path factors from full (or reduced) system matrices."""
     if solver == "hermitian":
         K = 0.5 * (sysm.K + sysm.K.T)
         LK = jnp.linalg.cholesky(K)
         LM = jnp.linalg.cholesky(sysm.M)
         F = jsl.solve_triangular(LM, LK, lower=True)
         H = _congruence(LM, sysm.G)
-        return Factors(F=F, H=H, D=jnp.zeros(()), LK=LK, solver=solver, n_nodes=rotor.n_nodes)
+        return Factors(F=F, H=H, D=jnp.zeros(()), LK=LK, V=V, solver=solver, n_nodes=n_nodes)
     cM = jsl.cho_factor(sysm.M, lower=True)
     return Factors(
         F=jsl.cho_solve(cM, sysm.K),
         H=jsl.cho_solve(cM, sysm.G),
         D=jsl.cho_solve(cM, sysm.C),
-        LK=jnp.eye(sysm.K.shape[0]),
+        LK=jnp.zeros(()),
+        V=V,
         solver=solver,
-        n_nodes=rotor.n_nodes,
+        n_nodes=n_nodes,
     )
 
 
@@ -162,7 +178,7 @@ def whirl_of_shapes(shapes, n_nodes: int, omega):
     h = -jnp.imag(jnp.conj(pick(ux)) * pick(uy))  # > 0: counter-clockwise
     planar = jnp.abs(h) <= 1e-9 * pick(size)
     direction = jnp.where(planar, 0, jnp.sign(h)).astype(jnp.int32)
-    return (direction * jnp.sign(omega)).astype(jnp.int32)
+    return (direction * jnp.sign(omega).astype(jnp.int32)).astype(jnp.int32)
 
 
 def _normalise(shapes):
@@ -172,7 +188,7 @@ def _normalise(shapes):
 
 
 def _unit(v):
-    return v / jnp.linalg.norm(v, axis=-1, keepdims=True)
+    return v / jnp.linalg.norm(v, axis=-1, keepdims=True).astype(v.dtype)
 
 
 def solve(f: Factors, omega) -> Eigensolution:
@@ -186,14 +202,17 @@ def solve(f: Factors, omega) -> Eigensolution:
         order = jnp.argsort(jnp.abs(w))
         w, V = w[order], V[:, order]
         R = jsl.solve_triangular(f.LK.T, V[:n1, :], lower=False).T  # modes x n1
+        if f.V is not None:
+            R = R @ f.V.T
         s = jnp.sign(w)
-        shape = jnp.concatenate([R, -1j * s[:, None] * R], axis=1)
+        R = R.astype(complex)
+        shape = jnp.concatenate([R, -1j * s[:, None].astype(complex) * R], axis=1)
         whirl = (s * jnp.sign(omega)).astype(jnp.int32)
         return Eigensolution(
             omega_d=jnp.abs(w),
             whirl=whirl,
             damping_ratio=jnp.zeros_like(w),
-            eigenvalue=1j * jnp.abs(w),
+            eigenvalue=1j * jnp.abs(w).astype(complex),
             shape=_normalise(shape.astype(complex)),
             state=V.T.astype(complex),
         )
@@ -201,14 +220,16 @@ def solve(f: Factors, omega) -> Eigensolution:
         N = f.F.shape[0]
         Z = jnp.zeros_like(f.F)
         S = jnp.block([[Z, f.F.T], [-f.F, -omega * f.H]])
-        w, V = eigh_values_vectors(-1j * S)
+        w, V = eigh_values_vectors(-1j * S.astype(complex))
         w, V = w[N:], V[:, N:]  # the positive half, ascending
-        q = jsl.solve_triangular(f.LK.T, V[:N, :], lower=False).T
+        q = jsl.solve_triangular(f.LK.T.astype(complex), V[:N, :], lower=False).T
+        if f.V is not None:
+            q = q @ f.V.T
         return Eigensolution(
             omega_d=w,
             whirl=whirl_of_shapes(q, f.n_nodes, omega),
             damping_ratio=jnp.zeros_like(w),
-            eigenvalue=1j * w,
+            eigenvalue=1j * w.astype(complex),
             shape=_normalise(q),
             state=V.T,
         )
@@ -222,6 +243,8 @@ def solve(f: Factors, omega) -> Eigensolution:
     lam, V = lam[order], V[:, order]
     wd = jnp.maximum(jnp.imag(lam), 0.0)
     q = V[:N, :].T
+    if f.V is not None:
+        q = q @ f.V.T
     return Eigensolution(
         omega_d=wd,
         whirl=jnp.where(wd > 0, whirl_of_shapes(q, f.n_nodes, omega), 0),
@@ -250,31 +273,44 @@ def critical(rotor: Rotor, order, solver: str | None = None) -> CriticalSolution
     ignored and cross-coupled stiffness replaced by its symmetric part (undamped critical
     speeds); the reported solver says so.
     """
-    solver = choose_solver(rotor, solver)
-    n = jnp.asarray(order, dtype=float)
-
-    def speeds(mu):
-        pos = mu > 0
-        return jnp.where(pos, 1.0 / jnp.sqrt(jnp.where(pos, mu, 1.0)), jnp.inf)
-
+    # the undamped, symmetric-stiffness Hermitian pencil applies to every model
+    solver = solver if solver == "hermitian" else choose_solver(rotor, solver)
     if solver == "isotropic":
-        pm = isotropic_plane_system(rotor)
-        LK = jnp.linalg.cholesky(pm.K)
-        mu_f, _ = eigh_values_vectors(_congruence(LK, n**2 * pm.M - n * pm.G))
-        mu_b, _ = eigh_values_vectors(_congruence(LK, n**2 * pm.M + n * pm.G))
-        om = jnp.concatenate([speeds(mu_f), speeds(mu_b)])
-        wh = jnp.concatenate([jnp.ones(mu_f.shape, jnp.int32), -jnp.ones(mu_b.shape, jnp.int32)])
-    else:
-        sysm = assemble(rotor)
-        K = 0.5 * (sysm.K + sysm.K.T)
-        LK = jnp.linalg.cholesky(K)
-        P = n**2 * sysm.M - 1j * n * sysm.G
-        X = jsl.solve_triangular(LK.astype(complex), P, lower=True)
-        Q = jsl.solve_triangular(LK.astype(complex), jnp.conj(X.T), lower=True)
-        Q = 0.5 * (Q + jnp.conj(Q.T))
-        mu, V = eigh_values_vectors(Q)
-        q = jsl.solve_triangular(LK.T.astype(complex), V, lower=False).T
-        om = speeds(mu)
-        wh = whirl_of_shapes(q, rotor.n_nodes, 1.0)
+        return critical_plane(isotropic_plane_system(rotor), order)
+    return critical_system(assemble(rotor), order, rotor.n_nodes)
+
+
+def _speeds(mu):
+    pos = mu > 0
+    return jnp.where(pos, 1.0 / jnp.sqrt(jnp.where(pos, mu, 1.0)), jnp.inf)
+
+
+def critical_plane(pm, order) -> CriticalSolution:
+    """Isotropic critical speeds from (full or reduced) one-plane matrices."""
+    n = jnp.asarray(order, dtype=float)
+    LK = jnp.linalg.cholesky(pm.K)
+    mu_f, _ = eigh_values_vectors(_congruence(LK, n**2 * pm.M - n * pm.G))
+    mu_b, _ = eigh_values_vectors(_congruence(LK, n**2 * pm.M + n * pm.G))
+    om = jnp.concatenate([_speeds(mu_f), _speeds(mu_b)])
+    wh = jnp.concatenate([jnp.ones(mu_f.shape, jnp.int32), -jnp.ones(mu_b.shape, jnp.int32)])
+    order_ = jnp.argsort(om)
+    return CriticalSolution(omega=om[order_], whirl=wh[order_])
+
+
+def critical_system(sysm, order, n_nodes: int, V=None) -> CriticalSolution:
+    """Undamped critical speeds from (full or reduced) system matrices; V expands shapes."""
+    n = jnp.asarray(order, dtype=float)
+    K = 0.5 * (sysm.K + sysm.K.T)
+    LK = jnp.linalg.cholesky(K)
+    P = (n**2 * sysm.M).astype(complex) - 1j * (n * sysm.G).astype(complex)
+    X = jsl.solve_triangular(LK.astype(complex), P, lower=True)
+    Q = jsl.solve_triangular(LK.astype(complex), jnp.conj(X.T), lower=True)
+    Q = 0.5 * (Q + jnp.conj(Q.T))
+    mu, W = eigh_values_vectors(Q)
+    q = jsl.solve_triangular(LK.T.astype(complex), W, lower=False).T
+    if V is not None:
+        q = q @ V.T
+    om = _speeds(mu)
+    wh = whirl_of_shapes(q, n_nodes, 1.0)
     order_ = jnp.argsort(om)
     return CriticalSolution(omega=om[order_], whirl=wh[order_])

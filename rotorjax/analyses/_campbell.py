@@ -10,9 +10,10 @@ import numpy as np
 
 from .._errors import AnalysisError
 from .._pytree import pytree_dataclass, static
-from ..eigen import choose_solver, prepare, solve
+from ..eigen import choose_solver, solve
 from ..model import Rotor
 from ._common import check_count, check_speeds, rpm_to_rad_s, whirl_names
+from ._reduce import plan_reduction, reduced_or_full_factors
 
 
 @pytree_dataclass
@@ -26,7 +27,10 @@ class Campbell:
             direction, each point carries its branch's label.
         damping_ratio: shape (S, B).
         branch_whirl: the label of each branch (its most common one), shape (B,).
+        error_estimate: estimated max relative error of the reported frequencies against the
+            full model (0 for the full model; see `rotorjax.reduction`).
         solver: the eigen-solver path used.
+        method: "full" or "reduced(m=...)" (pseudo-modal basis of m modes + gyroscopic correction).
     """
 
     rpm: jax.Array
@@ -34,7 +38,9 @@ class Campbell:
     whirl: jax.Array
     damping_ratio: jax.Array
     branch_whirl: jax.Array
+    error_estimate: jax.Array
     solver: str = static()
+    method: str = static(default="full")
 
     def whirl_labels(self):
         return whirl_names(self.whirl)
@@ -78,15 +84,20 @@ def track(states, values, k: int):
     return jax.tree_util.tree_map(lambda v: jnp.take_along_axis(v, idx.reshape(idx.shape + (1,) * (v.ndim - 2)), axis=1), values)
 
 
-@partial(jax.jit, static_argnames=("count", "solver"))
-def _campbell(rotor, rpm, count, solver):
-    f = prepare(rotor, solver)
+@partial(jax.jit, static_argnames=("count", "solver", "m"))
+def _campbell(rotor, rpm, count, solver, m, error_estimate, Phi):
+    f = reduced_or_full_factors(rotor, solver, m, Phi)
     omegas = rpm_to_rad_s(rpm)
     sols = jax.vmap(solve, in_axes=(None, 0))(f, omegas)
     n = sols.omega_d.shape[1]
     k = min(n, 2 * count + 4)  # track a margin of extra branches, report the lowest `count`
     wd, wh, zeta = track(sols.state, (sols.omega_d, sols.whirl, sols.damping_ratio), k)
-    wd, wh, zeta = wd[:, :count], wh[:, :count], zeta[:, :count]
+    # report branches ascending at the first speed; ties (pairs degenerate at rest) are broken
+    # by the next speed, so the order does not depend on an arbitrary eigenvector basis
+    bucket = jnp.round(wd[0] / (1e-8 * jnp.max(wd[0]) + 1e-300))
+    nxt = wd[1] if wd.shape[0] > 1 else wd[0]
+    keep = jnp.lexsort((nxt, bucket))[:count]
+    wd, wh, zeta = wd[:, keep], wh[:, keep], zeta[:, keep]
     fwd = jnp.sum(wh == 1, axis=0)
     bwd = jnp.sum(wh == -1, axis=0)
     label = jnp.where(fwd > bwd, 1, jnp.where(bwd > fwd, -1, 0)).astype(jnp.int32)
@@ -97,11 +108,20 @@ def _campbell(rotor, rpm, count, solver):
         whirl=wh,
         damping_ratio=zeta,
         branch_whirl=label,
+        error_estimate=jnp.asarray(error_estimate, dtype=float),
         solver=solver,
+        method="full" if m is None else f"reduced(m={m})",
     )
 
 
-def campbell(rotor: Rotor, rpm, count: int = 6, solver: str | None = None) -> Campbell:
+def campbell(
+    rotor: Rotor,
+    rpm,
+    count: int = 6,
+    solver: str | None = None,
+    reduction="auto",
+    tolerance: float = 1e-6,
+) -> Campbell:
     """Campbell diagram of `rotor` over the speed grid `rpm` (one compiled call).
 
     Branches start from the `count` lowest modes at the first speed and are followed by
@@ -114,6 +134,11 @@ def campbell(rotor: Rotor, rpm, count: int = 6, solver: str | None = None) -> Ca
         rpm: 1-D array of speeds (rpm), in the order to track along.
         count: number of branches (static).
         solver: None (from the model) or a more general path.
+        reduction: "auto" (reduced when the model is large enough for it to pay and the
+            estimated error meets `tolerance`), "full", "reduced" (smallest basis meeting
+            `tolerance`, error if none), or an int m (fixed basis size, no estimate under
+            tracing). Under `jax.jit` of this function "auto" means "full".
+        tolerance: relative accuracy of the reported frequencies against the full model.
 
     Returns:
         A `Campbell`.
@@ -123,7 +148,9 @@ def campbell(rotor: Rotor, rpm, count: int = 6, solver: str | None = None) -> Ca
         raise AnalysisError(f"rpm: expected a 1-D array of speeds, got shape {tuple(rpm.shape)}")
     check_speeds("rpm", rpm)
     count = check_count(count, rotor.n_dof)
-    return _campbell(rotor, rpm, count, choose_solver(rotor, solver))
+    solver = choose_solver(rotor, solver)
+    m, err, Phi = plan_reduction(rotor, solver, count, tolerance, rpm, reduction)
+    return _campbell(rotor, rpm, count, solver, m, err, Phi)
 
 
 __all__ = ["Campbell", "campbell", "track"]

@@ -11,7 +11,14 @@ from .._errors import AnalysisError
 from .._pytree import pytree_dataclass, static
 from ..eigen import choose_solver, critical
 from ..model import Rotor
-from ._common import check_speeds, is_concrete, rad_s_to_rpm, whirl_names
+from ..reduction import reduced_critical
+from ._common import is_concrete, rad_s_to_rpm, whirl_names
+from ._reduce import plan_reduction
+
+#: `critical_speeds` reduces automatically only from this many DOFs
+CRITICAL_AUTO_MIN_DOF = 600
+#: number of lowest critical speeds the reduction error is controlled for
+CRITICAL_CHECKED = 6
 
 
 @pytree_dataclass
@@ -24,15 +31,20 @@ class CriticalSpeeds:
         whirl: +1 forward, -1 backward.
         valid: finite and at most `max_rpm`.
         order: excitation order n (whirl frequency = n x spin).
+        error_estimate: estimated max relative error of the lowest critical speeds against
+            the full model (0 for the full model).
         solver: "isotropic" (exact), or "hermitian"; "undamped" is added where the model
             has damping or cross-coupling, which these undamped critical speeds ignore.
+        method: "full" or "reduced(m=...)".
     """
 
     rpm: jax.Array
     whirl: jax.Array
     valid: jax.Array
     order: jax.Array
+    error_estimate: jax.Array
     solver: str = static()
+    method: str = static(default="full")
 
     @property
     def hz(self):
@@ -47,20 +59,30 @@ class CriticalSpeeds:
         return [(float(r), whirl_names(w)) for r, w, ok in zip(np.asarray(self.rpm), np.asarray(self.whirl), v) if ok]
 
 
-@partial(jax.jit, static_argnames=("solver",))
-def _critical(rotor, order, max_rpm, solver):
-    sol = critical(rotor, order, "isotropic" if solver == "isotropic" else "hermitian")
+@partial(jax.jit, static_argnames=("solver", "m"))
+def _critical(rotor, order, max_rpm, solver, m, error_estimate, Phi):
+    path = "isotropic" if solver == "isotropic" else "hermitian"
+    sol = critical(rotor, order, path) if m is None else reduced_critical(rotor, order, path, m, Phi)
     rpm = rad_s_to_rpm(sol.omega)
     return CriticalSpeeds(
         rpm=rpm,
         whirl=sol.whirl,
         valid=jnp.isfinite(rpm) & (rpm <= max_rpm),
         order=jnp.asarray(order, dtype=float),
+        error_estimate=jnp.asarray(error_estimate, dtype=float),
         solver=solver if solver != "general" else "hermitian (undamped, symmetric stiffness)",
+        method="full" if m is None else f"reduced(m={m})",
     )
 
 
-def critical_speeds(rotor: Rotor, order=1.0, max_rpm=jnp.inf, solver: str | None = None) -> CriticalSpeeds:
+def critical_speeds(
+    rotor: Rotor,
+    order=1.0,
+    max_rpm=jnp.inf,
+    solver: str | None = None,
+    reduction="auto",
+    tolerance: float = 1e-6,
+) -> CriticalSpeeds:
     """Critical speeds where a whirl frequency equals `order` x spin, up to `max_rpm`.
 
     Solved directly as a generalized eigenproblem in Omega^2 (see `rotorjax.eigen.critical`):
@@ -71,6 +93,8 @@ def critical_speeds(rotor: Rotor, order=1.0, max_rpm=jnp.inf, solver: str | None
         order: excitation order n > 0 (1 for unbalance: 1X).
         max_rpm: highest speed of interest (rpm).
         solver: None (from the model) or a more general path.
+        reduction, tolerance: as for `rotorjax.campbell`; "auto" reduces only large models
+            (>= 600 DOFs); the error is controlled for the 6 lowest critical speeds.
 
     Returns:
         A `CriticalSpeeds`.
@@ -79,7 +103,11 @@ def critical_speeds(rotor: Rotor, order=1.0, max_rpm=jnp.inf, solver: str | None
         raise AnalysisError(f"order: must be > 0, got {order!r}")
     if is_concrete(max_rpm) and not float(max_rpm) > 0:
         raise AnalysisError(f"max_rpm: must be > 0, got {max_rpm!r}")
-    return _critical(rotor, order, max_rpm, choose_solver(rotor, solver))
+    solver = choose_solver(rotor, solver)
+    path = "isotropic" if solver == "isotropic" else "hermitian"
+    checked = min(CRITICAL_CHECKED, rotor.n_dof // 2)
+    m, err, Phi = plan_reduction(rotor, path, checked, tolerance, None, reduction, order=order, min_dof=CRITICAL_AUTO_MIN_DOF)
+    return _critical(rotor, order, max_rpm, solver, m, err, Phi)
 
 
 __all__ = ["CriticalSpeeds", "critical_speeds"]

@@ -8,9 +8,13 @@ import jax
 import jax.numpy as jnp
 
 from .._pytree import pytree_dataclass, static
-from ..eigen import choose_solver, prepare, solve
+from ..eigen import choose_solver, solve
 from ..model import Rotor
 from ._common import check_count, check_speeds, rpm_to_rad_s, whirl_names
+from ._reduce import plan_reduction, reduced_or_full_factors
+
+#: `modes` reduces automatically only from this many DOFs (one speed: the full solve is cheap)
+MODES_AUTO_MIN_DOF = 600
 
 
 @pytree_dataclass
@@ -25,7 +29,10 @@ class Modes:
         eigenvalue: lambda (rad/s, complex), shape (count,).
         shape: complex displacement vectors in the global DOF ordering (`rotorjax.assembly`),
             largest component 1, shape (count, N).
+        error_estimate: estimated max relative frequency error against the full model
+            (0 for the full model).
         solver: the eigen-solver path used ("isotropic", "hermitian" or "general").
+        method: "full" or "reduced(m=...)".
     """
 
     rpm: jax.Array
@@ -34,7 +41,9 @@ class Modes:
     damping_ratio: jax.Array
     eigenvalue: jax.Array
     shape: jax.Array
+    error_estimate: jax.Array
     solver: str = static()
+    method: str = static(default="full")
 
     @property
     def log_decrement(self):
@@ -47,9 +56,9 @@ class Modes:
         return whirl_names(self.whirl)
 
 
-@partial(jax.jit, static_argnames=("count", "solver"))
-def _modes(rotor, rpm, count, solver):
-    sol = solve(prepare(rotor, solver), rpm_to_rad_s(rpm))
+@partial(jax.jit, static_argnames=("count", "solver", "m"))
+def _modes(rotor, rpm, count, solver, m, error_estimate, Phi):
+    sol = solve(reduced_or_full_factors(rotor, solver, m, Phi), rpm_to_rad_s(rpm))
     take = lambda a: a[:count]
     return Modes(
         rpm=jnp.asarray(rpm, dtype=float),
@@ -58,11 +67,20 @@ def _modes(rotor, rpm, count, solver):
         damping_ratio=take(sol.damping_ratio),
         eigenvalue=take(sol.eigenvalue),
         shape=take(sol.shape),
+        error_estimate=jnp.asarray(error_estimate, dtype=float),
         solver=solver,
+        method="full" if m is None else f"reduced(m={m})",
     )
 
 
-def modes(rotor: Rotor, rpm=0.0, count: int = 6, solver: str | None = None) -> Modes:
+def modes(
+    rotor: Rotor,
+    rpm=0.0,
+    count: int = 6,
+    solver: str | None = None,
+    reduction="auto",
+    tolerance: float = 1e-6,
+) -> Modes:
     """Lowest `count` lateral modes of `rotor` spinning at `rpm`.
 
     Works under `jax.jit`, `jax.vmap` (over rotors or speeds) and `jax.grad`/`jax.jacfwd` of
@@ -73,10 +91,14 @@ def modes(rotor: Rotor, rpm=0.0, count: int = 6, solver: str | None = None) -> M
         rpm: spin speed (rpm).
         count: number of modes (static); an isotropic pair at rest counts as two.
         solver: None (from the model's supports) or a more general path to force.
+        reduction, tolerance: as for `rotorjax.campbell`; "auto" reduces only large models
+            (>= 600 DOFs) and only when the estimated error meets `tolerance`.
 
     Returns:
         A `Modes`.
     """
     check_speeds("rpm", rpm)
     count = check_count(count, rotor.n_dof)
-    return _modes(rotor, rpm, count, choose_solver(rotor, solver))
+    solver = choose_solver(rotor, solver)
+    m, err, Phi = plan_reduction(rotor, solver, count, tolerance, jnp.atleast_1d(rpm), reduction, min_dof=MODES_AUTO_MIN_DOF)
+    return _modes(rotor, rpm, count, solver, m, err, Phi)

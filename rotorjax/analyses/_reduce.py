@@ -1,0 +1,55 @@
+"""Choosing between the full model and a reduced basis for an analysis."""
+
+from __future__ import annotations
+
+from .._errors import AnalysisError
+from ..eigen import prepare
+from ..reduction import (
+    check_speeds_for,
+    choose_size,
+    estimate_error,
+    max_size,
+    reduced_factors,
+    rest_modes,
+)
+from ._common import is_concrete
+
+#: models with fewer DOFs than this are solved in full by "auto" (reduction would not pay)
+AUTO_MIN_DOF = 64
+
+
+def plan_reduction(rotor, solver, count, tolerance, rpm, reduction, *, order=None, min_dof=AUTO_MIN_DOF):
+    """Decide the basis size m (None: full model), the estimated error and the rest modes the
+    basis is built from (None: computed inside the analysis) for an analysis."""
+    if reduction == "full":
+        return None, 0.0, None
+    concrete = is_concrete(rotor) and is_concrete(rpm) and is_concrete(order)
+    check = check_speeds_for(rpm) if rpm is not None else None
+    if isinstance(reduction, int) and not isinstance(reduction, bool):
+        if not 1 <= reduction <= max_size(rotor, solver):
+            raise AnalysisError(f"reduction: basis size must be 1..{max_size(rotor, solver)}, got {reduction}")
+        if 4 * reduction < count:
+            raise AnalysisError(f"reduction: basis size {reduction} is too small for {count} modes")
+        if not concrete:
+            return reduction, float("nan"), None
+        Phi = rest_modes(rotor, solver)
+        return reduction, estimate_error(rotor, solver, reduction, count, check, order=order, Phi=Phi), Phi
+    if reduction not in ("auto", "reduced"):
+        raise AnalysisError(f"reduction: must be 'auto', 'full', 'reduced' or a basis size, got {reduction!r}")
+    if not concrete:
+        if reduction == "reduced":
+            raise AnalysisError("reduction: 'reduced' needs concrete model values to size the basis; pass an int basis size under jit")
+        return None, 0.0, None
+    if reduction == "auto" and rotor.n_dof < min_dof:
+        return None, 0.0, None
+    Phi = rest_modes(rotor, solver)
+    m, err = choose_size(rotor, solver, count, tolerance, check, order=order, Phi=Phi)
+    if m is None:
+        if reduction == "reduced":
+            raise AnalysisError(f"reduction: no reduced basis reaches tolerance {tolerance:g} (best estimate {err:.2g}); use the full model")
+        return None, 0.0, None
+    return m, err, Phi
+
+
+def reduced_or_full_factors(rotor, solver, m, Phi=None):
+    return prepare(rotor, solver) if m is None else reduced_factors(rotor, solver, m, Phi)

@@ -1,0 +1,233 @@
+"""Reduced-order models for sweeps: a pseudo-modal basis with gyroscopic correction.
+
+The basis is built once per model (and per parameter value: it is differentiable, so fits and
+Monte Carlo batches rebuild it inside the traced function):
+
+    V = orth_M [ Phi_m,  K^-1 G Phi_m  (, K^-1 e_j at the bearing DOFs on the general path) ]
+
+with Phi_m the m lowest undamped, non-spinning modes. The gyroscopic correction K^-1 G Phi is
+the first-order change of the modes with speed, so a handful of vectors reproduces the lowest
+whirl frequencies over the whole speed range (ACWW, 24 elements: 6 + 6 vectors per plane give
+about 1e-11 relative error up to 10000 rpm). After projection every speed costs a small dense
+eigenproblem whose size does not depend on the number of elements.
+
+Error control: `estimate_error` compares the reported frequencies of basis size m with those of
+the enriched basis 2m at a few check speeds (an a-posteriori estimate of the m-basis error; the
+2m-basis error is typically many orders smaller). `choose_size` grows m until the estimate is
+below the requested tolerance.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import jax.scipy.linalg as jsl
+import numpy as np
+
+from ._errors import AnalysisError
+from .assembly import PlaneMatrices, System, assemble, isotropic_plane_system
+from .eigen import (
+    _congruence,
+    critical_plane,
+    critical_system,
+    eigh_values_vectors,
+    prepare_plane,
+    prepare_system,
+    solve,
+)
+from .model import Rotor
+
+#: default relative accuracy of reported frequencies against the full model
+DEFAULT_TOLERANCE = 1e-6
+
+
+def _rest_modes(K, M):
+    """All undamped modes of (K, M), M-normalised, lowest first: Phi (n, n).
+
+    Solved in the inverse form (L_K^-1 M L_K^-T, eigenvalues 1 / w^2) as in the paper's
+    eq. (2.27): the lowest modes are then the best-conditioned ones even on fine meshes, where
+    cond(K) makes the direct form lose the low end.
+    """
+    Ks = 0.5 * (K + K.T)
+    LK = jnp.linalg.cholesky(Ks)
+    _, Y = eigh_values_vectors(_congruence(LK, M))
+    Phi = jsl.solve_triangular(LK.T, Y[:, ::-1], lower=False)
+    return Phi / jnp.sqrt(jnp.einsum("ij,ik,kj->j", Phi, M, Phi))
+
+
+def _m_orthonormal(B, M):
+    """An M-orthonormal basis of span(B) (same number of columns; B must have full rank)."""
+    S = B.T @ M @ B
+    S = 0.5 * (S + S.T)
+    s, U = eigh_values_vectors(S)
+    s = jnp.maximum(s, 1e-13 * jnp.max(s))
+    return B @ (U / jnp.sqrt(s))
+
+
+def _enrich(P, X, spare, M, tol=1e-8):
+    """[P, corrections]: X orthogonalised against P (M-orthonormal) and itself; directions of X
+    that are (numerically) inside span(P) are replaced by the spare vectors, lowest first, so
+    the basis keeps a fixed size and full rank."""
+    X = X - P @ (P.T @ M @ X)
+    norms = jnp.sqrt(jnp.maximum(jnp.einsum("ij,ik,kj->j", X, M, X), 0.0))
+    X = X / jnp.maximum(norms, 1e-300)
+    S = X.T @ M @ X
+    s, U = eigh_values_vectors(0.5 * (S + S.T))
+    Y = X @ (U / jnp.sqrt(jnp.maximum(s, tol)))
+    k = X.shape[1]
+    Y = jnp.where((s > tol * jnp.maximum(jnp.max(s), 1.0))[None, :], Y, spare[:, :k])
+    return _m_orthonormal(jnp.concatenate([P, Y], axis=1), M)
+
+
+def plane_basis(pm: PlaneMatrices, m: int, Phi=None):
+    """One-plane basis (n1, 2m): m rest modes and their gyroscopic correction Kp^-1 Gp Phi."""
+    Phi = _rest_modes(pm.K, pm.M) if Phi is None else Phi
+    P = Phi[:, :m]
+    Psi = jnp.linalg.solve(pm.K, pm.G @ P)
+    return _enrich(P, Psi, Phi[:, m : 2 * m], pm.M)
+
+
+def system_basis(sysm: System, m: int, attach=None, Phi=None):
+    """Full-system basis (N, 2m [+ len(attach)]) for the Hermitian and general paths.
+
+    Arguments:
+        sysm: full system matrices.
+        m: number of rest modes of (K_sym, M).
+        attach: DOF indices that get a static attachment mode K^-1 e_j (the bearing DOFs of
+            damped or cross-coupled bearings, whose local forces the modes do not span).
+    """
+    Phi = _rest_modes(sysm.K, sysm.M) if Phi is None else Phi
+    P = Phi[:, :m]
+    Ks = 0.5 * (sysm.K + sysm.K.T)
+    blocks = [jnp.linalg.solve(Ks, sysm.G @ P)]
+    if attach is not None and len(attach):
+        E = jnp.zeros((Ks.shape[0], len(attach))).at[jnp.asarray(attach), jnp.arange(len(attach))].set(1.0)
+        blocks.append(jnp.linalg.solve(Ks, E))
+    X = jnp.concatenate(blocks, axis=1)
+    return _enrich(P, X, Phi[:, m : m + X.shape[1]], sysm.M)
+
+
+def bearing_dofs(rotor: Rotor):
+    """Global x and y DOF indices of every bearing node (static)."""
+    n1 = 2 * rotor.n_nodes
+    nodes = sorted({b.node for b in rotor.bearings})
+    return [2 * n for n in nodes] + [n1 + 2 * n for n in nodes]
+
+
+def project_plane(pm: PlaneMatrices, V) -> PlaneMatrices:
+    return PlaneMatrices(M=V.T @ pm.M @ V, K=V.T @ pm.K @ V, G=V.T @ pm.G @ V, f=V.T @ pm.f)
+
+
+def project_system(sysm: System, V) -> System:
+    return System(M=V.T @ sysm.M @ V, C=V.T @ sysm.C @ V, G=V.T @ sysm.G @ V, K=V.T @ sysm.K @ V)
+
+
+def max_size(rotor: Rotor, solver: str) -> int:
+    """Largest usable number of basis modes m for this model and path."""
+    if solver == "isotropic":
+        return rotor.n_dof // 4
+    extra = len(bearing_dofs(rotor)) if solver == "general" else 0
+    return (rotor.n_dof - extra) // 2
+
+
+@partial(jax.jit, static_argnames=("solver",))
+def rest_modes(rotor: Rotor, solver: str):
+    """All rest modes Phi the bases of `rotor` are built from (one-plane for "isotropic").
+
+    Computing them once and passing them to `reduced_factors` / `reduced_critical` avoids
+    repeating the one full-size eigendecomposition a reduced analysis needs.
+    """
+    if solver == "isotropic":
+        pm = isotropic_plane_system(rotor)
+        return _rest_modes(pm.K, pm.M)
+    sysm = assemble(rotor)
+    return _rest_modes(sysm.K, sysm.M)
+
+
+def reduced_factors(rotor: Rotor, solver: str, m: int, Phi=None):
+    """Eigen-solver factors of the m-mode reduced model (jit-compatible, differentiable)."""
+    if solver == "isotropic":
+        pm = isotropic_plane_system(rotor)
+        V = plane_basis(pm, m, Phi)
+        return prepare_plane(project_plane(pm, V), rotor.n_nodes, V)
+    sysm = assemble(rotor)
+    V = system_basis(sysm, m, bearing_dofs(rotor) if solver == "general" else None, Phi)
+    return prepare_system(project_system(sysm, V), solver, rotor.n_nodes, V)
+
+
+def reduced_critical(rotor: Rotor, order, solver: str, m: int, Phi=None):
+    """Critical speeds of the m-mode reduced model (undamped, like the full path)."""
+    if solver == "isotropic":
+        pm = isotropic_plane_system(rotor)
+        return critical_plane(project_plane(pm, plane_basis(pm, m, Phi)), order)
+    sysm = assemble(rotor)
+    sysm = System(M=sysm.M, C=jnp.zeros_like(sysm.C), G=sysm.G, K=0.5 * (sysm.K + sysm.K.T))
+    V = system_basis(sysm, m, None, Phi)
+    return critical_system(project_system(sysm, V), order, rotor.n_nodes, V)
+
+
+@partial(jax.jit, static_argnames=("solver", "m", "count"))
+def _check_frequencies(rotor, omegas, solver, m, count, Phi):
+    f = reduced_factors(rotor, solver, m, Phi)
+    return jax.vmap(lambda w: solve(f, w).omega_d[:count])(omegas)
+
+
+@partial(jax.jit, static_argnames=("solver", "m", "count"))
+def _check_critical(rotor, order, solver, m, count, Phi):
+    return reduced_critical(rotor, order, solver, m, Phi).omega[:count]
+
+
+def _relative_error(a, b):
+    a, b = np.asarray(a), np.asarray(b)
+    ok = np.isfinite(a) & np.isfinite(b) & (np.abs(b) > 0)
+    both_inf = ~np.isfinite(a) & ~np.isfinite(b)
+    if not np.all(ok | both_inf):
+        return np.inf
+    return float(np.max(np.abs(a[ok] - b[ok]) / np.abs(b[ok]), initial=0.0))
+
+
+def estimate_error(rotor: Rotor, solver: str, m: int, count: int, check_rpm, *, order=None, Phi=None) -> float:
+    """Estimated max relative error of the first `count` reduced frequencies (or critical
+    speeds, when `order` is given) of basis size m, by comparison with basis size 2m."""
+    m2 = min(2 * m, max_size(rotor, solver))
+    if m2 <= m:
+        return 0.0
+    Phi = rest_modes(rotor, solver) if Phi is None else Phi
+    if order is not None:
+        a = _check_critical(rotor, order, solver, m, count, Phi)
+        b = _check_critical(rotor, order, solver, m2, count, Phi)
+    else:
+        om = jnp.asarray(check_rpm, dtype=float) * (np.pi / 30.0)
+        a = _check_frequencies(rotor, om, solver, m, count, Phi)
+        b = _check_frequencies(rotor, om, solver, m2, count, Phi)
+    return _relative_error(a, b)
+
+
+def choose_size(rotor: Rotor, solver: str, count: int, tol: float, check_rpm, *, order=None, Phi=None):
+    """Smallest basis size m (from a short ladder) whose estimated error is below `tol`.
+
+    Returns:
+        (m, estimated_error), or (None, error) when no reduced basis smaller than the full
+        model reaches `tol` (the caller then uses the full model).
+    """
+    Phi = rest_modes(rotor, solver) if Phi is None else Phi
+    if not tol > 0:
+        raise AnalysisError(f"tolerance: must be > 0, got {tol!r}")
+    top = max_size(rotor, solver)
+    per = 1 if solver == "isotropic" else 2  # full-system modes come in x/y pairs
+    ladder = [m for m in (per * count, per * 2 * count, per * 4 * count) if 2 * m <= top]
+    err = np.inf
+    for m in ladder:
+        err = estimate_error(rotor, solver, m, count, check_rpm, order=order, Phi=Phi)
+        if err <= tol:
+            return m, err
+    return None, err
+
+
+def check_speeds_for(rpm) -> np.ndarray:
+    """Check speeds for the error estimate: both ends and three interior points of the grid."""
+    rpm = np.asarray(rpm, dtype=float)
+    lo, hi = float(np.min(rpm)), float(np.max(rpm))
+    return np.unique(np.linspace(lo, hi, 5))
