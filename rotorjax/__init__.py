@@ -26,6 +26,7 @@ from .analyses import (  # noqa: E402
     critical_speeds,
     modes,
 )
+from .analyses import Orbit, Peaks, Unbalance, UnbalanceResponse, find_peaks, unbalance_response  # noqa: E402
 from .assembly import assemble, gravity_load, static_deflection  # noqa: E402
 
 __version__ = "0.1.0"

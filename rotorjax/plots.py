@@ -1,4 +1,4 @@
-"""Figures: Campbell diagrams and mode shapes (matplotlib, non-interactive backend)."""
+"""Figures: Campbell diagrams, mode shapes, unbalance response and orbits (matplotlib, non-interactive backend)."""
 
 from __future__ import annotations
 
@@ -62,37 +62,239 @@ def plot_campbell(campbell, critical=None, path=None, *, title="", ax=None, orde
     return fig
 
 
-def plot_mode_shapes(rotor, modes, path=None, *, max_modes=6):
-    """Deflected shapes along the shaft: x and y projections of each mode (paper's Fig. 9 style).
+def _stations(rotor, n_nodes: int, max_stations: int = 13):
+    """Node indices for orbit stations: evenly spread, plus every disk and bearing node."""
+    even = np.linspace(0, n_nodes - 1, min(n_nodes, max_stations)).round().astype(int)
+    extra = [d.node for d in rotor.disks] + [b.node for b in rotor.bearings]
+    return np.unique(np.concatenate([even, np.asarray(extra, dtype=int)]))
 
-    Each mode's complex shape is drawn at the phase of its largest displacement; the
-    amplitude envelope |u| is dashed. Titles give frequency and whirl.
+
+def _orbit_shape(rotor, shape):
+    """(ux, uy) of a complex mode shape, scaled so that the largest orbit's major semi-axis
+    is 1 and rotated so that that node's x motion peaks at theta = 0."""
+    ux, uy, _, _ = (np.asarray(a) for a in node_dofs(rotor, np.asarray(shape)))
+    F = 0.5 * (ux + 1j * uy)
+    B = 0.5 * np.conj(ux - 1j * uy)
+    major = np.abs(F) + np.abs(B)
+    k = int(np.argmax(major))
+    scale = major[k] if major[k] > 0 else 1.0
+    ref = ux[k] if abs(ux[k]) > 1e-12 * scale else uy[k]
+    rot = np.conj(ref) / abs(ref) if abs(ref) > 0 else 1.0
+    return ux * rot / scale, uy * rot / scale
+
+
+def plot_mode_shapes(rotor, modes, path=None, *, max_modes=6, stations=13, phases=4):
+    """Mode shapes in the style of the paper's Fig. 9: one row per mode, with a 3D orbit view
+    and the x-z and y-z projections of the deflected shaft.
+
+    The 3D view draws the undeflected axis, the deflected shaft line at theta = 0 and, at up
+    to `stations` axial stations (and every disk and bearing node), the orbit traced over
+    one whirl period theta = 0..2 pi of q(theta) = Re(shape e^{i theta}); a dot marks
+    theta = 0 and a thick segment the first eighth of the period, so the sense of whirl
+    (forward: with the spin, about +z) can be read. The projections show the shaft line at
+    `phases` equally spaced instants of half a period (boldest at theta = 0) and the
+    envelope (dashed).
+    Shapes are scaled so that the largest orbit's major semi-axis is 1. Colours: forward
+    blue, backward red, none (at rest or planar) grey.
+
+    Arguments:
+        rotor: the model the modes belong to.
+        modes: a `rotorjax.Modes` (e.g. `rotorjax.modes(rotor, 1800.0)`).
+        path: PNG file to write (optional).
+        max_modes: most modes drawn (the lowest).
+        stations: number of evenly spaced orbit stations in the 3D view.
+        phases: number of instants (over half a period) drawn in the projections.
+
+    Returns:
+        The matplotlib figure.
     """
     z = np.asarray(rotor.node_positions())
-    n = min(max_modes, len(np.asarray(modes.frequency_hz)))
-    fig, axes = plt.subplots(n, 1, figsize=(8, 1.9 * n + 0.6), dpi=110, sharex=True, squeeze=False)
+    freqs = np.asarray(modes.frequency_hz)
+    whirls = np.asarray(modes.whirl)
+    labels = modes.whirl_labels()
+    n = min(max_modes, len(freqs))
     shapes = np.asarray(modes.shape)
+    height = 2.9 * n + 0.8
+    fig = plt.figure(figsize=(13, height), dpi=100)
+    grid = fig.add_gridspec(n, 3, width_ratios=[1.25, 1, 1], hspace=0.42, wspace=0.22)
+    st = _stations(rotor, len(z), stations)
+    theta = np.linspace(0.0, 2 * np.pi, 97)
+    inst = np.arange(phases) * np.pi / phases
+    disk_nodes = [d.node for d in rotor.disks]
+    bearing_nodes = [b.node for b in rotor.bearings]
     for i in range(n):
-        ux, uy, _, _ = (np.asarray(a) for a in node_dofs(rotor, shapes[i]))
-        ax = axes[i, 0]
-        ax.plot(z, ux.real, "tab:blue", label="x")
-        ax.plot(z, uy.real, "tab:orange", label="y")
-        env = np.sqrt(np.abs(ux) ** 2 + np.abs(uy) ** 2)
-        ax.plot(z, env, "k--", lw=0.8, label="|orbit|")
-        ax.plot(z, -env, "k--", lw=0.8)
-        for d in rotor.disks:
-            ax.axvline(z[d.node], color="0.6", lw=3, alpha=0.4)
-        for b in rotor.bearings:
-            ax.plot([z[b.node]], [0], "k^", ms=8)
-        w = modes.whirl_labels()[i]
-        ax.set_title(f"mode {i + 1}: {float(modes.frequency_hz[i]):.3f} Hz, {w}", fontsize=9)
-        ax.set_ylabel("deflection")
-        ax.grid(alpha=0.3)
-    axes[0, 0].legend(loc="upper left", fontsize=8)
-    axes[-1, 0].set_xlabel("axial position z [m]")
-    fig.suptitle(f"mode shapes at {float(modes.rpm):g} rpm")
+        X, Y = _orbit_shape(rotor, shapes[i])
+        colour = WHIRL_COLOURS[int(whirls[i])]
+        title = f"mode {i + 1}: {freqs[i]:.2f} Hz, {labels[i]}"
+
+        ax = fig.add_subplot(grid[i, 0], projection="3d", computed_zorder=False)
+        ax.plot(z, np.zeros_like(z), np.zeros_like(z), color="0.5", lw=0.8, ls="--")
+        ax.plot(z, X.real, Y.real, color=colour, lw=2.0)
+        for k in st:
+            ox, oy = np.real(X[k] * np.exp(1j * theta)), np.real(Y[k] * np.exp(1j * theta))
+            ax.plot(np.full_like(theta, z[k]), ox, oy, color=colour, lw=0.9, alpha=0.8)
+            ax.plot(np.full(13, z[k]), ox[:13], oy[:13], color=colour, lw=2.6)
+            ax.plot([z[k]], [ox[0]], [oy[0]], "o", color=colour, ms=3)
+        k = int(np.argmax(np.abs(X) ** 2 + np.abs(Y) ** 2))  # arrow: direction of motion at theta = 0
+        ax.quiver(z[k], X[k].real, Y[k].real, 0.0, -X[k].imag, -Y[k].imag, length=0.6, color="k", lw=1.8, arrow_length_ratio=0.45)
+        for k in disk_nodes:
+            ax.plot([z[k]], [X[k].real], [Y[k].real], "s", color="k", ms=8, mfc="0.75", zorder=10)
+        for k in bearing_nodes:
+            ax.plot([z[k]], [0.0], [-1.15], "^", color="k", ms=7)
+        ax.set_xlabel("z [m]", labelpad=2)
+        ax.set_ylabel("x", labelpad=-4)
+        ax.set_zlabel("y", labelpad=-4)
+        ax.set_xlim(z[0] - 0.03 * (z[-1] - z[0]), z[-1] + 0.03 * (z[-1] - z[0]))
+        ax.set_ylim(-1.15, 1.15)
+        ax.set_zlim(-1.15, 1.15)
+        ax.set_proj_type("ortho")
+        ax.set_box_aspect((2.2, 1, 1), zoom=1.25)
+        ax.view_init(elev=22, azim=-38)
+        ax.set_yticks([-1.0, 0.0, 1.0])
+        ax.set_zticks([-1.0, 0.0, 1.0])
+        ax.tick_params(labelsize=7, pad=0)
+        ax.set_title(title, fontsize=10, color=colour)
+
+        for j, (comp, name) in enumerate(((X, "x"), (Y, "y"))):
+            a2 = fig.add_subplot(grid[i, 1 + j])
+            for m, t in enumerate(inst):
+                a2.plot(z, np.real(comp * np.exp(1j * t)), color=colour, lw=1.6 if m == 0 else 0.8, alpha=1.0 if m == 0 else 0.2 + 0.5 * (phases - m) / phases)
+            env = np.abs(comp)
+            a2.plot(z, env, "k--", lw=0.7)
+            a2.plot(z, -env, "k--", lw=0.7)
+            a2.axhline(0.0, color="0.5", lw=0.6)
+            for k in disk_nodes:
+                a2.axvline(z[k], color="0.6", lw=4, alpha=0.35)
+            for k in bearing_nodes:
+                a2.plot([z[k]], [0.0], "k^", ms=8)
+            a2.set_ylim(-1.15, 1.15)
+            a2.set_xlim(z[0], z[-1])
+            a2.grid(alpha=0.3)
+            a2.tick_params(labelsize=8)
+            a2.set_title(f"{name}-z projection", fontsize=9)
+            a2.set_ylabel(f"u{name} (scaled)", fontsize=8)
+            if i == n - 1:
+                a2.set_xlabel("axial position z [m]", fontsize=9)
+    fig.suptitle(
+        f"mode shapes at {float(modes.rpm):g} rpm (spin +z; forward whirl turns with the spin; dot: theta = 0)",
+        fontsize=11,
+        y=1 - 0.12 / height,
+    )
+    fig.subplots_adjust(left=0.0, right=0.985, top=1 - 0.6 / height, bottom=0.55 / height)
+    if path:
+        fig.savefig(path)
+        plt.close(fig)
+    return fig
+
+
+def plot_response(response, at, path=None, *, critical=None, kind="displacement", title="", peaks=None):
+    """Run-up curve at the node at `at` (m): amplitudes and phases against speed.
+
+    Top: zero-to-peak amplitude of x and y and the orbit's major semi-axis (um, mm/s or
+    m/s^2 by `kind`), the peaks of the major semi-axis marked and labelled; critical speeds
+    (a `rotorjax.CriticalSpeeds`, optional) as dotted lines coloured by whirl. Bottom: phase
+    of x and y (degrees, unwrapped; x(t) = |X| cos(Omega t + phase)). A top axis gives the
+    rotation frequency in Hz.
+
+    Arguments:
+        response: a `rotorjax.UnbalanceResponse`.
+        at: probe position (m), on a node.
+        path: PNG file to write (optional).
+        critical: optional critical speeds to mark.
+        kind: "displacement", "velocity" or "acceleration".
+        peaks: a `rotorjax.Peaks` to mark (default: `response.peaks(at, kind=kind)`).
+
+    Returns:
+        The matplotlib figure.
+    """
+    unit, scale = {"displacement": ("um", 1e6), "velocity": ("mm/s", 1e3), "acceleration": ("m/s^2", 1.0)}[kind]
+    rpm = np.asarray(response.rpm)
+    ax_ = np.asarray(response.amplitude(at, "x", kind)) * scale
+    ay_ = np.asarray(response.amplitude(at, "y", kind)) * scale
+    major = np.asarray(response.orbit(at, kind).major) * scale
+    def phase(direction, amp):  # undefined where the amplitude is zero (at rest)
+        p = np.radians(np.asarray(response.phase_deg(at, direction, kind)))
+        ok = amp > 0
+        out = np.full_like(p, np.nan)
+        out[ok] = np.unwrap(p[ok])
+        return out
+
+    px, py = phase("x", ax_), phase("y", ay_)
+    peaks = response.peaks(at, kind=kind) if peaks is None else peaks
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8.5, 6.8), dpi=110, sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    a1.plot(rpm, major, color="k", lw=2.0, label="orbit major semi-axis")
+    a1.plot(rpm, ax_, color="tab:blue", lw=1.2, label="|x|")
+    a1.plot(rpm, ay_, color="tab:orange", lw=1.2, ls="--", label="|y|")
+    for r, a in peaks.listed():
+        a1.plot([r], [a * scale], "v", color="tab:green", ms=8)
+        a1.annotate(f"{r:.0f} rpm\n({r / 60:.2f} Hz)", (r, a * scale), textcoords="offset points", xytext=(6, -4), fontsize=8, va="top")
+    if critical is not None:
+        seen = set()
+        for r, w in zip(np.asarray(critical.rpm), np.asarray(critical.whirl)):
+            if np.isfinite(r) and rpm[0] <= r <= rpm[-1]:
+                w = int(w)
+                for a in (a1, a2):
+                    a.axvline(r, color=WHIRL_COLOURS[w], ls=":", lw=1.2)
+                if w not in seen:
+                    a1.plot([], [], ":", color=WHIRL_COLOURS[w], label=f"{WHIRL_LABELS[w]} critical speed")
+                    seen.add(w)
+    a1.set_ylabel(f"{kind} amplitude [{unit}]")
+    a1.set_ylim(bottom=0)
+    a1.grid(alpha=0.3)
+    a1.legend(loc="upper right", fontsize=8)
+    top = a1.secondary_xaxis("top", functions=(lambda r: r / 60.0, lambda f: f * 60.0))
+    top.set_xlabel("rotation frequency [Hz]")
+    a2.plot(rpm, np.degrees(px), color="tab:blue", lw=1.2, label="x")
+    a2.plot(rpm, np.degrees(py), color="tab:orange", lw=1.2, ls="--", label="y")
+    a2.set_ylabel("phase [deg]")
+    a2.set_xlabel("rotor speed [rpm]")
+    a2.set_xlim(rpm[0], rpm[-1])
+    a2.grid(alpha=0.3)
+    a2.legend(loc="lower left", fontsize=8)
+    a1.set_title(title or f"unbalance response at z = {float(at):g} m")
     fig.tight_layout()
     if path:
+        fig.savefig(path)
+        plt.close(fig)
+    return fig
+
+
+def plot_orbit(response, at, rpm, path=None, *, kind="displacement", title="", ax=None):
+    """Orbits of the node at `at` (m) at the grid speeds nearest to each of `rpm`.
+
+    Each orbit is drawn over one revolution with a dot at t = 0 and an arrow in the sense
+    of motion; the legend gives the grid speed actually drawn, the whirl and the semi-axes.
+
+    Returns:
+        The matplotlib figure.
+    """
+    unit, scale = {"displacement": ("um", 1e6), "velocity": ("mm/s", 1e3), "acceleration": ("m/s^2", 1.0)}[kind]
+    grid = np.asarray(response.rpm)
+    picks = [int(np.argmin(np.abs(grid - r))) for r in np.atleast_1d(rpm)]
+    x, y = (np.asarray(a) * scale for a in response.orbit_points(at, 145, kind))
+    orb = response.orbit(at, kind)
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6.2, 6.2), dpi=110)
+    else:
+        fig = ax.figure
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for n, k in enumerate(picks):
+        c = colours[n % len(colours)]
+        w = WHIRL_LABELS[int(np.asarray(orb.whirl)[k])]
+        label = f"{grid[k]:.0f} rpm: {w}, {float(orb.major[k]) * scale:.3g} x {float(orb.minor[k]) * scale:.3g} {unit}"
+        ax.plot(x[k], y[k], color=c, lw=1.5, label=label)
+        ax.plot([x[k, 0]], [y[k, 0]], "o", color=c, ms=5)
+        ax.annotate("", xy=(x[k, 12], y[k, 12]), xytext=(x[k, 8], y[k, 8]), arrowprops=dict(arrowstyle="-|>", color=c, lw=1.5))
+    ax.axhline(0, color="0.6", lw=0.6)
+    ax.axvline(0, color="0.6", lw=0.6)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel(f"x [{unit}]")
+    ax.set_ylabel(f"y [{unit}]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(title or f"orbits at z = {float(at):g} m (spin counter-clockwise)")
+    if path:
+        fig.tight_layout()
         fig.savefig(path)
         plt.close(fig)
     return fig

@@ -4,15 +4,22 @@ from ._campbell import Campbell, campbell, track
 from ._common import rad_s_to_rpm, rpm_to_rad_s
 from ._critical import CriticalSpeeds, critical_speeds
 from ._modes import Modes, modes
+from ._response import Orbit, Peaks, Unbalance, UnbalanceResponse, find_peaks, unbalance_response
 
 __all__ = [
     "Campbell",
     "CriticalSpeeds",
     "Modes",
+    "Orbit",
+    "Peaks",
+    "Unbalance",
+    "UnbalanceResponse",
     "campbell",
     "critical_speeds",
+    "find_peaks",
     "modes",
     "rad_s_to_rpm",
     "rpm_to_rad_s",
     "track",
+    "unbalance_response",
 ]

@@ -13,7 +13,7 @@ import sys
 from .._errors import RotorjaxError
 
 #: subcommand modules, each with `register(subparsers)`; a module's commands set `func`
-COMMAND_MODULES = ["._core"]
+COMMAND_MODULES = ["._core", "._response"]
 
 
 class _Parser(argparse.ArgumentParser):
