@@ -1,0 +1,219 @@
+"""Every eigen-solver path against an independent dense reference, and the whirl convention.
+
+The reference builds the first-order state matrix from `rotorjax.assembly.assemble`'s
+M, C, G, K with numpy and solves it with `scipy.linalg.eig` (balanced LAPACK geev), nothing
+from `rotorjax.eigen`. (Checked once, outside the suite, against a 30-digit mpmath solution of
+the 48-DOF model below at 6000 rpm: 7e-14 relative. The unbalanced generalized form
+scipy.linalg.eig(A, B) is worse, 2e-9, so it is not used.)
+"""
+
+import jax
+import numpy as np
+import pytest
+import scipy.linalg as sl
+from scipy.optimize import linear_sum_assignment
+
+import rotorjax as rj
+from rotorjax.assembly import assemble
+
+RPM = np.pi / 30.0
+_assemble = jax.jit(assemble)
+
+
+# ----------------------------------------------------------------------------- reference
+def system(rotor, undamped_symmetric=False):
+    s = _assemble(rotor)
+    M, C, G, K = (np.asarray(x) for x in (s.M, s.C, s.G, s.K))
+    if undamped_symmetric:
+        C, K = np.zeros_like(C), 0.5 * (K + K.T)
+    return M, C, G, K
+
+
+def dense_modes(rotor, rpm, undamped_symmetric=False, vectors=True):
+    """Eigenvalues with Im > 0 (ascending Im) and displacement eigenvectors (N x modes)."""
+    M, C, G, K = system(rotor, undamped_symmetric)
+    N = M.shape[0]
+    S = np.block([[np.zeros((N, N)), np.eye(N)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C + rpm * RPM * G)]])
+    if not vectors:
+        lam = sl.eigvals(S)
+        lam = lam[lam.imag > 0]
+        return np.sort(lam.imag)
+    lam, V = sl.eig(S)
+    keep = lam.imag > 0
+    lam, V = lam[keep], V[:N, keep]
+    o = np.argsort(lam.imag)
+    return lam[o], V[:, o]
+
+
+def orbit_direction(rotor, v):
+    """+1 counter-clockwise about +z (x towards y), -1 clockwise, 0 planar, at the node of
+    largest orbit: the signed area swept by (ux(t), uy(t)) = Re(v e^{i theta}) over a period.
+    Layout per `rotorjax.assembly`: ux of node i at 2 i, uy at 2 n_nodes + 2 i."""
+    n1 = 2 * rotor.n_nodes
+    ux, uy = v[0:n1:2], v[n1::2]
+    j = np.argmax(np.abs(ux) ** 2 + np.abs(uy) ** 2)
+    th = np.linspace(0, 2 * np.pi, 256, endpoint=False)
+    x, y = np.real(ux[j] * np.exp(1j * th)), np.real(uy[j] * np.exp(1j * th))
+    area = 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)
+    size = np.pi * (np.abs(ux[j]) ** 2 + np.abs(uy[j]) ** 2)
+    return 0 if abs(area) < 1e-6 * size else int(np.sign(area))
+
+
+def matched(lam_lib, lam_ref):
+    """Pair library and reference eigenvalues one-to-one by least relative distance."""
+    cost = np.abs(lam_lib[:, None] - lam_ref[None, :]) / np.abs(lam_ref[None, :])
+    r, c = linear_sum_assignment(cost)
+    return r, c, cost[r, c]
+
+
+# ----------------------------------------------------------------------------- models
+def small_rotor(name="model", **bearing):
+    """Stepped shaft (11 elements, 48 DOFs), two disks, two bearings with the given values."""
+    b = dict(kxx=5e7, kyy=5e7)
+    b.update(bearing)
+    return rj.rotor_from_dict(
+        {
+            "name": name,
+            "material": {"steel": {"E": 2.1e11, "rho": 7850.0, "nu": 0.3}},
+            "shaft": [
+                {"length": 0.3, "od": 0.06, "elements": 3},
+                {"length": 0.6, "od": 0.05, "elements": 6},
+                {"length": 0.2, "od": 0.04, "elements": 2},
+            ],
+            "disk": [
+                {"name": "d1", "at": 0.3, "mass": 12.0, "Id": 0.05, "Ip": 0.09},
+                {"name": "d2", "at": 1.1, "mass": 8.0, "Id": 0.08, "Ip": 0.12},
+            ],
+            "bearing": [dict(name="a", at=0.0, **b), dict(name="b", at=0.9, **b)],
+        }
+    )
+
+
+CASES = {
+    "isotropic": dict(),
+    "anisotropic": dict(kyy=2e7),
+    "cross-coupled": dict(kxy=1e7, kyx=-1e7),
+    "damped": dict(cxx=2e3, cyy=1e3),
+    "all": dict(kyy=3e7, kxy=1e7, kyx=-1e7, cxx=2e3, cyy=1e3, cxy=100.0),
+}
+EXPECTED_STRUCTURE = {"isotropic": "isotropic", "anisotropic": "hermitian"}
+PATHS = ("isotropic", "hermitian", "general")
+
+
+@pytest.fixture(scope="module")
+def rotors():
+    return {k: small_rotor(**v) for k, v in CASES.items()}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.parametrize("rpm", [0.0, 6000.0])
+def test_every_path_matches_dense_reference(rotors, case, rpm):
+    rotor = rotors[case]
+    assert rotor.structure == EXPECTED_STRUCTURE.get(case, "general")
+    lam, V = dense_modes(rotor, rpm)
+    n = rotor.n_dof
+    assert len(lam) == n  # every mode oscillates (no overdamped pairs here)
+    paths = PATHS[PATHS.index(rotor.structure):]
+    for path in paths:
+        m = rj.modes(rotor, rpm, count=n, solver=path)
+        assert m.solver == path
+        f = np.asarray(m.frequency_hz) * 2 * np.pi
+        assert np.all(np.diff(f) >= 0)
+        ev = np.asarray(m.eigenvalue)
+        r, c, err = matched(ev, lam)
+        assert err.max() < 1e-9, (path, err.max())  # measured <= 5e-12
+        np.testing.assert_allclose(f[r], lam.imag[c], rtol=1e-9)
+        z, zr = np.asarray(m.damping_ratio)[r], (-lam.real / np.abs(lam))[c]
+        # relative 1e-9 where zeta >= 1e-2; below, zeta's own conditioning (|d lambda| / |lambda|
+        # ~ 1e-12) sets an absolute floor of 1e-11
+        assert np.all(np.abs(z - zr) <= 1e-9 * np.maximum(np.abs(zr), 1e-2)), path
+        if case == "damped":
+            assert zr.max() > 1e-2  # the damping is real enough for the check to bite
+        # whirl: none at rest; else the orbit direction (times spin sign) of the reference vector
+        wh = np.asarray(m.whirl)[r]
+        if rpm == 0.0:
+            assert np.all(wh == 0)
+        else:
+            ref = np.array([orbit_direction(rotor, V[:, j]) for j in c])
+            nonplanar = ref != 0
+            assert nonplanar.sum() >= n - 2
+            np.testing.assert_array_equal(wh[nonplanar], ref[nonplanar])
+
+
+@pytest.mark.parametrize("case", ["isotropic", "anisotropic", "damped"])
+def test_critical_speeds_are_crossings_of_the_dense_reference(rotors, case):
+    """The k-th critical speed is the root of g_k(Omega) = w_(k)(Omega) - Omega, w_(k) the k-th
+    smallest undamped reference frequency (sorted eigenvalues are continuous). One Newton step
+    on the reference from the library's value (quadratic convergence) gives the reference root;
+    the whirl is the orbit direction of the reference vector there."""
+    rotor = rotors[case]
+    max_rpm = 30000.0
+    c = rj.critical_speeds(rotor, max_rpm=max_rpm)
+    got = c.listed()
+    # completeness: the 1X line crosses every branch once, so the number of reference
+    # frequencies below the line at max_rpm counts the critical speeds below it
+    assert len(got) == np.sum(dense_modes(rotor, max_rpm, True, vectors=False) < max_rpm * RPM) >= 7
+    worst = 0.0
+    for k, (r_lib, whirl) in enumerate(got):
+        om = r_lib * RPM
+        lam, V = dense_modes(rotor, r_lib, True)
+        g0 = lam.imag[k] - om
+        h = 1e-7 * om
+        g1 = dense_modes(rotor, (om + h) / RPM, True, vectors=False)[k] - (om + h)
+        root = om - g0 * h / (g1 - g0)
+        assert g1 - g0 < 0  # a transversal crossing of the 1X line
+        worst = max(worst, abs(om - root) / root)
+        assert {1: "forward", -1: "backward"}[orbit_direction(rotor, V[:, k])] == whirl
+    assert worst < 1e-9, worst
+
+
+# ----------------------------------------------------------------------------- whirl convention
+def overhung_disk(Ip):
+    """A short stiff stub in two close bearings, a long thin overhang, one disk at the tip."""
+    return rj.rotor_from_dict(
+        {
+            "material": {"steel": {"E": 2.1e11, "rho": 7850.0, "nu": 0.3}},
+            "shaft": [{"length": 0.1, "od": 0.06, "elements": 2}, {"length": 0.5, "od": 0.03, "elements": 4}],
+            "disk": [{"name": "disk", "at": 0.6, "mass": 15.0, "Id": 0.1, "Ip": Ip}],
+            "bearing": [{"at": 0.0, "kxx": 1e9, "kyy": 1e9}, {"at": 0.1, "kxx": 1e9, "kyy": 1e9}],
+        }
+    )
+
+
+@pytest.mark.parametrize("path", ["isotropic", "general"])  # sign-based / orbit-based labels
+def test_whirl_convention_on_overhung_disk(path):
+    rotor = overhung_disk(Ip=0.18)  # Ip > Id: gyroscopic stiffening of the forward branch
+    rest = rj.modes(rotor, 0.0, count=2, solver=path)
+    f0 = float(rest.frequency_hz[0])
+    assert float(rest.frequency_hz[1]) == pytest.approx(f0, rel=1e-9)  # the isotropic pair
+    m = rj.modes(rotor, 3000.0, count=2, solver=path)
+    f = np.asarray(m.frequency_hz)
+    assert m.whirl_labels() == ["backward", "forward"]
+    assert f[0] < 0.97 * f0 and f[1] > 1.03 * f0  # backward falls, forward rises
+    lam, V = dense_modes(rotor, 3000.0)
+    for fi, wi in zip(f, np.asarray(m.whirl)):
+        j = np.argmin(np.abs(lam.imag - 2 * np.pi * fi))
+        assert abs(lam.imag[j] - 2 * np.pi * fi) < 1e-9 * lam.imag[j]
+        assert orbit_direction(rotor, V[:, j]) == wi  # +1: orbit turns with the spin (+z)
+    # spinning the other way swaps nothing but the labels' reference direction
+    mneg = rj.modes(rotor, -3000.0, count=2, solver=path)
+    np.testing.assert_allclose(mneg.frequency_hz, f, rtol=1e-12)
+    assert mneg.whirl_labels() == ["backward", "forward"]
+
+
+# ----------------------------------------------------------------------------- dtype promotion
+def test_strict_dtype_promotion(rotors):
+    """No implicit dtype promotion on the modes and critical-speed paths, their gradients
+    included (promotion errors are raised while tracing, so tracing is enough)."""
+    iso, gen = rotors["isotropic"], rotors["damped"]
+
+    def freq(k, rotor, path):
+        r = rj.replace_values(rotor, {"bearing.a.kxx": k, "bearing.a.kyy": k})
+        return rj.modes(r, 3000.0, solver=path).frequency_hz[0]
+
+    with jax.numpy_dtype_promotion("strict"):
+        for p in PATHS:
+            jax.eval_shape(jax.grad(lambda k: freq(k, iso, p)), 5e7)
+        jax.eval_shape(jax.grad(lambda k: freq(k, gen, "general")), 5e7)
+        jax.eval_shape(lambda: rj.critical_speeds(iso))
+        jax.eval_shape(lambda: rj.critical_speeds(gen))
