@@ -24,7 +24,7 @@ def plan_reduction(rotor, solver, count, tolerance, rpm, reduction, *, order=Non
     if reduction == "full":
         return None, 0.0, None
     concrete = is_concrete(rotor) and is_concrete(rpm) and is_concrete(order)
-    check = check_speeds_for(rpm) if rpm is not None else None
+    check = check_speeds_for(rpm) if rpm is not None and concrete else None
     if isinstance(reduction, int) and not isinstance(reduction, bool):
         if not 1 <= reduction <= max_size(rotor, solver):
             raise AnalysisError(f"reduction: basis size must be 1..{max_size(rotor, solver)}, got {reduction}")
