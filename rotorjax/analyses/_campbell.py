@@ -72,7 +72,7 @@ def track(states, values, k: int):
     Returns:
         `values` reordered to (S, k, ...) so that column j follows one branch.
     """
-    first = jnp.arange(k)
+    first = jnp.arange(k, dtype=jnp.int32)
 
     def step(prev, cur_state):
         mac = jnp.abs(jnp.conj(prev) @ cur_state.T) ** 2  # (k, N)
@@ -84,9 +84,8 @@ def track(states, values, k: int):
     return jax.tree_util.tree_map(lambda v: jnp.take_along_axis(v, idx.reshape(idx.shape + (1,) * (v.ndim - 2)), axis=1), values)
 
 
-@partial(jax.jit, static_argnames=("count", "solver", "m"))
-def _campbell(rotor, rpm, count, solver, m, error_estimate, Phi):
-    f = reduced_or_full_factors(rotor, solver, m, Phi)
+def _campbell_core(f, rpm, count: int):
+    """Sweep prepared factors over `rpm` and track branches: (frequency_hz, whirl, zeta, label)."""
     omegas = rpm_to_rad_s(rpm)
     sols = jax.vmap(solve, in_axes=(None, 0))(f, omegas)
     n = sols.omega_d.shape[1]
@@ -102,9 +101,16 @@ def _campbell(rotor, rpm, count, solver, m, error_estimate, Phi):
     bwd = jnp.sum(wh == -1, axis=0)
     label = jnp.where(fwd > bwd, 1, jnp.where(bwd > fwd, -1, 0)).astype(jnp.int32)
     wh = jnp.where((omegas == 0)[:, None], label[None, :], wh)
+    return wd / (2 * jnp.pi), wh, zeta, label
+
+
+@partial(jax.jit, static_argnames=("count", "solver", "m"))
+def _campbell(rotor, rpm, count, solver, m, error_estimate, Phi):
+    f = reduced_or_full_factors(rotor, solver, m, Phi)
+    freq, wh, zeta, label = _campbell_core(f, rpm, count)
     return Campbell(
         rpm=jnp.asarray(rpm, dtype=float),
-        frequency_hz=wd / (2 * jnp.pi),
+        frequency_hz=freq,
         whirl=wh,
         damping_ratio=zeta,
         branch_whirl=label,

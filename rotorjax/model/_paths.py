@@ -71,7 +71,7 @@ def _is_concrete(x) -> bool:
     return not isinstance(x, jax.core.Tracer)
 
 
-def replace_values(rotor: Rotor, values: dict) -> Rotor:
+def replace_values(rotor: Rotor, values: dict, structure: str | None = None) -> Rotor:
     """A new rotor with the values at the given paths replaced (pure; works under jit/vmap/grad).
 
     The solver `structure` is re-derived when all bearing values are concrete. When traced
@@ -80,6 +80,13 @@ def replace_values(rotor: Rotor, values: dict) -> Rotor:
     one of them alone, or any cross-coupling or damping term, leaves it to the Hermitian or
     general solver, so a fit or a sample never silently uses a solver that assumes a
     symmetry it breaks.
+
+    Arguments:
+        rotor: the model.
+        values: {path: value}.
+        structure: force the solver structure instead (the caller vouches for it; e.g.
+            sensitivities of an isotropic model, where derivatives with respect to kxx alone
+            are those of the circular whirl modes).
     """
     materials = dict(rotor.materials)
     sections = list(rotor.sections)
@@ -97,7 +104,8 @@ def replace_values(rotor: Rotor, values: dict) -> Rotor:
         else:
             bearings[key] = dataclasses.replace(bearings[key], **{field: value})
             changed_bearings.setdefault(key, {})[field] = value
-    structure = _structure_after(rotor.structure, bearings, changed_bearings)
+    if structure is None:
+        structure = _structure_after(rotor.structure, bearings, changed_bearings)
     return dataclasses.replace(
         rotor,
         materials=materials,
