@@ -22,9 +22,15 @@ from .analyses import (  # noqa: E402
     Campbell,
     CriticalSpeeds,
     Modes,
+    Sensitivity,
+    batch_campbell,
+    batch_critical_speeds,
+    batch_map,
+    batch_modes,
     campbell,
     critical_speeds,
     modes,
+    sensitivity,
 )
 from .analyses import Orbit, Peaks, Unbalance, UnbalanceResponse, find_peaks, unbalance_response  # noqa: E402
 from .assembly import assemble, gravity_load, static_deflection  # noqa: E402

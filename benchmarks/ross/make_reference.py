@@ -21,18 +21,44 @@ import argparse
 import contextlib
 import io
 import json
+import os
 import platform
 import sys
 import time
+import warnings
 from pathlib import Path
+
+# Single-threaded BLAS (set before numpy loads): reproducible digits and much
+# faster on a small shared machine.  Override by exporting the variables.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 import numpy as np
 import scipy
 import scipy.linalg as la
 from scipy.optimize import brentq
 
-# ross (through ccp/CoolProp) prints a REFPROP banner on stdout when imported.
-with contextlib.redirect_stdout(io.StringIO()):
+
+@contextlib.contextmanager
+def _quiet_import():
+    """ross imports ccp/CoolProp, which prints a REFPROP banner straight to file
+    descriptor 1 (and warns); silence both so stdout stays machine-readable."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    try:
+        with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+with _quiet_import():
     import ross as rs
 
 RPM = np.pi / 30.0  # rpm -> rad/s
@@ -152,7 +178,7 @@ def modal_entry(rotor, rpm, n_modes, n_lateral):
     modal = rotor.run_modal(speed, num_modes=2 * n_modes)  # ROSS default solver (ARPACK)
     whirl = [str(w) for w in modal.whirl_direction()]
     mode_type = [s.mode_type for s in modal.shapes]
-    dense = rotor.run_modal(speed, sparse=False)  # scipy.linalg.eig of the full state matrix
+    dense = rotor.run_modal(speed, num_modes=2 * n_modes, sparse=False)  # scipy.linalg.eig, full state matrix
     lat = [i for i, t in enumerate(mode_type) if t == "Lateral"][:n_lateral]
     if len(lat) < n_lateral:
         raise RuntimeError(f"only {len(lat)} lateral modes at {rpm} rpm; raise n_modes")
@@ -201,13 +227,13 @@ def crossings(rotor, order, max_rpm, n_modes, cache, grid_step_rpm=250.0):
     equals order x running speed, for 0 < speed <= max_rpm.  cache: dict of
     run_modal results by rpm, shared between orders."""
 
-    def modal(rpm):
+    def wd(rpm):
         if rpm not in cache:
-            cache[rpm] = rotor.run_modal(rpm * RPM, num_modes=2 * n_modes)
+            cache[rpm] = rotor.run_modal(rpm * RPM, num_modes=2 * n_modes).wd
         return cache[rpm]
 
     def g(rpm, i):
-        return modal(rpm).wd[i] * HZ * 60.0 - order * rpm  # rpm units
+        return wd(rpm)[i] * HZ * 60.0 - order * rpm  # rpm units
 
     grid = np.arange(0.0, max_rpm + 0.5 * grid_step_rpm, grid_step_rpm)
     out = []

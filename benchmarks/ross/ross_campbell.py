@@ -11,8 +11,10 @@ separator disk at z = 1.2 m, isotropic bearings 1e8 N/m at z = 0.15 m and
 z = 0.45 m.  The bearings must fall on nodes, so N must be a multiple of 8
 (e.g. 24, 96, 400).
 
-Prints one JSON line: timings (s) of `import ross`, the model build,
-rotor.run_campbell(speed_range, frequencies=F) over K speeds in
+BLAS runs single-threaded unless --blas-threads says otherwise.
+
+Prints one JSON line: timings (s) of `import ross`, the model build, a first
+run_modal (includes numba JIT warm-up), rotor.run_campbell(speed_range, frequencies=F) over K speeds in
 0..--max-rpm, and rotor.run_critical_speed(), plus the first Campbell
 frequencies at the last speed for cross-checking.
 """
@@ -20,19 +22,56 @@ frequencies at the last speed for cross-checking.
 import argparse
 import time
 
-_t0 = time.perf_counter()
-import contextlib  # noqa: E402
-import io  # noqa: E402
+import contextlib
+import io
+import json
+import os
+import platform
+import sys
+import warnings
 
-# ross (through ccp/CoolProp) prints a REFPROP banner on stdout when imported;
-# keep stdout for the JSON line.
-with contextlib.redirect_stdout(io.StringIO()):
+
+def _blas_threads_from_argv(argv, default="1"):
+    for i, a in enumerate(argv):
+        if a == "--blas-threads" and i + 1 < len(argv):
+            return argv[i + 1]
+        if a.startswith("--blas-threads="):
+            return a.split("=", 1)[1]
+    return default
+
+
+# BLAS threads must be fixed before numpy is imported.  On a small shared
+# machine a multi-threaded OpenBLAS oversubscribes the cores (measured ~7x
+# slower run_campbell on 2 busy cores), so one thread is the default.
+BLAS_THREADS = _blas_threads_from_argv(sys.argv)
+if BLAS_THREADS != "auto":
+    for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[_var] = BLAS_THREADS
+
+
+@contextlib.contextmanager
+def _quiet_import():
+    """ross imports ccp/CoolProp, which prints a REFPROP banner straight to file
+    descriptor 1 (and warns); silence both so stdout stays machine-readable."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    try:
+        with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+_t0 = time.perf_counter()
+with _quiet_import():
     import ross as rs  # noqa: E402
 IMPORT_S = time.perf_counter() - _t0
-
-import json  # noqa: E402
-import os  # noqa: E402
-import platform  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -70,6 +109,8 @@ def main():
     ap.add_argument("--max-rpm", type=float, default=10000.0)
     ap.add_argument("--element", choices=("rayleigh", "timoshenko"), default="rayleigh")
     ap.add_argument("--no-critical", action="store_true", help="skip run_critical_speed")
+    ap.add_argument("--blas-threads", default="1",
+                    help="OPENBLAS/OMP/MKL_NUM_THREADS for the run ('auto' leaves the environment alone)")
     args = ap.parse_args()
 
     t = time.perf_counter()
@@ -78,19 +119,26 @@ def main():
 
     speeds = np.linspace(0.0, args.max_rpm, args.speeds) * RPM
 
+    # First modal analysis of the process: pays numba's JIT compilation of
+    # ROSS's orbit/whirl routines, so the Campbell timing below is steady state.
     t = time.perf_counter()
-    camp = rotor.run_campbell(speeds, frequencies=args.frequencies)
-    campbell_s = time.perf_counter() - t
+    rotor.run_modal(0.0, num_modes=2 * (args.frequencies + 2))
+    first_modal_s = time.perf_counter() - t
 
-    crit_s = None
+    t, c = time.perf_counter(), time.process_time()
+    camp = rotor.run_campbell(speeds, frequencies=args.frequencies)
+    campbell_s, campbell_cpu_s = time.perf_counter() - t, time.process_time() - c
+
+    crit_s = crit_cpu_s = None
     crit_rpm = None
     if not args.no_critical:
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         cs = rotor.run_critical_speed()
-        crit_s = time.perf_counter() - t
+        crit_s, crit_cpu_s = time.perf_counter() - t, time.process_time() - c
         crit_rpm = [round(float(v), 4) for v in cs.wd("rpm")]
 
     last_hz = camp.wd[-1] * HZ
+    ref_hz = rotor.run_modal(speeds[-1], num_modes=2 * (args.frequencies + 2)).wd[: args.frequencies] * HZ
     whirl = camp.whirl_values[-1]  # 0 forward, 1 backward, 0.5 mixed, nan not lateral
     whirl_name = {0.0: "F", 1.0: "B", 0.5: "M"}
     out = dict(
@@ -98,6 +146,7 @@ def main():
         ross_version=rs.__version__,
         python=platform.python_version(),
         cpus=os.cpu_count(),
+        blas_threads=BLAS_THREADS,
         elements=args.elements,
         element=args.element,
         ndof=int(rotor.ndof),
@@ -106,12 +155,19 @@ def main():
         max_rpm=args.max_rpm,
         import_s=round(IMPORT_S, 4),
         build_s=round(build_s, 4),
+        first_modal_s=round(first_modal_s, 4),
         campbell_s=round(campbell_s, 4),
         campbell_per_speed_s=round(campbell_s / args.speeds, 5),
+        campbell_cpu_s=round(campbell_cpu_s, 4),
         critical_speed_s=None if crit_s is None else round(crit_s, 4),
+        critical_speed_cpu_s=None if crit_cpu_s is None else round(crit_cpu_s, 4),
+        loadavg_1min=round(os.getloadavg()[0], 2),
         critical_speeds_rpm=crit_rpm,
         last_speed_rpm=float(args.max_rpm),
-        last_speed_wd_hz=[round(float(v), 6) for v in last_hz],
+        last_speed_wd_hz=[round(float(v), 6) for v in last_hz],  # run_campbell's MAC-tracked order
+        # run_modal at the last speed (sorted, untimed): run_campbell's MAC tracking
+        # with few speeds can push a mode out of its first F columns.
+        last_speed_run_modal_wd_hz=[round(float(v), 6) for v in ref_hz],
         last_speed_whirl=[whirl_name.get(float(w), "-") for w in whirl],
     )
     print(json.dumps(out))
