@@ -298,3 +298,59 @@ def plot_orbit(response, at, rpm, path=None, *, kind="displacement", title="", a
         fig.savefig(path)
         plt.close(fig)
     return fig
+
+
+def plot_tornado(sensitivity, path=None, *, top=8, title=""):
+    """Tornado plot per mode: the `top` largest normalised sensitivities d ln f / d ln p."""
+    f = np.asarray(sensitivity.frequency_hz)
+    n = len(f)
+    cols = min(3, n)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 0.34 * top * rows + 1.4 * rows), dpi=110, squeeze=False)
+    names = {1: "F", -1: "B", 0: ""}
+    for i in range(rows * cols):
+        ax = axes[i // cols, i % cols]
+        if i >= n:
+            ax.axis("off")
+            continue
+        ranked = [r for r in sensitivity.ranked(i, top=top) if r[1] is not None]
+        labels = [r[0] for r in ranked][::-1]
+        vals = [r[1] for r in ranked][::-1]
+        ax.barh(labels, vals, color=["tab:blue" if v >= 0 else "tab:red" for v in vals])
+        ax.axvline(0, color="k", lw=0.8)
+        ax.set_title(f"mode {i + 1}: {f[i]:.3f} Hz {names[int(sensitivity.whirl[i])]}", fontsize=9)
+        ax.tick_params(axis="y", labelsize=7)
+        ax.set_xlabel("d ln f / d ln p", fontsize=8)
+        ax.grid(alpha=0.3, axis="x")
+    fig.suptitle(title or f"sensitivities at {float(sensitivity.rpm):g} rpm")
+    fig.tight_layout()
+    if path:
+        fig.savefig(path)
+        plt.close(fig)
+    return fig
+
+
+def plot_montecarlo(frequency_hz, critical_rpm, max_rpm, path=None, *, title=""):
+    """Histograms of Monte Carlo frequencies (per mode) and critical speeds below `max_rpm`."""
+    f = np.asarray(frequency_hz)
+    c = np.asarray(critical_rpm)
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2), dpi=110)
+    for i in range(f.shape[1]):
+        a1.hist(f[:, i], bins=60, alpha=0.6, label=f"mode {i + 1}")
+    a1.set_xlabel("natural frequency [Hz]")
+    a1.set_ylabel("samples")
+    a1.legend(fontsize=7)
+    for k in range(c.shape[1]):
+        v = c[:, k][c[:, k] <= max_rpm]
+        if v.size:
+            a2.hist(v, bins=60, alpha=0.6, label=f"critical {k + 1}")
+    a2.set_xlabel("critical speed [rpm]")
+    a2.legend(fontsize=7)
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+    fig.suptitle(title or "Monte Carlo")
+    fig.tight_layout()
+    if path:
+        fig.savefig(path)
+        plt.close(fig)
+    return fig
