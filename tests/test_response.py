@@ -155,7 +155,9 @@ def test_dense_solve_and_time_domain(general_acww):
         Dm = K - w**2 * M + 1j * w * (C + w * G)
         ref = np.linalg.solve(Dm, Fc)
         scale = np.max(np.abs(ref)) if w else 1.0
-        assert np.max(np.abs(q[j] - ref)) <= 1e-10 * scale
+        # both solves carry rounding of order eps * cond(Dm): allow that, never less than 1e-10
+        tol = max(1e-10, 100 * np.finfo(float).eps * np.linalg.cond(Dm))
+        assert np.max(np.abs(q[j] - ref)) <= tol * scale
         if w:
             # q(t) = Re(Q e^{i w t}) satisfies M q'' + (C + w G) q' + K q = F(t) at any t
             for t in (0.0, 0.37 / w, 2.1 / w):
