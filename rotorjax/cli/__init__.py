@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from .._errors import RotorjaxError
 
 #: subcommand modules, each with `register(subparsers)`; a module's commands set `func`
-COMMAND_MODULES = ["._core", "._response"]
+COMMAND_MODULES = ["._core", "._response", "._scale"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -29,9 +30,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _enable_compilation_cache():
+    """Persist compiled programs between runs (`ROTORJAX_CACHE_DIR`, default
+    ~/.cache/rotorjax/jax; set it to "off" to disable): a repeated command skips compilation."""
+    where = os.environ.get("ROTORJAX_CACHE_DIR", os.path.join(os.path.expanduser("~"), ".cache", "rotorjax", "jax"))
+    if where.strip().lower() in ("", "0", "off", "none", "false"):
+        return
+    import jax
+
+    try:
+        os.makedirs(where, exist_ok=True)
+        jax.config.update("jax_compilation_cache_dir", where)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.1)
+    except (OSError, AttributeError):  # read-only home, or a JAX without the option
+        pass
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    _enable_compilation_cache()
     try:
         return int(args.func(args) or 0)
     except RotorjaxError as exc:
