@@ -76,7 +76,11 @@ def track(states, values, k: int):
 
     def step(prev, cur_state):
         mac = jnp.abs(jnp.conj(prev) @ cur_state.T) ** 2  # (k, N)
-        idx = _assign(mac, k)
+        best = jnp.argmax(mac, axis=1).astype(jnp.int32)
+        # the best match of every branch is usually distinct: then it is the optimal assignment;
+        # only when two branches claim one mode run the greedy one-to-one assignment
+        clash = jnp.any((best[:, None] == best[None, :]) & ~jnp.eye(k, dtype=bool))
+        idx = jax.lax.cond(clash, lambda m: _assign(m, k), lambda m: best, mac)
         return cur_state[idx], idx
 
     _, idx = jax.lax.scan(step, states[0, :k], states[1:])
