@@ -1,0 +1,62 @@
+"""Identification: fit model values (bearing stiffness, disk inertias, any value by path) to
+measured natural frequencies and critical speeds, with uncertainty and identifiability.
+
+Pieces (each usable alone):
+
+* parameters: `Parameter`, `parameterise`, transforms (`interval`, `exp_transform`, `chain`);
+* measurements: `natural_frequency`, `critical_speed`, `pair`, `predict`;
+* the loop: `fit` (jit-compiled, multi-start vmapped, tolerance-based stopping) with
+  `levenberg_marquardt` (an optax transformation) or `optax.lbfgs`;
+* uncertainty: `analyse` (Laplace covariance, correlations, SVD identifiability);
+* studies: `load_study` (TOML config), `identify`, reports `text`, `to_json`, `plots`.
+
+Example::
+
+    import rotorjax.identify as rid
+    study = rid.load_study("identify/acww1000.toml")
+    result = rid.identify(study, quiet=True)
+    print(rid.text(result))
+"""
+
+from ._config import ConfigError, Study, load_study, study_from_dict
+from ._fit import (
+    CONVERGED_REASONS,
+    OPTIMIZERS,
+    REASONS,
+    FitOptions,
+    FitResult,
+    LevenbergMarquardtState,
+    batch_map,
+    fit,
+    levenberg_marquardt,
+    starting_points,
+)
+from ._measurements import (
+    KINDS,
+    Measurement,
+    Layout,
+    PairingError,
+    critical_speed,
+    describe_pairing,
+    natural_frequency,
+    layout,
+    pair,
+    predict,
+    spectra,
+)
+from ._parameters import (
+    SCALES,
+    Parameter,
+    Parameterisation,
+    Transform,
+    chain,
+    exp_transform,
+    interval,
+    natural_transform,
+    parameterise,
+)
+from ._report import PLOT_FILES, plot_files, plots, text, to_json
+from ._study import Identification, Problem, identify, make_problem, sensitivity_to_others
+from ._uncertainty import Uncertainty, analyse, covariance_from_jacobian, jacobian
+
+__all__ = [name for name in dir() if not name.startswith("_")]

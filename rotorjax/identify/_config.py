@@ -1,0 +1,300 @@
+"""Identification studies as TOML files: loading and validation.
+
+Every problem is reported as one line naming the file, the field and the value, raised as
+`ConfigError` (a `rotorjax.RotorjaxError`, so the CLI exits with code 2). The format is
+documented in the README ("Identification config format").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+from pathlib import Path
+
+from .._errors import RotorjaxError
+from ..model import check_path, get_value, load_model
+from ..model._rotor import Rotor
+from ._fit import OPTIMIZERS, FitOptions
+from ._measurements import KINDS, WHIRLS, Measurement
+from ._parameters import SCALES, Parameter
+
+
+class ConfigError(RotorjaxError):
+    """An identification config is malformed (one line naming the field and value)."""
+
+
+_TOP = ("title", "description", "model", "fit", "measurement", "parameter")
+_FIT = ("optimizer", "starts", "seed", "tolerance", "max_iterations", "accept_sigma")
+_MEAS = ("name", "kind", "hz", "sigma_hz", "rpm", "order", "whirl", "mode", "note")
+_PARAM = ("path", "lower", "upper", "scale", "initial", "prior_sigma", "link", "note")
+
+#: lowest physically meaningful value per field: (bound, strict)
+_FIELD_MIN = {
+    "E": (0.0, True), "rho": (0.0, True), "length": (0.0, True), "od": (0.0, True),
+    "mass": (0.0, True), "id": (0.0, False), "Id": (0.0, False), "Ip": (0.0, False),
+    "kxx": (0.0, False), "kyy": (0.0, False), "cxx": (0.0, False), "cyy": (0.0, False),
+    "nu": (-1.0, True),
+}
+_FIELD_MAX = {"nu": 0.5}
+
+
+@dataclasses.dataclass(frozen=True)
+class Study:
+    """A loaded identification study.
+
+    Fields:
+        source: the config file (for messages).
+        rotor: the model (`Rotor`).
+        model: the `model` entry as written.
+        measurements, parameters: tuples of `Measurement` / `Parameter`.
+        options: `FitOptions` (quiet is set by the caller).
+        starts, seed: multi-start count and seed.
+        accept_sigma: a target counts as reached when |predicted - measured| <= this x sigma.
+        title: optional title.
+    """
+
+    source: str
+    rotor: Rotor
+    model: str
+    measurements: tuple
+    parameters: tuple
+    options: FitOptions
+    starts: int = 4
+    seed: int = 0
+    accept_sigma: float = 3.0
+    title: str = ""
+
+
+def _keys(table, allowed, where):
+    if not isinstance(table, dict):
+        raise ConfigError(f"{where}: expected a table, got {table!r}")
+    for key in table:
+        if key not in allowed:
+            close = difflib.get_close_matches(key, allowed, n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise ConfigError(f"{where}: unknown key '{key}'{hint}; allowed: {', '.join(allowed)}")
+
+
+def _num(table, key, where, *, required=False, default=None, positive=False, nonnegative=False):
+    if key not in table:
+        if required:
+            raise ConfigError(f"{where}.{key}: missing required key")
+        return default
+    v = table[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ConfigError(f"{where}.{key}: expected a number, got {v!r}")
+    v = float(v)
+    if not math.isfinite(v):
+        raise ConfigError(f"{where}.{key}: must be finite, got {v}")
+    if positive and v <= 0:
+        raise ConfigError(f"{where}.{key}: must be > 0, got {v:g}")
+    if nonnegative and v < 0:
+        raise ConfigError(f"{where}.{key}: must be >= 0, got {v:g}")
+    return v
+
+
+def _int(table, key, where, *, default, low=1, high=None):
+    if key not in table:
+        return default
+    v = table[key]
+    if isinstance(v, bool) or not isinstance(v, int) or v < low or (high is not None and v > high):
+        rng = f"from {low} to {high}" if high is not None else f">= {low}"
+        raise ConfigError(f"{where}.{key}: must be an integer {rng}, got {v!r}")
+    return v
+
+
+def _str(table, key, where, *, choices=None, default=None, required=False):
+    if key not in table:
+        if required:
+            raise ConfigError(f"{where}.{key}: missing required key")
+        return default
+    v = table[key]
+    if not isinstance(v, str):
+        raise ConfigError(f"{where}.{key}: expected a string, got {v!r}")
+    if choices is not None and v not in choices:
+        raise ConfigError(f"{where}.{key}: must be one of {', '.join(choices)}, got {v!r}")
+    return v
+
+
+def _path(rotor, value, where):
+    if not isinstance(value, str):
+        raise ConfigError(f"{where}: expected a model value path (a string), got {value!r}")
+    try:
+        return check_path(rotor, value)
+    except RotorjaxError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+def _measurement(table, where, i) -> Measurement:
+    _keys(table, _MEAS, where)
+    kind = _str(table, "kind", where, choices=KINDS, required=True)
+    hz = _num(table, "hz", where, required=True, positive=True)
+    sigma = _num(table, "sigma_hz", where, required=True, positive=True)
+    name = _str(table, "name", where, default=f"measurement {i + 1}")
+    whirl = _str(table, "whirl", where, choices=tuple(WHIRLS))
+    if kind == "natural_frequency":
+        if "order" in table:
+            raise ConfigError(f"{where}.order: only for kind = \"critical_speed\", got {table['order']!r}")
+        rpm = _num(table, "rpm", where, default=0.0, nonnegative=True)
+        mode = _int(table, "mode", where, default=None)
+        if whirl is not None and rpm == 0.0:
+            raise ConfigError(f"{where}.whirl: a mode at rest (rpm = 0) has no whirl direction, got {whirl!r}")
+        return Measurement(kind, hz, sigma, name, rpm=rpm, whirl=whirl, mode=mode)
+    for key in ("rpm", "mode"):
+        if key in table:
+            raise ConfigError(f"{where}.{key}: only for kind = \"natural_frequency\", got {table[key]!r}")
+    order = _num(table, "order", where, default=1.0, positive=True)
+    return Measurement(kind, hz, sigma, name, order=order, whirl=whirl)
+
+
+def _check_physical(path, value, where, what):
+    field = path.rsplit(".", 1)[-1]
+    if field in _FIELD_MIN:
+        low, strict = _FIELD_MIN[field]
+        if value < low or (strict and value == low):
+            raise ConfigError(f"{where}.{what}: {field} must be {'>' if strict else '>='} {low:g}, got {value:g}")
+    if field in _FIELD_MAX and value >= _FIELD_MAX[field]:
+        raise ConfigError(f"{where}.{what}: {field} must be < {_FIELD_MAX[field]:g}, got {value:g}")
+
+
+def _parameter(table, where, rotor) -> Parameter:
+    _keys(table, _PARAM, where)
+    if "path" not in table:
+        raise ConfigError(f"{where}.path: missing required key")
+    path = _path(rotor, table["path"], f"{where}.path")
+    lower = _num(table, "lower", where, required=True)
+    upper = _num(table, "upper", where, required=True)
+    if not lower < upper:
+        raise ConfigError(f"{where}.lower: must be < upper ({upper:g}), got {lower:g}")
+    scale = _str(table, "scale", where, choices=SCALES, default="log")
+    if scale == "log" and lower <= 0:
+        raise ConfigError(f"{where}.lower: must be > 0 for scale = \"log\", got {lower:g}")
+    _check_physical(path, lower, where, "lower")
+    _check_physical(path, upper, where, "upper")
+    if "initial" in table:
+        initial = _num(table, "initial", where)
+        what = "initial"
+    else:
+        initial = float(get_value(rotor, path))
+        what = f"initial (the model's value of {path})"
+    if not lower < initial < upper:
+        raise ConfigError(f"{where}.{what}: must be strictly between lower ({lower:g}) and upper ({upper:g}), got {initial:g}")
+    prior = _num(table, "prior_sigma", where, positive=True)
+    link = table.get("link", [])
+    if isinstance(link, str):
+        link = [link]
+    if not isinstance(link, list):
+        raise ConfigError(f"{where}.link: expected a list of model value paths, got {link!r}")
+    seen = {path}
+    for j, other in enumerate(link):
+        _path(rotor, other, f"{where}.link[{j}]")
+        if other == path:
+            raise ConfigError(f"{where}.link[{j}]: a parameter cannot be linked to itself, got {other!r}")
+        if other in seen:
+            raise ConfigError(f"{where}.link[{j}]: {other!r} is listed twice")
+        seen.add(other)
+    return Parameter(path, lower, upper, scale, initial, prior, tuple(link))
+
+
+def study_from_dict(data: dict, *, source: str = "config", base: Path | None = None) -> Study:
+    """Validate a parsed config (dict) and load its model.
+
+    Arguments:
+        data: the parsed TOML.
+        source: a name for messages (the file name).
+        base: directory that relative model paths are resolved against.
+
+    Raises:
+        ConfigError (or ModelError for the model file itself), one line naming the field.
+    """
+    w = source
+    _keys(data, _TOP, w)
+    model = _str(data, "model", w, required=True)
+    from ..examples import EXAMPLES
+
+    if model in EXAMPLES:
+        rotor = load_model(model)
+    else:
+        p = Path(model)
+        if not p.is_absolute() and base is not None:
+            p = base / p
+        if not p.is_file():
+            raise ConfigError(
+                f"{w}.model: no such model file or embedded example: {model!r} "
+                f"(examples: {', '.join(EXAMPLES)}; paths are relative to the config file)"
+            )
+        rotor = load_model(str(p))
+
+    fit_in = data.get("fit", {})
+    _keys(fit_in, _FIT, f"{w}.fit")
+    options = FitOptions(
+        optimizer=_str(fit_in, "optimizer", f"{w}.fit", choices=OPTIMIZERS, default="levenberg-marquardt"),
+        tolerance=_num(fit_in, "tolerance", f"{w}.fit", default=1e-10, positive=True),
+        max_iterations=_int(fit_in, "max_iterations", f"{w}.fit", default=200, high=100000),
+    )
+    if not options.tolerance < 1:
+        raise ConfigError(f"{w}.fit.tolerance: must be < 1, got {options.tolerance:g}")
+    starts = _int(fit_in, "starts", f"{w}.fit", default=4, high=1024)
+    seed = _int(fit_in, "seed", f"{w}.fit", default=0, low=0)
+    accept = _num(fit_in, "accept_sigma", f"{w}.fit", default=3.0, positive=True)
+
+    meas_in = data.get("measurement")
+    if not meas_in:
+        raise ConfigError(f"{w}.measurement: missing required array of tables [[measurement]] (at least one)")
+    if not isinstance(meas_in, list):
+        raise ConfigError(f"{w}.measurement: expected an array of tables [[measurement]], got {meas_in!r}")
+    measurements = tuple(_measurement(t, f"{w}.measurement[{i}]", i) for i, t in enumerate(meas_in))
+    names = [m.name for m in measurements]
+    for i, n in enumerate(names):
+        if n in names[:i]:
+            raise ConfigError(f"{w}.measurement[{i}].name: two measurements named {n!r}")
+
+    par_in = data.get("parameter")
+    if not par_in:
+        raise ConfigError(f"{w}.parameter: missing required array of tables [[parameter]] (at least one)")
+    if not isinstance(par_in, list):
+        raise ConfigError(f"{w}.parameter: expected an array of tables [[parameter]], got {par_in!r}")
+    parameters = []
+    owner = {}
+    for i, t in enumerate(par_in):
+        where = f"{w}.parameter[{i}]"
+        p = _parameter(t, where, rotor)
+        for j, path in enumerate(p.paths):
+            field = "path" if j == 0 else f"link[{j - 1}]"
+            if path in owner:
+                raise ConfigError(f"{where}.{field}: {path!r} is already fitted by {owner[path]}")
+            owner[path] = f"parameter[{i}]" + ("" if j == 0 else f".link[{j - 1}]")
+        parameters.append(p)
+    title = _str(data, "title", w, default="")
+    _str(data, "description", w, default="")
+    return Study(
+        source=source,
+        rotor=rotor,
+        model=model,
+        measurements=measurements,
+        parameters=tuple(parameters),
+        options=options,
+        starts=starts,
+        seed=seed,
+        accept_sigma=accept,
+        title=title,
+    )
+
+
+def load_study(path) -> Study:
+    """Load and validate an identification config (TOML file)."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"config: no such file: {str(path)!r}")
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p.name}: not a valid TOML file: {exc}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p.name}: not a valid TOML file: not UTF-8 text") from None
+    return study_from_dict(data, source=p.name, base=p.resolve().parent)
+
+
+__all__ = ["ConfigError", "Study", "load_study", "study_from_dict"]

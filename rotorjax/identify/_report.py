@@ -1,0 +1,281 @@
+"""Reports of an `Identification`: a readable text, the JSON of the CLI contract, figures."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ._measurements import WHIRL_NAMES, describe_pairing
+
+PLOT_FILES = ("campbell_before_after.png", "convergence.png", "posterior.png")
+
+
+def _num(x):
+    """JSON number, or None for inf/NaN (JSON has neither)."""
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def to_json(result) -> dict:
+    """The `--json` document (keys exactly as in the CLI contract of issue 3).
+
+    `std` is the first-order standard deviation in the parameter's units (x * std(ln x)
+    for log-scale parameters) and `null` where the data and priors cannot determine it;
+    `condition_number` is `null` when infinite; correlations are `null` where undefined.
+    `paired_mode` is the 1-based position of the paired mode at the fitted model, in the
+    ascending list `rotorjax modes` (at that rpm) or `rotorjax critical` (that order) prints.
+    """
+    prob = result.problem
+    paths = prob.parameterisation.paths
+    std = result.std_values
+    params = {}
+    for i, path in enumerate(paths):
+        params[path] = {
+            "value": float(result.values[i]),
+            "std": _num(std[i]),
+            "initial": float(result.initial[i]),
+            "at_bound": result.at_bound[i] is not None,
+        }
+    meas = []
+    for m, p, k in zip(prob.measurements, result.predicted, result.position):
+        meas.append(
+            {
+                "name": m.name,
+                "measured_hz": float(m.hz),
+                "predicted_hz": _num(p),
+                "residual_hz": _num(p - m.hz),
+                "paired_mode": int(k) + 1,
+            }
+        )
+    unc = result.uncertainty
+    corr = {
+        a: {b: _num(unc.correlation[i, j]) for j, b in enumerate(paths)} for i, a in enumerate(paths)
+    }
+    return {
+        "converged": bool(result.converged),
+        "message": result.message,
+        "loss": _num(result.loss),
+        "iterations": int(result.iterations),
+        "parameters": params,
+        "measurements": meas,
+        "identifiability": {
+            "singular_values": [float(s) for s in unc.singular_values],
+            "condition_number": _num(unc.condition_number),
+            "poorly_determined": [paths[i] for i in unc.poorly_determined],
+        },
+        "correlations": corr,
+    }
+
+
+def _interval(p, x, s):
+    """95 % interval in physical units (log scale: x exp(+-1.96 s))."""
+    if not math.isfinite(s):
+        return "undetermined"
+    if p.scale == "log":
+        return f"[{x * math.exp(-1.96 * s):.4g}, {x * math.exp(1.96 * s):.4g}]"
+    return f"[{x - 1.96 * s:.4g}, {x + 1.96 * s:.4g}]"
+
+
+def text(result) -> str:
+    """A readable report."""
+    st = result.study
+    prob = result.problem
+    par = prob.parameterisation
+    unc = result.uncertainty
+    L = []
+    L.append(f"Identification: {st.title or st.source} (model: {st.model}, solver: {prob.rotor_at(result.z).structure})")
+    L.append(
+        f"{'CONVERGED' if result.converged else 'NOT CONVERGED'}: {result.message}"
+    )
+    L.append(
+        f"loss (chi-square) {result.loss:.6g} for {prob.n_data} measurements; {result.iterations} iterations "
+        f"(best of {len(result.start_losses)} starts: start {result.best_start}; "
+        f"{int(np.sum(result.start_converged))} stopped on tolerance); {result.wall_s:.2f} s"
+    )
+    L.append("")
+    L.append("Measurements (predicted at the start and at the fit; pairing at the fit):")
+    rows = []
+    for i, m in enumerate(prob.measurements):
+        r = result.predicted[i] - m.hz
+        rows.append(
+            [
+                m.name,
+                m.describe(),
+                f"{m.hz:.4f} +- {m.sigma_hz:g}",
+                f"{result.predicted_start[i]:.4f}",
+                f"{result.predicted[i]:.4f}",
+                f"{r:+.4f} ({r / m.sigma_hz:+.2f} sigma)",
+                describe_pairing(m, int(result.position[i]), result.whirl[i]),
+            ]
+        )
+    L.append(_table(["name", "kind", "measured [Hz]", "start [Hz]", "fitted [Hz]", "residual [Hz]", "paired with"], rows))
+    if result.repaired:
+        L.append("Re-paired at the optimum: " + "; ".join(result.repaired))
+    L.append("")
+    L.append("Parameters (std first order; 95 % interval; log-scale intervals are multiplicative):")
+    rows = []
+    std = result.std_values
+    for i, p in enumerate(par.parameters):
+        s = unc.std[i]
+        links = f" (= {', '.join(p.link)})" if p.link else ""
+        b = result.at_bound[i]
+        rows.append(
+            [
+                p.path + links,
+                f"{result.initial[i]:.6g}",
+                f"{result.values[i]:.6g}",
+                f"{std[i]:.3g}" if math.isfinite(std[i]) else "undetermined",
+                _interval(p, result.values[i], s),
+                f"[{p.lower:g}, {p.upper:g}] {p.scale}" + (f"  AT {b.upper()} BOUND" if b else ""),
+            ]
+        )
+    L.append(_table(["parameter", "initial", "fitted", "std", "95 % interval", "bounds"], rows))
+    L.append("")
+    sv = ", ".join(f"{s:.3g}" for s in unc.singular_values)
+    cond = "infinite" if not math.isfinite(unc.condition_number) else f"{unc.condition_number:.3g}"
+    L.append(f"Identifiability: singular values of the weighted sensitivity (per ln-unit / bound width): {sv}; condition number {cond}")
+    weak = [k for k, s in enumerate(unc.singular_values) if s < 1.0 or s <= 1e-10 * max(unc.singular_values.max(), 1e-300)]
+    for k in weak:
+        v = unc.directions[:, k]
+        comp = " ".join(f"{v[i]:+.2f} {par.paths[i]}" for i in np.argsort(-np.abs(v)) if abs(v[i]) >= 0.1)
+        L.append(f"  poorly determined direction (singular value {unc.singular_values[k]:.3g}): {comp}")
+    if unc.poorly_determined:
+        L.append("  the data cannot pin down: " + ", ".join(par.paths[i] for i in unc.poorly_determined))
+    else:
+        L.append("  every parameter is determined by the data")
+    P = par.size
+    if P > 1:
+        pairs = [
+            (abs(unc.correlation[i, j]), i, j)
+            for i in range(P)
+            for j in range(i + 1, P)
+            if np.isfinite(unc.correlation[i, j])
+        ]
+        strong = [f"{par.paths[i]} ~ {par.paths[j]}: {unc.correlation[i, j]:+.3f}" for c, i, j in sorted(pairs, reverse=True) if c >= 0.5]
+        if strong:
+            L.append("Strong correlations: " + "; ".join(strong))
+    if result.binding:
+        L.append("")
+        L.append("Bounds that bind:")
+        for path, b, w in result.binding:
+            L.append(f"  {path} sits at its {b} bound; the data want it {w}")
+    if result.helpers:
+        L.append("")
+        L.append("Model values not fitted, ranked by the loss sensitivity at the optimum (dloss/dln x):")
+        for path, g, factor in result.helpers[:5]:
+            L.append(f"  {path:32s} {g:+.4g}   (alone, to first order: x {factor:.3g})")
+    return "\n".join(L)
+
+
+def _table(headers, rows):
+    cells = [[str(h) for h in headers]] + [[str(c) for c in r] for r in rows]
+    widths = [max(len(r[i]) for r in cells) for i in range(len(headers))]
+    line = lambda r: "  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip()
+    return "\n".join([line(cells[0]), "  ".join("-" * w for w in widths)] + [line(r) for r in cells[1:]])
+
+
+def plot_files(directory) -> list:
+    return [Path(directory) / name for name in PLOT_FILES]
+
+
+def plots(result, directory, *, max_rpm=None, count=6):
+    """Write the three figures into `directory`; returns their paths.
+
+    * campbell_before_after.png: Campbell diagrams of the starting and the fitted model with
+      the measured points (natural frequencies at their rpm, critical speeds on the order
+      line) and their 2-sigma bars;
+    * convergence.png: loss of every start against iteration (log scale);
+    * posterior.png: every parameter's initial value, fit and 95 % interval within its bounds
+      (natural coordinates, ln for log scale).
+    """
+    import jax.numpy as jnp
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..analyses import campbell, critical_speeds
+    from ..plots import plot_campbell
+
+    prob = result.problem
+    par = prob.parameterisation
+    ms = prob.measurements
+    top = max([m.rpm for m in ms if m.kind == "natural_frequency"] + [60.0 * m.hz / 1.0 for m in ms if m.kind == "critical_speed"] + [100.0])
+    max_rpm = max_rpm or 1.25 * top
+    rpm = np.linspace(0.0, max_rpm, 121)
+    out = plot_files(directory)
+    z0 = np.asarray(par.natural_from_u(par.init()))
+    fig, axes = plt.subplots(1, 2, figsize=(14, 5.5), dpi=100, sharey=True)
+    fmax = 0.0
+    for ax, z, title in ((axes[0], z0, "before (starting model)"), (axes[1], result.z, "after (fitted model)")):
+        rotor = prob.rotor_at(jnp.asarray(z))
+        c = campbell(rotor, rpm, count=count)
+        cs = critical_speeds(rotor, 1.0, max_rpm=max_rpm)
+        plot_campbell(c, cs, ax=ax, title=title)
+        fmax = max(fmax, float(np.nanmax(np.asarray(c.frequency_hz))))
+        for m in ms:
+            if m.kind == "natural_frequency":
+                x = m.rpm
+            else:
+                x = 60.0 * m.hz
+            ax.errorbar([x], [m.hz if m.kind == "natural_frequency" else m.order * m.hz], yerr=[2 * m.sigma_hz],
+                        fmt="s", color="k", ms=6, capsize=3)
+        ax.plot([], [], "s", color="k", label="measured (2 sigma)")
+        ax.legend(loc="upper left", fontsize=8)
+    top_hz = max(fmax, max(m.hz for m in ms)) * 1.1
+    for ax in axes:
+        ax.set_ylim(0, min(top_hz, 3 * max(m.hz for m in ms) + 10))
+    fig.suptitle(f"{result.study.title or result.study.source}: {'converged' if result.converged else 'NOT converged'}")
+    fig.tight_layout()
+    fig.savefig(out[0])
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=100)
+    h = np.asarray(result.history)
+    it = np.arange(h.shape[0])
+    for j in range(h.shape[1]):
+        ax.semilogy(it, np.maximum(h[:, j], 1e-30), "-", lw=2.2 if j == result.best_start else 0.9,
+                    color="tab:blue" if j == result.best_start else "0.6",
+                    label="best start" if j == result.best_start else ("other starts" if j == (1 if result.best_start == 0 else 0) else None))
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("loss (chi-square)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    ax.set_title("convergence")
+    fig.tight_layout()
+    fig.savefig(out[1])
+    plt.close(fig)
+
+    P = par.size
+    fig, ax = plt.subplots(figsize=(8, 0.6 * P + 1.8), dpi=100)
+    for i, p in enumerate(par.parameters):
+        zlo, zhi = p.natural_bounds
+        norm = lambda v: (v - zlo) / (zhi - zlo)
+        s = result.uncertainty.std[i]
+        zf = result.z[i]
+        y = P - 1 - i
+        ax.plot([0, 1], [y, y], color="0.85", lw=6, solid_capstyle="butt")
+        if math.isfinite(s):
+            ax.plot([norm(zf - 1.96 * s), norm(zf + 1.96 * s)], [y, y], color="tab:blue", lw=3)
+        else:
+            ax.plot([0, 1], [y, y], color="tab:red", lw=1.5, ls=":")
+        ax.plot([norm(zf)], [y], "o", color="tab:blue")
+        ax.plot([norm(z0[i])], [y], "x", color="k")
+    ax.set_yticks(range(P))
+    ax.set_yticklabels([p.path for p in reversed(par.parameters)], fontsize=8)
+    ax.set_xlim(-0.05, 1.05)
+    ax.set_xlabel("position within bounds (natural coordinate: ln for log scale)")
+    ax.plot([], [], "o-", color="tab:blue", label="fit, 95 % interval")
+    ax.plot([], [], "x", color="k", label="initial")
+    ax.plot([], [], ":", color="tab:red", label="undetermined")
+    ax.legend(fontsize=8, loc="lower right")
+    ax.set_title("parameters: posterior (Laplace) within bounds")
+    fig.tight_layout()
+    fig.savefig(out[2])
+    plt.close(fig)
+    return [str(p) for p in out]
+
+
+__all__ = ["PLOT_FILES", "plot_files", "plots", "text", "to_json"]
