@@ -1,0 +1,57 @@
+"""`rotorjax identify CONFIG [--json FILE] [--plot DIR] [--quiet] [--force]`.
+
+Exit codes: 0 the fit converged and reached every target; 1 it ran but did not (the
+report says why); 2 bad input (one line naming the field and value).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ._io import OutputExists, add_force, check_writable, out, write_json
+
+
+def register(sub):
+    p = sub.add_parser(
+        "identify",
+        help="fit model values to measured natural frequencies / critical speeds",
+        description="Fit bearing stiffnesses, disk inertias or any model value to measured "
+        "resonances, with uncertainty and an identifiability report.",
+    )
+    p.add_argument("config", help="identification config (TOML), e.g. identify/acww1000.toml")
+    p.add_argument("--json", metavar="FILE", help="write the result as JSON ('-' for stdout)")
+    p.add_argument("--plot", metavar="DIR", help="write Campbell before/after, convergence and posterior figures into DIR")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    add_force(p)
+    p.set_defaults(func=run_identify)
+
+
+def run_identify(args):
+    from ..identify import load_study, identify
+    from ..identify._report import plot_files, plots, text, to_json
+
+    check_writable(args.json, args.force, "--json")
+    if args.plot:
+        d = Path(args.plot)
+        if d.exists() and not d.is_dir():
+            raise OutputExists(f"--plot: {args.plot} exists and is not a directory")
+        if not d.exists() and not d.parent.exists():
+            raise OutputExists(f"--plot: directory {d.parent} does not exist")
+        if d.is_dir():
+            for f in plot_files(d):
+                check_writable(str(f), args.force, "--plot")
+    study = load_study(args.config)
+    result = identify(study, quiet=args.quiet)
+    if not args.quiet and sys.stderr.isatty():
+        sys.stderr.write("\n")
+    if args.json:
+        write_json(to_json(result), args.json)
+    if args.json != "-":
+        out(text(result))
+    if args.plot:
+        Path(args.plot).mkdir(exist_ok=True)
+        files = plots(result, args.plot)
+        if args.json != "-":
+            out("figures: " + ", ".join(files))
+    return 0 if result.converged else 1
