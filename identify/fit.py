@@ -1,0 +1,19 @@
+#!/usr/bin/env python3
+"""Fit the ACWW 1000 model to the measured run-up resonances (the project's main job).
+
+    python identify/fit.py [CONFIG] [--json FILE] [--plot DIR] [--quiet] [--force]
+
+CONFIG defaults to identify/acww1000.toml next to this script. Same as
+`rotorjax identify CONFIG ...`; exit code 0 converged, 1 not converged, 2 bad input.
+"""
+
+import sys
+from pathlib import Path
+
+from rotorjax.cli import main
+
+if __name__ == "__main__":
+    args = sys.argv[1:]
+    if not args or args[0].startswith("-"):
+        args = [str(Path(__file__).resolve().parent / "acww1000.toml")] + args
+    sys.exit(main(["identify"] + args))
