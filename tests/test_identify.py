@@ -355,3 +355,20 @@ def test_loss_gradient_matches_finite_differences(truth_rotor):
     fd = np.array([(float(f(z0.at[i].add(h))) - float(f(z0.at[i].add(-h)))) / (2 * h) for i in range(4)])
     assert np.max(np.abs(g - fd)) <= 1e-6 * np.max(np.abs(g)), (g, fd)
     assert np.all(np.abs(g) > 1e-3)  # every parameter acts on this loss
+
+
+def test_lbfgs_recovers_too():
+    """The optax L-BFGS path (zoom line search) in the same loop: isotropic stiffness and
+    separator Id from the two lowest rest frequencies, to 1e-6 relative."""
+    rotor = rj.rotor_from_dict(small_model_dict(kxx=1e8, kyy=1e8))
+    f = np.asarray(rj.modes(rotor, 0.0, count=4).frequency_hz)[::2]  # one of each rest pair
+    ms = [rid.natural_frequency(float(x), SIGMA_HZ, mode=2 * k + 1, name=f"rest {k}") for k, x in enumerate(f)]
+    params = (
+        rid.Parameter("bearing.lower.kxx", 1e6, 1e10, "log", 3e8, link=("bearing.lower.kyy", "bearing.upper.kxx", "bearing.upper.kyy")),
+        rid.Parameter("disk.separator.Id", 10.0, 30.0, "log", 19.95 * 1.2),
+    )
+    res = rid.identify(study(rotor, ms, params, starts=1, optimizer="lbfgs", max_iterations=400), quiet=True)
+    assert res.converged, res.message
+    assert res.problem.rotor_at(res.z).structure == "isotropic"
+    assert res.values[0] == pytest.approx(1e8, rel=1e-6)
+    assert res.values[1] == pytest.approx(19.95, rel=1e-6)
