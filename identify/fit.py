@@ -10,7 +10,11 @@ CONFIG defaults to identify/acww1000.toml next to this script. Same as
 import sys
 from pathlib import Path
 
-from rotorjax.cli import main
+try:
+    from rotorjax.cli import main
+except ImportError:  # not installed: use the checkout this script lives in
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from rotorjax.cli import main
 
 if __name__ == "__main__":
     args = sys.argv[1:]
