@@ -74,13 +74,14 @@ def interval(lower, upper) -> Transform:
 
 
 def clip(lower, upper) -> Transform:
-    """Clip into [lower, upper] (a guard against rounding in exp(ln x)); the derivative is 1
-    up to and including the bounds."""
+    """Clip into [lower, upper] (a guard against rounding in exp(ln x), which can land one ulp
+    outside); the derivative is always 1 (the clipped amount is a constant), so a parameter
+    sitting at its bound keeps its sensitivity."""
     lower = jnp.asarray(lower, dtype=float)
     upper = jnp.asarray(upper, dtype=float)
 
     def forward(x):
-        return jnp.where(x > upper, upper, jnp.where(x < lower, lower, x))
+        return x + jax.lax.stop_gradient(jnp.clip(x, lower, upper) - x)
 
     return Transform(forward, lambda x: x)
 

@@ -112,7 +112,7 @@ def text(result) -> str:
         )
     L.append(_table(["name", "kind", "measured [Hz]", "start [Hz]", "fitted [Hz]", "residual [Hz]", "paired with"], rows))
     if result.repaired:
-        L.append("Re-paired at the optimum: " + "; ".join(result.repaired))
+        L.append("Refits: " + "; ".join(result.repaired))
     L.append("")
     L.append("Parameters (std first order; 95 % interval; log-scale intervals are multiplicative):")
     rows = []

@@ -229,6 +229,7 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
         except PairingError:
             pairings.append(start_pairing)
     repaired = []
+    previous = None
     for _round in range(3):
         stacked = jax.tree_util.tree_map(lambda *a: np.stack(a), *pairings)
         batch = {"hz": jnp.broadcast_to(jnp.asarray(problem.measured), (len(pairings), problem.n_data)), "pairing": jax.tree_util.tree_map(jnp.asarray, stacked)}
@@ -236,15 +237,38 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
         losses = np.asarray(res.loss)
         conv = np.isin(np.asarray(res.reason), CONVERGED_REASONS)
         best = int(np.argmin(np.where(np.isfinite(losses), losses, np.inf)))
+        if previous is not None and not losses[best] < previous[0]:
+            # the refit found nothing better: keep the previous optimum
+            _, res, losses, conv, best, u_best, pairing = previous
+            repaired.append("the refit did not lower the loss; the previous optimum is kept")
+            break
         u_best = np.asarray(res.u[best])
         pairing = pairings[best]
+        previous = (losses[best], res, losses, conv, best, u_best, pairing)
         # would nearest pairing at the optimum choose other modes than the fit tracked?
         z_best = param.natural_from_u(jnp.asarray(u_best))
         again, _ = problem.pair_at(u_best)
-        hz_old, pos_old, _ = (np.asarray(a) for a in problem.evaluate_z(z_best, problem.data(pairing)))
+        hz_old, pos_old, r_old = (np.asarray(a) for a in problem.evaluate_z(z_best, problem.data(pairing)))
         hz_new, pos_new, _ = (np.asarray(a) for a in problem.evaluate_z(z_best, problem.data(again)))
-        if np.allclose(hz_old, hz_new, rtol=1e-9, atol=0.0) or _round == 2:
+        # a parameter saturated at a bound while the loss would fall moving back inside: the
+        # bounded transform's derivative vanishes there, so the fit cannot return by itself
+        J_best = np.asarray(problem.jacobian_z(z_best, problem.data(pairing)))
+        g_best = 2.0 * J_best.T @ r_old
+        trapped = [
+            i for i, b in enumerate(param.at_bound(np.asarray(z_best)))
+            if (b == "lower" and g_best[i] < 0) or (b == "upper" and g_best[i] > 0)
+        ]
+        same = np.allclose(hz_old, hz_new, rtol=1e-9, atol=0.0)
+        if (same and not trapped) or _round == 2:
             break
+        if trapped:
+            u_best = np.array(u_best)
+            for i in trapped:
+                u_best[i] = -4.0 if u_best[i] < 0 else 4.0  # 2 % of the range inside
+            repaired.append(
+                "released from a bound and refitted: " + ", ".join(param.parameters[i].path for i in trapped)
+            )
+            again = pairing if same else again
         for m, a, b, fa, fb in zip(study.measurements, pos_old, pos_new, hz_old, hz_new):
             if not np.isclose(fa, fb, rtol=1e-9, atol=0.0):
                 repaired.append(
