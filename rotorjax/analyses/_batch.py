@@ -31,15 +31,34 @@ from ._common import check_count, check_speeds, rad_s_to_rpm, rpm_to_rad_s
 from ._reduce import plan_reduction
 
 
+#: the model builder's ranges, per field: sampled values outside them give NaN, not an answer
+_POSITIVE = ("E", "rho", "length", "od", "mass")
+_NONNEGATIVE = ("id", "Id", "Ip", "kxx", "kyy", "cxx", "cyy")
+
+
+def _check_range(key, path, arr):
+    field = path.rsplit(".", 1)[-1]
+    a = np.asarray(arr)
+    if field in _POSITIVE and np.any(a <= 0):
+        raise AnalysisError(f"samples[{key!r}]: {path} must be > 0, got {a.min():g}")
+    if field in _NONNEGATIVE and np.any(a < 0):
+        raise AnalysisError(f"samples[{key!r}]: {path} must be >= 0, got {a.min():g}")
+    if field == "nu" and np.any((a <= -1.0) | (a >= 0.5)):
+        raise AnalysisError(f"samples[{key!r}]: {path} must be in (-1, 0.5), got {a[(a <= -1.0) | (a >= 0.5)][0]:g}")
+
+
 def _split_paths(samples: dict, rotor: Rotor):
     """[(paths tuple, array)], validated: same length B for every entry."""
     if not samples:
         raise AnalysisError("samples: give at least one varied path")
-    items, size = [], None
+    items, size, seen = [], None, set()
     for key, arr in samples.items():
         paths = tuple(p.strip() for p in key.split(","))
         for p in paths:
             check_path(rotor, p)
+            if p in seen:
+                raise AnalysisError(f"samples[{key!r}]: path {p!r} is varied twice")
+            seen.add(p)
         arr = jnp.asarray(arr, dtype=float)
         if arr.ndim != 1:
             raise AnalysisError(f"samples[{key!r}]: expected a 1-D array, got shape {tuple(arr.shape)}")
@@ -48,6 +67,8 @@ def _split_paths(samples: dict, rotor: Rotor):
         size = arr.shape[0]
         if not bool(jnp.all(jnp.isfinite(arr))):
             raise AnalysisError(f"samples[{key!r}]: values must be finite")
+        for p in paths:
+            _check_range(key, p, arr)
         items.append((paths, arr))
     return items, size
 

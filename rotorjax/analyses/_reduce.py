@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from .._errors import AnalysisError
 from ..eigen import prepare
 from ..reduction import (
+    bearing_dofs,
     check_speeds_for,
     choose_size,
     estimate_error,
@@ -21,6 +24,13 @@ AUTO_MIN_DOF = 64
 def plan_reduction(rotor, solver, count, tolerance, rpm, reduction, *, order=None, min_dof=AUTO_MIN_DOF):
     """Decide the basis size m (None: full model), the estimated error and the rest modes the
     basis is built from (None: computed inside the analysis) for an analysis."""
+    if is_concrete(tolerance):
+        try:
+            ok = not isinstance(tolerance, (bool, str)) and np.ndim(tolerance) == 0 and float(tolerance) > 0
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise AnalysisError(f"tolerance: must be a number > 0, got {tolerance!r}")
     if reduction == "full":
         return None, 0.0, None
     concrete = is_concrete(rotor) and is_concrete(rpm) and is_concrete(order)
@@ -28,8 +38,10 @@ def plan_reduction(rotor, solver, count, tolerance, rpm, reduction, *, order=Non
     if isinstance(reduction, int) and not isinstance(reduction, bool):
         if not 1 <= reduction <= max_size(rotor, solver):
             raise AnalysisError(f"reduction: basis size must be 1..{max_size(rotor, solver)}, got {reduction}")
-        if 4 * reduction < count:
-            raise AnalysisError(f"reduction: basis size {reduction} is too small for {count} modes")
+        if capacity(rotor, solver, reduction) < count:
+            raise AnalysisError(
+                f"reduction: basis size {reduction} gives {capacity(rotor, solver, reduction)} modes on the {solver} path, fewer than count={count}"
+            )
         if not concrete:
             return reduction, float("nan"), None
         Phi = rest_modes(rotor, solver)
@@ -49,6 +61,14 @@ def plan_reduction(rotor, solver, count, tolerance, rpm, reduction, *, order=Non
             raise AnalysisError(f"reduction: no reduced basis reaches tolerance {tolerance:g} (best estimate {err:.2g}); use the full model")
         return None, 0.0, None
     return m, err, Phi
+
+
+def capacity(rotor, solver, m):
+    """Number of modes the reduced model of basis size m has (2m reduced DOFs per plane on the
+    isotropic path, each giving a forward and a backward mode; 2m [+ attachments] otherwise)."""
+    if solver == "isotropic":
+        return 4 * m
+    return 2 * m + (len(bearing_dofs(rotor)) if solver == "general" else 0)
 
 
 def reduced_or_full_factors(rotor, solver, m, Phi=None):

@@ -1,0 +1,266 @@
+"""Reduced-order models (`rotorjax.reduction`) against the full model and an independent dense
+reference: Campbell diagrams, modes and critical speeds within the requested tolerance on the
+three solver paths, honest error estimates, convergence in the basis size, jit, bad input.
+
+Reference: the inverse state-space form mu = 1 / lambda, (mu^2 K + mu D + M) x = 0, built with
+numpy from `rotorjax.assembly.assemble` and solved by `scipy.linalg.eigvals` (balanced geev),
+nothing from `rotorjax.eigen` or `rotorjax.reduction`. The lowest modes are its largest
+eigenvalues, so their relative accuracy does not depend on the mesh (two time scalings agree
+to 5e-15 on these models). Against it the full rotorjax model itself is accurate to 1e-11 on
+the 24-element ACWW model and, on the 96-element one, to 6e-10 (isotropic, Hermitian) and
+5e-9 (general path): the general first-order solver loses eps cond(K) on finer meshes.
+"""
+
+import functools
+import tomllib
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import scipy.linalg as sl
+
+import rotorjax as rj
+from rotorjax.assembly import assemble
+from rotorjax.examples import EXAMPLES
+
+RPM = np.linspace(0.0, 10000.0, 21)
+SUPPORTS = {
+    "isotropic": {},
+    "hermitian": {"kyy": 0.7e8},  # 30 % anisotropic bearings
+    "general": {"kyy": 0.7e8, "cxx": 2e3, "cyy": 3e3, "kxy": 1e7, "kyx": -1e7},  # damped, cross-coupled
+}
+#: accuracy of the full rotorjax model against the reference (measured, see the module doc)
+FULL_ACCURACY = {24: 1e-10, 96: 1e-8}
+
+
+def acww(elements, **bearing):
+    """The ACWW model with `elements` equal elements (24: the example itself)."""
+    d = tomllib.loads(EXAMPLES["acww1000"].read_text())
+    d["shaft"][0]["elements"] = elements
+    for b in d["bearing"]:
+        b.update(bearing)
+    return rj.rotor_from_dict(d)
+
+
+@functools.lru_cache(maxsize=None)
+def model(elements, support):
+    r = acww(elements, **SUPPORTS[support])
+    assert r.structure == support
+    return r
+
+
+@functools.lru_cache(maxsize=None)
+def reference(elements, support, rpm):
+    return reference_hz(model(elements, support), rpm)
+
+
+def reference_hz(rotor, rpm):
+    """All damped natural frequencies (Hz, ascending) of the inverse state-space form."""
+    s = assemble(rotor)
+    M, C, G, K = (np.asarray(a) for a in (s.M, s.C, s.G, s.K))
+    N = M.shape[0]
+    A = np.block([[np.zeros((N, N)), np.eye(N)], [-np.linalg.solve(K, M), -np.linalg.solve(K, C + rpm * np.pi / 30 * G)]])
+    lam = 1.0 / sl.eigvals(A)
+    return np.sort(lam.imag[lam.imag > 0]) / (2 * np.pi)
+
+
+RPM_96 = np.array([0.0, 3000.0, 5000.0])  # 96 elements: few speeds (the full solves cost)
+
+
+def grid(elements):
+    return RPM if elements == 24 else RPM_96
+
+
+@functools.lru_cache(maxsize=None)
+def full_campbell(elements, support):
+    c = rj.campbell(model(elements, support), grid(elements), count=6, reduction="full")
+    assert c.method == "full" and float(c.error_estimate) == 0.0
+    return c
+
+
+@functools.lru_cache(maxsize=None)
+def full_critical(elements, support):
+    k = rj.critical_speeds(model(elements, support), reduction="full")
+    assert k.method == "full" and float(k.error_estimate) == 0.0
+    return k
+
+
+@functools.lru_cache(maxsize=None)
+def full_modes(support):
+    m = rj.modes(model(24, support), 3000.0, count=6, reduction="full")
+    assert m.method == "full" and float(m.error_estimate) == 0.0
+    return m
+
+
+def rel(a, b):
+    a, b = np.asarray(a), np.asarray(b)
+    assert a.shape == b.shape and np.all(np.isfinite(a)) and np.all(np.isfinite(b))
+    return float(np.max(np.abs(a - b) / np.abs(b)))
+
+
+def nearest_rel(f, ref):
+    """Max over f of the relative distance to the nearest reference frequency."""
+    f = np.ravel(np.asarray(f))
+    return float(np.max(np.min(np.abs(f[:, None] - ref[None, :]), axis=1) / f))
+
+
+def check_honest(estimate, true, tol):
+    """The estimate admits no more than `tol` and is within 100x of the error it estimates."""
+    assert true <= tol, (true, tol)
+    assert estimate <= tol, (estimate, tol)
+    assert true / 100 <= estimate <= 100 * true, (estimate, true)
+
+
+# ============================================================================ against full
+TOLERANCES = (1e-6, 1e-9)
+
+
+@pytest.mark.parametrize(
+    "elements, support", [(24, "isotropic"), (24, "hermitian"), (24, "general"), (96, "isotropic"), (96, "general")]
+)
+def test_reduced_campbell_agrees_with_full_model(elements, support):
+    """Campbell, "auto" (the ACWW model, 100 DOFs, is reduced), at the default tolerance 1e-6
+    and at 1e-9: whirl labels identical, frequencies within the tolerance of the full model,
+    the estimate honest (measured true errors 3e-12 .. 1e-10, estimates within 4x of them).
+    The full general solver at 96 elements is only accurate to 5e-9: at 1e-9 the reduced
+    general model (1.2e-10 from the reference) is judged by the reference at its speeds."""
+    r, rpm = model(elements, support), grid(elements)
+    fc = full_campbell(elements, support)
+    if elements == 96:  # the floor the full model itself reaches (RPM_96[1] = 3000 rpm)
+        err_full = nearest_rel(fc.frequency_hz[1], reference(96, support, 3000.0)[:20])
+        assert err_full <= FULL_ACCURACY[96] and (support == "general" or err_full < 1e-9), err_full
+    floor = FULL_ACCURACY[elements] if support == "general" else 0.0
+    for tol in TOLERANCES:
+        c = rj.campbell(r, rpm, count=6, tolerance=tol)
+        assert c.method.startswith("reduced(m=") and c.solver == fc.solver == support, c.method
+        np.testing.assert_array_equal(c.whirl, fc.whirl)
+        np.testing.assert_array_equal(c.branch_whirl, fc.branch_whirl)
+        true = rel(c.frequency_hz, fc.frequency_hz)
+        if floor > tol:
+            assert true <= floor, true
+            true = max(nearest_rel(c.frequency_hz[i], reference(elements, support, rpm[i])[:20]) for i in range(len(rpm)))
+        print(elements, support, tol, c.method, float(c.error_estimate), true)
+        check_honest(float(c.error_estimate), true, tol)
+
+
+@pytest.mark.parametrize("elements, support", [(24, "isotropic"), (96, "hermitian")])
+def test_reduced_critical_speeds_agree_with_full_model(elements, support):
+    """Critical speeds (reduced on request; "auto" solves these sizes in full): the 6 lowest
+    within the tolerance, same whirl (measured 1.5e-11 .. 3.4e-10, estimates within 6x). The
+    general model's critical speeds are those of its undamped symmetric-stiffness (Hermitian)
+    model: the same path as the Hermitian case."""
+    r = model(elements, support)
+    fk = full_critical(elements, support)
+    for tol in TOLERANCES:
+        k = rj.critical_speeds(r, reduction="reduced", tolerance=tol)
+        assert k.method.startswith("reduced(m=") and k.solver == fk.solver, k.method
+        np.testing.assert_array_equal(k.whirl[:6], fk.whirl[:6])
+        print(elements, support, tol, k.method, float(k.error_estimate), rel(k.rpm[:6], fk.rpm[:6]))
+        check_honest(float(k.error_estimate), rel(k.rpm[:6], fk.rpm[:6]), tol)
+
+
+@pytest.mark.parametrize("support", ["general"])  # isotropic: test_error_decreases_with_basis_size
+def test_reduced_modes_agree_with_full_model(support):
+    r = model(24, support)
+    fm = full_modes(support)
+    for tol in TOLERANCES:
+        m = rj.modes(r, 3000.0, count=6, reduction="reduced", tolerance=tol)
+        assert m.method.startswith("reduced(m=") and m.solver == fm.solver, m.method
+        np.testing.assert_array_equal(m.whirl, fm.whirl)
+        true = rel(m.frequency_hz, fm.frequency_hz)
+        np.testing.assert_allclose(m.damping_ratio, fm.damping_ratio, rtol=1e-6, atol=1e-12)
+        print(support, tol, m.method, float(m.error_estimate), true)
+        check_honest(float(m.error_estimate), true, tol)
+
+
+# ============================================================================ convergence
+def test_error_decreases_with_basis_size():
+    """Isotropic ACWW model at 3000 rpm: the error falls monotonically with the basis size m
+    (measured 0.17, 1.3e-6, 1.1e-11 for m = 2, 4, 6), down to the full model's accuracy."""
+    r = model(24, "isotropic")
+    ref = full_modes("isotropic").frequency_hz
+    errs = []
+    for m in (2, 4, 6):
+        f = jax.jit(lambda rot: rj.modes(rot, 3000.0, count=6, reduction=m).frequency_hz)(r)
+        errs.append(rel(f, ref))
+    assert errs[0] > 1e-2 and 1e-8 < errs[1] < 1e-4 and errs[2] < 1e-10, errs
+    # the estimate (basis m against 2m) of an unconverged basis follows the true error
+    est = float(rj.modes(r, 3000.0, count=6, reduction=4).error_estimate)
+    assert errs[1] / 100 <= est <= 100 * errs[1], (est, errs[1])
+
+
+# ============================================================================ method, jit, errors
+def test_full_reduction_reports_full():
+    r = model(24, "isotropic")
+    for res in (rj.campbell(r, RPM, reduction="full"), rj.modes(r, 3000.0, reduction="full"), rj.critical_speeds(r, reduction="full")):
+        assert res.method == "full" and float(res.error_estimate) == 0.0
+    # "auto" solves the single-speed analyses of small models (< 600 DOFs) in full, and
+    # Campbell diagrams from 64 DOFs reduced
+    assert rj.modes(r, 3000.0).method == "full"
+    assert rj.critical_speeds(r).method == "full"
+    assert rj.campbell(r, RPM).method == "reduced(m=6)"
+    assert rj.campbell(model(8, "isotropic"), RPM).method == "full"  # 36 DOFs
+
+
+def test_fixed_basis_size_under_jit():
+    r = model(24, "isotropic")
+    eager = rj.campbell(r, RPM, count=6, reduction=6)
+    assert eager.method == "reduced(m=6)" and 0 < float(eager.error_estimate) < 1e-9
+    jitted = jax.jit(lambda rot: rj.campbell(rot, RPM, count=6, reduction=6))(r)
+    assert jitted.method == "reduced(m=6)" and np.isnan(float(jitted.error_estimate))  # no estimate under tracing
+    np.testing.assert_allclose(jitted.frequency_hz, eager.frequency_hz, rtol=1e-12)
+    np.testing.assert_array_equal(jitted.whirl, eager.whirl)
+
+    # traced model values: a jitted function of a bearing stiffness, against the full model
+    k0 = float(rj.get_value(r, "bearing.lower.kxx"))
+
+    def f(k, reduction):
+        rot = rj.replace_values(r, {"bearing.lower.kxx": k, "bearing.lower.kyy": k})
+        return rj.modes(rot, 3000.0, count=6, reduction=reduction).frequency_hz
+
+    red = jax.jit(lambda k: f(k, 6))(1.5 * k0)
+    np.testing.assert_allclose(red, f(1.5 * k0, "full"), rtol=1e-9)
+    assert rel(red, f(k0, "full")) > 1e-3  # the traced value really changed the model
+    crit = jax.jit(lambda rot: rj.critical_speeds(rot, reduction=6).rpm[:6])(r)
+    np.testing.assert_allclose(crit, full_critical(24, "isotropic").rpm[:6], rtol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"reduction": 0}, "reduction: basis size must be 1..25, got 0"),
+        ({"reduction": -2}, "reduction: basis size must be 1..25, got -2"),
+        ({"reduction": 26}, "reduction: basis size must be 1..25, got 26"),
+        ({"reduction": True}, "reduction: must be 'auto', 'full', 'reduced' or a basis size, got True"),
+        ({"reduction": 6.0}, "reduction: must be 'auto', 'full', 'reduced' or a basis size, got 6.0"),
+        ({"reduction": "fast"}, "reduction: must be 'auto', 'full', 'reduced' or a basis size, got 'fast'"),
+        ({"reduction": 1, "count": 6}, "reduction: basis size 1 gives 4 modes on the isotropic path, fewer than count=6"),
+        ({"tolerance": 0.0}, "tolerance: must be a number > 0, got 0.0"),
+        ({"tolerance": -1e-6, "reduction": "full"}, "tolerance: must be a number > 0, got -1e-06"),
+        ({"tolerance": float("nan")}, "tolerance: must be a number > 0, got nan"),
+        ({"tolerance": "1e-6"}, "tolerance: must be a number > 0, got '1e-6'"),
+    ],
+)
+def test_bad_reduction_arguments(kwargs, match):
+    r = model(24, "isotropic")
+    for call in (lambda: rj.campbell(r, RPM[:3], **kwargs), lambda: rj.modes(r, 100.0, **kwargs)):
+        with pytest.raises(rj.AnalysisError) as e:
+            call()
+        assert "\n" not in str(e.value) and str(e.value).startswith(match), str(e.value)
+
+
+def test_bad_reduction_arguments_other_paths():
+    with pytest.raises(rj.AnalysisError, match=r"^reduction: no reduced basis reaches tolerance 1e-16 \(best estimate [0-9.e-]+\); use the full model$"):
+        rj.campbell(model(24, "isotropic"), RPM, reduction="reduced", tolerance=1e-16)
+    r = model(24, "hermitian")
+    with pytest.raises(rj.AnalysisError, match="basis size 2 gives 4 modes on the hermitian path, fewer than count=6"):
+        rj.modes(r, 0.0, count=6, reduction=2)
+    with pytest.raises(rj.AnalysisError, match=r"basis size must be 1\.\.50, got 51"):
+        rj.critical_speeds(r, reduction=51)
+    g = model(24, "general")  # 2 bearing nodes x (x, y) attachment modes: m = 1 gives 2 + 4 modes
+    assert jax.jit(lambda rot: rj.modes(rot, 0.0, count=6, reduction=1).frequency_hz)(g).shape == (6,)
+    with pytest.raises(rj.AnalysisError, match="basis size 1 gives 6 modes on the general path, fewer than count=7"):
+        rj.modes(g, 0.0, count=7, reduction=1)
+    with pytest.raises(rj.AnalysisError, match="'reduced' needs concrete model values"):
+        jax.jit(lambda rot: rj.campbell(rot, RPM[:3], reduction="reduced").frequency_hz)(r)
