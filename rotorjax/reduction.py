@@ -81,27 +81,44 @@ def _enrich(P, X, spare, M, tol=1e-8):
     return _m_orthonormal(jnp.concatenate([P, Y], axis=1), M)
 
 
-def plane_basis(pm: PlaneMatrices, m: int, Phi=None):
-    """One-plane basis (n1, 2m): m rest modes and their gyroscopic correction Kp^-1 Gp Phi."""
+def basis_spec(m):
+    """(modes, corrections) of a basis size: an int m means m rest modes and the gyroscopic
+    corrections of all m; a pair (m, q) means m rest modes and the corrections of the lowest q."""
+    if isinstance(m, tuple):
+        return int(m[0]), int(m[1])
+    return int(m), int(m)
+
+
+def basis_name(m) -> str:
+    """The `method` string of a reduced analysis: "reduced(m=6)" or "reduced(m=5,q=3)"."""
+    p, q = basis_spec(m)
+    return f"reduced(m={p})" if p == q else f"reduced(m={p},q={q})"
+
+
+def plane_basis(pm: PlaneMatrices, m, Phi=None):
+    """One-plane basis (n1, m + q): m rest modes and the gyroscopic correction Kp^-1 Gp Phi_q
+    of the lowest q of them (`basis_spec`)."""
+    m, q = basis_spec(m)
     Phi = _rest_modes(pm.K, pm.M) if Phi is None else Phi
     P = Phi[:, :m]
-    Psi = jnp.linalg.solve(pm.K, pm.G @ P)
-    return _enrich(P, Psi, Phi[:, m : 2 * m], pm.M)
+    Psi = jnp.linalg.solve(pm.K, pm.G @ Phi[:, :q])
+    return _enrich(P, Psi, Phi[:, m : m + q], pm.M)
 
 
-def system_basis(sysm: System, m: int, attach=None, Phi=None):
-    """Full-system basis (N, 2m [+ len(attach)]) for the Hermitian and general paths.
+def system_basis(sysm: System, m, attach=None, Phi=None):
+    """Full-system basis (N, m + q [+ len(attach)]) for the Hermitian and general paths.
 
     Arguments:
         sysm: full system matrices.
-        m: number of rest modes of (K_sym, M).
+        m: basis size (`basis_spec`): rest modes of (K_sym, M) and how many get a correction.
         attach: DOF indices that get a static attachment mode K^-1 e_j (the bearing DOFs of
             damped or cross-coupled bearings, whose local forces the modes do not span).
     """
+    m, q = basis_spec(m)
     Phi = _rest_modes(sysm.K, sysm.M) if Phi is None else Phi
     P = Phi[:, :m]
     Ks = 0.5 * (sysm.K + sysm.K.T)
-    blocks = [jnp.linalg.solve(Ks, sysm.G @ P)]
+    blocks = [jnp.linalg.solve(Ks, sysm.G @ Phi[:, :q])]
     if attach is not None and len(attach):
         E = jnp.zeros((Ks.shape[0], len(attach))).at[jnp.asarray(attach), jnp.arange(len(attach))].set(1.0)
         blocks.append(jnp.linalg.solve(Ks, E))
@@ -149,12 +166,29 @@ def project_system(sysm: System, V) -> System:
     return System(M=V.T @ sysm.M @ V, C=V.T @ sysm.C @ V, G=V.T @ sysm.G @ V, K=V.T @ sysm.K @ V)
 
 
-def max_size(rotor: Rotor, solver: str) -> int:
-    """Largest usable number of basis modes m for this model and path."""
+def basis_dim(rotor: Rotor, solver: str) -> int:
+    """Number of vectors a basis can have: one-plane DOFs (isotropic), else all DOFs less the
+    attachment modes of the general path."""
     if solver == "isotropic":
-        return rotor.n_dof // 4
+        return rotor.n_dof // 2
     extra = len(bearing_dofs(rotor)) if solver == "general" else 0
-    return (rotor.n_dof - extra) // 2
+    return rotor.n_dof - extra
+
+
+def max_size(rotor: Rotor, solver: str) -> int:
+    """Largest usable int basis size m (m modes + m corrections) for this model and path."""
+    return basis_dim(rotor, solver) // 2
+
+
+def _doubled(rotor: Rotor, solver: str, m):
+    """The richer basis an estimate compares with: (2m, 2q), capped at the model's size."""
+    p, q = basis_spec(m)
+    dim = basis_dim(rotor, solver)
+    q2 = min(2 * q, dim // 2)
+    p2 = min(max(2 * p, q2), dim - q2)
+    if p2 < p:
+        p2, q2 = p, min(q2, dim - p)
+    return p2, q2
 
 
 @partial(jax.jit, static_argnames=("solver",))
@@ -222,9 +256,10 @@ def _relative_error(a, b):
 
 def estimate_error(rotor: Rotor, solver: str, m: int, count: int, check_rpm, *, order=None, Phi=None) -> float:
     """Estimated max relative error of the first `count` reduced frequencies (or critical
-    speeds, when `order` is given) of basis size m, by comparison with basis size 2m."""
-    m2 = min(2 * m, max_size(rotor, solver))
-    if m2 <= m:
+    speeds, when `order` is given) of basis size m (an int or an (m, q) pair), by comparison
+    with the doubled basis (2m, 2q); 0 when the basis already spans the whole model."""
+    m2 = _doubled(rotor, solver, m)
+    if m2 == basis_spec(m):
         return 0.0
     Phi = rest_modes(rotor, solver) if Phi is None else Phi
     if order is not None:
@@ -237,21 +272,40 @@ def estimate_error(rotor: Rotor, solver: str, m: int, count: int, check_rpm, *, 
     return _relative_error(a, b)
 
 
+def size_ladder(rotor: Rotor, solver: str, count: int):
+    """Basis sizes `choose_size` tries, smallest first.
+
+    `count` reported modes need the gyroscopic corrections of the q0 rest modes they come from
+    (isotropic: each plane mode gives a forward and a backward mode, q0 = ceil(count / 2);
+    otherwise q0 = count, rounded up to whole x/y pairs) and a few more rest modes than that:
+    on the ACWW model (m = 5, q = 3) is 2.7e-8 from the full model with a 16 x 16 pencil where
+    (m = 3, q = 3) is 5e-6 and (m = 6, q = 6), 24 x 24, is 1e-11. Larger rungs correct every
+    rest mode in the basis (m = q), for tolerances near the full model's own accuracy.
+    """
+    if solver == "isotropic":
+        q0, extra = -(-count // 2), 2
+    else:
+        q0, extra = 2 * (-(-count // 2)), 4
+    dim = basis_dim(rotor, solver)
+    c = count if solver == "isotropic" else 2 * count
+    rungs = [(q0 + extra, q0), (c, c), (2 * c, 2 * c), (4 * c, 4 * c)]
+    # a rung is worth trying when its doubled comparison basis still fits in the model
+    return [r if r[0] != r[1] else r[0] for r in rungs if 2 * (r[0] + r[1]) <= dim]
+
+
 def choose_size(rotor: Rotor, solver: str, count: int, tol: float, check_rpm, *, order=None, Phi=None):
-    """Smallest basis size m (from a short ladder) whose estimated error is below `tol`.
+    """Smallest basis size (from `size_ladder`) whose estimated error is below `tol`.
 
     Returns:
-        (m, estimated_error), or (None, error) when no reduced basis smaller than the full
-        model reaches `tol` (the caller then uses the full model).
+        (m, estimated_error) with m an int or an (m, q) pair (`basis_spec`), or (None, error)
+        when no reduced basis smaller than the full model reaches `tol` (the caller then uses
+        the full model).
     """
     Phi = rest_modes(rotor, solver) if Phi is None else Phi
     if not tol > 0:
         raise AnalysisError(f"tolerance: must be > 0, got {tol!r}")
-    top = max_size(rotor, solver)
-    per = 1 if solver == "isotropic" else 2  # full-system modes come in x/y pairs
-    ladder = [m for m in (per * count, per * 2 * count, per * 4 * count) if 2 * m <= top]
     err = np.inf
-    for m in ladder:
+    for m in size_ladder(rotor, solver, count):
         err = estimate_error(rotor, solver, m, count, check_rpm, order=order, Phi=Phi)
         if err <= tol:
             return m, err

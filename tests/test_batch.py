@@ -85,17 +85,17 @@ def test_batch_critical_speeds_equal_per_sample(acww, samples, per_sample):
 
 def test_batch_campbell_equal_per_sample(acww, samples, per_sample):
     rs = per_sample[0]
-    out = rj.batch_campbell(acww, samples, CAMPBELL_RPM, count=6)  # "auto": reduced, m = 6
+    out = rj.batch_campbell(acww, samples, CAMPBELL_RPM, count=6)  # "auto": reduced, (5, 3)
     nominal = rj.campbell(acww, CAMPBELL_RPM, count=6)
-    assert nominal.method == "reduced(m=6)"
-    ref = [rj.campbell(r, CAMPBELL_RPM, count=6, reduction=6) for r in rs]
+    assert nominal.method == "reduced(m=5,q=3)"
+    ref = [rj.campbell(r, CAMPBELL_RPM, count=6, reduction=(5, 3)) for r in rs]
     f = np.stack([np.asarray(c.frequency_hz) for c in ref])
     assert out["frequency_hz"].shape == (B, 7, 6)
     print("campbell", row_close(out["frequency_hz"], f))
     np.testing.assert_array_equal(out["whirl"], np.stack([np.asarray(c.whirl) for c in ref]))
     # each variant rebuilt its own basis: within the reduction's accuracy of the full models
     full = np.stack([np.asarray(rj.campbell(r, CAMPBELL_RPM, count=6, reduction="full").frequency_hz) for r in rs])
-    np.testing.assert_allclose(out["frequency_hz"], full, rtol=1e-9)
+    np.testing.assert_allclose(out["frequency_hz"], full, rtol=1e-6)  # the default tolerance
 
 
 def test_kxx_alone_uses_the_hermitian_solver(acww):

@@ -199,7 +199,8 @@ def test_full_reduction_reports_full():
     # Campbell diagrams from 64 DOFs reduced
     assert rj.modes(r, 3000.0).method == "full"
     assert rj.critical_speeds(r).method == "full"
-    assert rj.campbell(r, RPM).method == "reduced(m=6)"
+    # 6 branches come from 3 plane modes: 5 rest modes and the corrections of the lowest 3
+    assert rj.campbell(r, RPM).method == "reduced(m=5,q=3)"
     assert rj.campbell(model(8, "isotropic"), RPM).method == "full"  # 36 DOFs
 
 
@@ -211,6 +212,9 @@ def test_fixed_basis_size_under_jit():
     assert jitted.method == "reduced(m=6)" and np.isnan(float(jitted.error_estimate))  # no estimate under tracing
     np.testing.assert_allclose(jitted.frequency_hz, eager.frequency_hz, rtol=1e-12)
     np.testing.assert_array_equal(jitted.whirl, eager.whirl)
+    pair = rj.campbell(r, RPM, count=6, reduction=(5, 3))
+    assert pair.method == "reduced(m=5,q=3)" and 0 < float(pair.error_estimate) < 1e-6
+    assert rj.campbell(r, RPM, count=6, reduction=(4, 4)).method == "reduced(m=4)"
 
     # traced model values: a jitted function of a bearing stiffness, against the full model
     k0 = float(rj.get_value(r, "bearing.lower.kxx"))
@@ -232,10 +236,14 @@ def test_fixed_basis_size_under_jit():
         ({"reduction": 0}, "reduction: basis size must be 1..25, got 0"),
         ({"reduction": -2}, "reduction: basis size must be 1..25, got -2"),
         ({"reduction": 26}, "reduction: basis size must be 1..25, got 26"),
-        ({"reduction": True}, "reduction: must be 'auto', 'full', 'reduced' or a basis size, got True"),
-        ({"reduction": 6.0}, "reduction: must be 'auto', 'full', 'reduced' or a basis size, got 6.0"),
-        ({"reduction": "fast"}, "reduction: must be 'auto', 'full', 'reduced' or a basis size, got 'fast'"),
+        ({"reduction": True}, "reduction: must be 'auto', 'full', 'reduced', a basis size m or a pair (m, q), got True"),
+        ({"reduction": 6.0}, "reduction: must be 'auto', 'full', 'reduced', a basis size m or a pair (m, q), got 6.0"),
+        ({"reduction": "fast"}, "reduction: must be 'auto', 'full', 'reduced', a basis size m or a pair (m, q), got 'fast'"),
         ({"reduction": 1, "count": 6}, "reduction: basis size 1 gives 4 modes on the isotropic path, fewer than count=6"),
+        ({"reduction": (3, 4)}, "reduction: basis (m, q) needs 1 <= q <= m and m + q <= 50, got (3, 4)"),
+        ({"reduction": (30, 21)}, "reduction: basis (m, q) needs 1 <= q <= m and m + q <= 50, got (30, 21)"),
+        ({"reduction": (2, 1), "count": 7}, "reduction: basis size (2, 1) gives 6 modes on the isotropic path, fewer than count=7"),
+        ({"reduction": (2, 1.0)}, "reduction: must be 'auto', 'full', 'reduced', a basis size m or a pair (m, q), got (2, 1.0)"),
         ({"tolerance": 0.0}, "tolerance: must be a number > 0, got 0.0"),
         ({"tolerance": -1e-6, "reduction": "full"}, "tolerance: must be a number > 0, got -1e-06"),
         ({"tolerance": float("nan")}, "tolerance: must be a number > 0, got nan"),

@@ -13,6 +13,7 @@ from .._pytree import pytree_dataclass, static
 from ..eigen import choose_solver, solve
 from ..model import Rotor
 from ._common import check_count, check_speeds, rpm_to_rad_s, whirl_names
+from ..reduction import basis_name
 from ._reduce import plan_reduction, reduced_or_full_factors
 
 
@@ -30,7 +31,7 @@ class Campbell:
         error_estimate: estimated max relative error of the reported frequencies against the
             full model (0 for the full model; see `rotorjax.reduction`).
         solver: the eigen-solver path used.
-        method: "full" or "reduced(m=...)" (pseudo-modal basis of m modes + gyroscopic correction).
+        method: "full" or "reduced(m=...)" or "reduced(m=...,q=...)" (`rotorjax.reduction.basis_spec`) (pseudo-modal basis of m modes + gyroscopic correction).
     """
 
     rpm: jax.Array
@@ -120,7 +121,7 @@ def _campbell(rotor, rpm, count, solver, m, error_estimate, Phi):
         branch_whirl=label,
         error_estimate=jnp.asarray(error_estimate, dtype=float),
         solver=solver,
-        method="full" if m is None else f"reduced(m={m})",
+        method="full" if m is None else basis_name(m),
     )
 
 
@@ -146,8 +147,10 @@ def campbell(
         solver: None (from the model) or a more general path.
         reduction: "auto" (reduced when the model is large enough for it to pay and the
             estimated error meets `tolerance`), "full", "reduced" (smallest basis meeting
-            `tolerance`, error if none), or an int m (fixed basis size, no estimate under
-            tracing). Under `jax.jit` of this function "auto" means "full".
+            `tolerance`, error if none), or a fixed basis: an int m (m rest modes and their
+            gyroscopic corrections) or a pair (m, q) (m rest modes, the corrections of the
+            lowest q); no estimate under tracing. Under `jax.jit` of this function "auto"
+            means "full".
         tolerance: relative accuracy of the reported frequencies against the full model.
 
     Returns:

@@ -11,7 +11,7 @@ from .._errors import AnalysisError
 from .._pytree import pytree_dataclass, static
 from ..eigen import choose_solver, critical
 from ..model import Rotor
-from ..reduction import reduced_critical
+from ..reduction import basis_name, reduced_critical
 from ._common import is_concrete, rad_s_to_rpm, whirl_names
 from ._reduce import plan_reduction
 
@@ -35,7 +35,7 @@ class CriticalSpeeds:
             the full model (0 for the full model).
         solver: "isotropic" (exact), or "hermitian"; "undamped" is added where the model
             has damping or cross-coupling, which these undamped critical speeds ignore.
-        method: "full" or "reduced(m=...)".
+        method: "full" or "reduced(m=...)" or "reduced(m=...,q=...)" (`rotorjax.reduction.basis_spec`).
     """
 
     rpm: jax.Array
@@ -71,7 +71,7 @@ def _critical(rotor, order, max_rpm, solver, m, error_estimate, Phi):
         order=jnp.asarray(order, dtype=float),
         error_estimate=jnp.asarray(error_estimate, dtype=float),
         solver=solver if solver != "general" else "hermitian (undamped, symmetric stiffness)",
-        method="full" if m is None else f"reduced(m={m})",
+        method="full" if m is None else basis_name(m),
     )
 
 

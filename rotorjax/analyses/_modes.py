@@ -11,6 +11,7 @@ from .._pytree import pytree_dataclass, static
 from ..eigen import choose_solver, solve
 from ..model import Rotor
 from ._common import check_count, check_speeds, rpm_to_rad_s, whirl_names
+from ..reduction import basis_name
 from ._reduce import plan_reduction, reduced_or_full_factors
 
 #: `modes` reduces automatically only from this many DOFs (one speed: the full solve is cheap)
@@ -32,7 +33,7 @@ class Modes:
         error_estimate: estimated max relative frequency error against the full model
             (0 for the full model).
         solver: the eigen-solver path used ("isotropic", "hermitian" or "general").
-        method: "full" or "reduced(m=...)".
+        method: "full" or "reduced(m=...)" or "reduced(m=...,q=...)" (`rotorjax.reduction.basis_spec`).
     """
 
     rpm: jax.Array
@@ -69,7 +70,7 @@ def _modes(rotor, rpm, count, solver, m, error_estimate, Phi):
         shape=take(sol.shape),
         error_estimate=jnp.asarray(error_estimate, dtype=float),
         solver=solver,
-        method="full" if m is None else f"reduced(m={m})",
+        method="full" if m is None else basis_name(m),
     )
 
 

@@ -7,6 +7,8 @@ import numpy as np
 from .._errors import AnalysisError
 from ..eigen import prepare
 from ..reduction import (
+    basis_dim,
+    basis_spec,
     bearing_dofs,
     check_speeds_for,
     choose_size,
@@ -35,19 +37,29 @@ def plan_reduction(rotor, solver, count, tolerance, rpm, reduction, *, order=Non
         return None, 0.0, None
     concrete = is_concrete(rotor) and is_concrete(rpm) and is_concrete(order)
     check = check_speeds_for(rpm) if rpm is not None and concrete else None
-    if isinstance(reduction, int) and not isinstance(reduction, bool):
+    fixed = None
+    if _is_pair(reduction):
+        p, q = (int(v) for v in reduction)
+        if not (1 <= q <= p and p + q <= basis_dim(rotor, solver)):
+            raise AnalysisError(
+                f"reduction: basis (m, q) needs 1 <= q <= m and m + q <= {basis_dim(rotor, solver)}, got {tuple(reduction)}"
+            )
+        fixed = (p, q) if p != q else p
+    elif isinstance(reduction, (int, np.integer)) and not isinstance(reduction, bool):
         if not 1 <= reduction <= max_size(rotor, solver):
             raise AnalysisError(f"reduction: basis size must be 1..{max_size(rotor, solver)}, got {reduction}")
-        if capacity(rotor, solver, reduction) < count:
+        fixed = int(reduction)
+    if fixed is not None:
+        if capacity(rotor, solver, fixed) < count:
             raise AnalysisError(
-                f"reduction: basis size {reduction} gives {capacity(rotor, solver, reduction)} modes on the {solver} path, fewer than count={count}"
+                f"reduction: basis size {reduction} gives {capacity(rotor, solver, fixed)} modes on the {solver} path, fewer than count={count}"
             )
         if not concrete:
-            return reduction, float("nan"), None
+            return fixed, float("nan"), None
         Phi = rest_modes(rotor, solver)
-        return reduction, estimate_error(rotor, solver, reduction, count, check, order=order, Phi=Phi), Phi
-    if reduction not in ("auto", "reduced"):
-        raise AnalysisError(f"reduction: must be 'auto', 'full', 'reduced' or a basis size, got {reduction!r}")
+        return fixed, estimate_error(rotor, solver, fixed, count, check, order=order, Phi=Phi), Phi
+    if not isinstance(reduction, str) or reduction not in ("auto", "reduced"):
+        raise AnalysisError(f"reduction: must be 'auto', 'full', 'reduced', a basis size m or a pair (m, q), got {reduction!r}")
     if not concrete:
         if reduction == "reduced":
             raise AnalysisError("reduction: 'reduced' needs concrete model values to size the basis; pass an int basis size under jit")
@@ -63,12 +75,22 @@ def plan_reduction(rotor, solver, count, tolerance, rpm, reduction, *, order=Non
     return m, err, Phi
 
 
+def _is_pair(x):
+    return (
+        isinstance(x, (tuple, list))
+        and len(x) == 2
+        and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in x)
+    )
+
+
 def capacity(rotor, solver, m):
-    """Number of modes the reduced model of basis size m has (2m reduced DOFs per plane on the
-    isotropic path, each giving a forward and a backward mode; 2m [+ attachments] otherwise)."""
+    """Number of modes the reduced model of basis size m has (m + q reduced DOFs per plane on
+    the isotropic path, each giving a forward and a backward mode; m + q [+ attachments]
+    otherwise; `basis_spec`)."""
+    size = sum(basis_spec(m))
     if solver == "isotropic":
-        return 4 * m
-    return 2 * m + (len(bearing_dofs(rotor)) if solver == "general" else 0)
+        return 2 * size
+    return size + (len(bearing_dofs(rotor)) if solver == "general" else 0)
 
 
 def reduced_or_full_factors(rotor, solver, m, Phi=None):
