@@ -1,10 +1,12 @@
 """Identification: fit model values (bearing stiffness, disk inertias, any value by path) to
-measured natural frequencies and critical speeds, with uncertainty and identifiability.
+measured natural frequencies, critical speeds and run-up (unbalance response) peaks, with
+uncertainty and identifiability.
 
 Pieces (each usable alone):
 
 * parameters: `Parameter`, `parameterise`, transforms (`interval`, `exp_transform`, `chain`);
-* measurements: `natural_frequency`, `critical_speed`, `pair`, `predict`;
+* measurements: `natural_frequency`, `critical_speed`, `response_peak`, `pair`, `predict`
+  (response peaks: `peak_speed`, `PeakSpec`; method in `rotorjax.identify._peaks`);
 * the loop: `fit` (jit-compiled, multi-start vmapped, tolerance-based stopping) with
   `levenberg_marquardt` (an optax transformation) or `optax.lbfgs`;
 * uncertainty: `analyse` (Laplace covariance, correlations, SVD identifiability);
@@ -36,14 +38,17 @@ from ._measurements import (
     Measurement,
     Layout,
     PairingError,
+    check_measurements,
     critical_speed,
     describe_pairing,
     natural_frequency,
     layout,
     pair,
     predict,
+    response_peak,
     spectra,
 )
+from ._peaks import PeakSpec, peak_speed
 from ._parameters import (
     SCALES,
     Parameter,

@@ -15,9 +15,11 @@ from pathlib import Path
 
 from .._errors import RotorjaxError
 from ..model import check_path, get_value, load_model
+from ..analyses._response import node_index
 from ..model._rotor import Rotor
 from ._fit import OPTIMIZERS, FitOptions
 from ._measurements import KINDS, WHIRLS, Measurement
+from ._peaks import DEFAULT_WINDOW, OFS
 from ._parameters import SCALES, Parameter
 
 
@@ -27,7 +29,11 @@ class ConfigError(RotorjaxError):
 
 _TOP = ("title", "description", "model", "fit", "measurement", "parameter")
 _FIT = ("optimizer", "starts", "seed", "tolerance", "max_iterations", "accept_sigma")
-_MEAS = ("name", "kind", "hz", "sigma_hz", "rpm", "order", "whirl", "mode", "note")
+_MEAS = ("name", "kind", "hz", "sigma_hz", "rpm", "order", "whirl", "mode", "unbalance", "probe", "of", "window_hz", "note")
+_FREQ_ONLY = ("rpm", "mode")
+_CRIT_ONLY = ("order",)
+_PEAK_ONLY = ("unbalance", "probe", "of", "window_hz")
+_UNBALANCE = ("at", "kg_m", "phase_deg")
 _PARAM = ("path", "lower", "upper", "scale", "initial", "prior_sigma", "link", "note")
 
 #: lowest physically meaningful value per field: (bound, strict)
@@ -127,24 +133,85 @@ def _path(rotor, value, where):
         raise ConfigError(f"{where}: {exc}") from None
 
 
-def _measurement(table, where, i) -> Measurement:
+def _only(table, where, keys, kind):
+    for key in keys:
+        if key in table:
+            raise ConfigError(f"{where}.{key}: only for kind = \"{kind}\", got {table[key]!r}")
+
+
+def _on_node(positions, value, where):
+    try:
+        node_index(positions, value, where)
+    except RotorjaxError as exc:
+        raise ConfigError(str(exc)) from None
+
+
+def _response_peak(table, where, name, hz, sigma, rotor) -> Measurement:
+    _only(table, where, _FREQ_ONLY, "natural_frequency")
+    _only(table, where, _CRIT_ONLY, "critical_speed")
+    if "whirl" in table:
+        raise ConfigError(
+            f"{where}.whirl: not for kind = \"response_peak\" (the peak nearest hz in window_hz is used), got {table['whirl']!r}"
+        )
+    positions = rotor.node_positions()
+    if "unbalance" not in table:
+        raise ConfigError(
+            f"{where}.unbalance: missing required key (kind = \"response_peak\" needs at least one "
+            f"{{at = m, kg_m = kg m, phase_deg = deg}})"
+        )
+    ub = table["unbalance"]
+    if isinstance(ub, dict):
+        ub = [ub]
+    if not isinstance(ub, list) or not ub:
+        raise ConfigError(f"{where}.unbalance: expected a list of tables {{at, kg_m[, phase_deg]}} (at least one), got {ub!r}")
+    unbalance = []
+    for j, u in enumerate(ub):
+        w = f"{where}.unbalance[{j}]"
+        _keys(u, _UNBALANCE, w)
+        at = _num(u, "at", w, required=True)
+        _on_node(positions, at, f"{w}.at")
+        kg = _num(u, "kg_m", w, required=True, positive=True)
+        ph = _num(u, "phase_deg", w, default=0.0)
+        unbalance.append((at, kg, ph))
+    probe = _num(table, "probe", where, required=True)
+    _on_node(positions, probe, f"{where}.probe")
+    of = _str(table, "of", where, choices=OFS, default="major")
+    if "window_hz" in table:
+        win = table["window_hz"]
+        if (
+            not isinstance(win, list)
+            or len(win) != 2
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in win)
+        ):
+            raise ConfigError(f"{where}.window_hz: expected [low, high] (Hz of rotation, finite numbers), got {win!r}")
+        lo, hi = float(win[0]), float(win[1])
+        if not 0 < lo < hz < hi:
+            raise ConfigError(f"{where}.window_hz: must satisfy 0 < low < hz ({hz:g}) < high, got [{lo:g}, {hi:g}]")
+    else:
+        lo, hi = hz * (1.0 - DEFAULT_WINDOW), hz * (1.0 + DEFAULT_WINDOW)
+    return Measurement(
+        "response_peak", hz, sigma, name, unbalance=tuple(unbalance), probe=probe, of=of, window_hz=(lo, hi)
+    )
+
+
+def _measurement(table, where, i, rotor) -> Measurement:
     _keys(table, _MEAS, where)
     kind = _str(table, "kind", where, choices=KINDS, required=True)
     hz = _num(table, "hz", where, required=True, positive=True)
     sigma = _num(table, "sigma_hz", where, required=True, positive=True)
     name = _str(table, "name", where, default=f"measurement {i + 1}")
+    if kind == "response_peak":
+        return _response_peak(table, where, name, hz, sigma, rotor)
+    _only(table, where, _PEAK_ONLY, "response_peak")
     whirl = _str(table, "whirl", where, choices=tuple(WHIRLS))
     if kind == "natural_frequency":
-        if "order" in table:
-            raise ConfigError(f"{where}.order: only for kind = \"critical_speed\", got {table['order']!r}")
+        _only(table, where, _CRIT_ONLY, "critical_speed")
         rpm = _num(table, "rpm", where, default=0.0, nonnegative=True)
         mode = _int(table, "mode", where, default=None)
         if whirl is not None and rpm == 0.0:
             raise ConfigError(f"{where}.whirl: a mode at rest (rpm = 0) has no whirl direction, got {whirl!r}")
         return Measurement(kind, hz, sigma, name, rpm=rpm, whirl=whirl, mode=mode)
-    for key in ("rpm", "mode"):
-        if key in table:
-            raise ConfigError(f"{where}.{key}: only for kind = \"natural_frequency\", got {table[key]!r}")
+    _only(table, where, _FREQ_ONLY, "natural_frequency")
     order = _num(table, "order", where, default=1.0, positive=True)
     return Measurement(kind, hz, sigma, name, order=order, whirl=whirl)
 
@@ -245,7 +312,7 @@ def study_from_dict(data: dict, *, source: str = "config", base: Path | None = N
         raise ConfigError(f"{w}.measurement: missing required array of tables [[measurement]] (at least one)")
     if not isinstance(meas_in, list):
         raise ConfigError(f"{w}.measurement: expected an array of tables [[measurement]], got {meas_in!r}")
-    measurements = tuple(_measurement(t, f"{w}.measurement[{i}]", i) for i, t in enumerate(meas_in))
+    measurements = tuple(_measurement(t, f"{w}.measurement[{i}]", i, rotor) for i, t in enumerate(meas_in))
     names = [m.name for m in measurements]
     for i, n in enumerate(names):
         if n in names[:i]:

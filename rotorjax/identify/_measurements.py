@@ -1,7 +1,9 @@
-"""Measurements and their predictions: natural frequencies at a speed, critical speeds.
+"""Measurements and their predictions: natural frequencies at a speed, critical speeds,
+run-up (unbalance response) peaks.
 
-Predictions use the library's analyses (`rotorjax.modes`, `rotorjax.critical_speeds`), all
-speeds of one kind in one vmapped call.
+Predictions use the library's analyses (`rotorjax.modes`, `rotorjax.critical_speeds`, all
+speeds of one kind in one vmapped call; `rotorjax.unbalance_response` and `find_peaks` for
+response peaks, refined by differentiable Newton steps: see `rotorjax.identify._peaks`).
 
 Pairing (which predicted mode a measurement is compared with) is decided once, on the
 starting model, and then kept fixed so that the residuals are smooth functions of the
@@ -14,24 +16,36 @@ parameters:
   mode keeps its identity when frequencies cross during the fit;
 * critical speed: the nearest valid (finite) critical speed of the named whirl (any whirl
   if none is named) at the starting model; the fit then keeps its rank among the critical
-  speeds of that whirl (a static index into the ascending, `inf`-padded array).
+  speeds of that whirl (a static index into the ascending, `inf`-padded array);
+* response peak: at every evaluation, the peak of the run-up curve in the measurement's
+  search window nearest the measured speed (the pairing only checks that the starting
+  model has one).
 
-Pairings are one-to-one within one speed (or one excitation order).
+Pairings are one-to-one within one speed (or one excitation order). Automatic pairing of
+natural frequencies is one-to-one in distinct frequencies: the two modes of a degenerate
+pair (the x and y modes of an isotropic rotor at rest, equal to `DEGENERATE` relative) are
+one physical frequency, so two measurements are never paired with the same pair unless
+their `mode`s say so.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._errors import RotorjaxError
+from .._errors import AnalysisError, RotorjaxError
 from ..analyses import critical_speeds, modes
+from ..analyses._response import node_index
 from ._fit import batch_map
+from ._peaks import DEFAULT_WINDOW, OFS, PeakSpec, peak_speed
 
-KINDS = ("natural_frequency", "critical_speed")
+KINDS = ("natural_frequency", "critical_speed", "response_peak")
+#: relative frequency difference below which two modes are one degenerate pair
+DEGENERATE = 1e-7
 WHIRLS = {"forward": 1, "backward": -1}
 WHIRL_NAMES = {1: "forward", -1: "backward", 0: "none"}
 
@@ -45,10 +59,11 @@ class Measurement:
     """One measured resonance.
 
     Arguments:
-        kind: "natural_frequency" (a damped natural frequency at `rpm`) or "critical_speed"
+        kind: "natural_frequency" (a damped natural frequency at `rpm`), "critical_speed"
             (the rotation frequency, in Hz, at which `order` x rotation meets a natural
-            frequency).
-        hz: measured value (Hz; for a critical speed: rpm / 60).
+            frequency) or "response_peak" (the rotation frequency, in Hz, of a peak of the
+            steady-state unbalance response at `probe`).
+        hz: measured value (Hz; for a critical speed or response peak: rpm / 60).
         sigma_hz: its standard deviation (Hz), > 0.
         name: label for reports.
         rpm: speed of the test (natural frequencies only), rpm.
@@ -56,6 +71,10 @@ class Measurement:
         whirl: "forward", "backward" or None (any).
         mode: 1-based position in the ascending list of modes at `rpm` (natural
             frequencies only); None to pair automatically.
+        unbalance: response peaks only: ((at m, kg_m kg m, phase_deg), ...), one or more.
+        probe: response peaks only: axial position of the probed node (m).
+        of: response peaks only: "major" (orbit major semi-axis), "x" or "y" amplitude.
+        window_hz: response peaks only: (low, high) search window, Hz of rotation.
     """
 
     kind: str
@@ -66,11 +85,17 @@ class Measurement:
     order: float = 1.0
     whirl: str | None = None
     mode: int | None = None
+    unbalance: tuple = ()
+    probe: float | None = None
+    of: str = "major"
+    window_hz: tuple | None = None
 
     def describe(self) -> str:
         w = f", {self.whirl}" if self.whirl else ""
         if self.kind == "critical_speed":
             return f"{self.order:g}X critical speed{w}"
+        if self.kind == "response_peak":
+            return f"response peak ({self.of} at z = {self.probe:g} m)"
         m = f", mode {self.mode}" if self.mode else ""
         return f"natural frequency at {self.rpm:g} rpm{w}{m}"
 
@@ -85,6 +110,80 @@ def critical_speed(hz, sigma_hz, *, order=1.0, whirl=None, name="") -> Measureme
     return Measurement("critical_speed", float(hz), float(sigma_hz), name, order=float(order), whirl=whirl)
 
 
+def response_peak(hz, sigma_hz, *, unbalance, probe, of="major", window_hz=None, name="") -> Measurement:
+    """A measured run-up peak: the rotation frequency (Hz = rpm / 60) of a peak of the
+    steady-state unbalance response at the node at `probe` (m), with std `sigma_hz`.
+
+    Arguments:
+        unbalance: (at, kg_m[, phase_deg]) or a list of them (m, kg m, degrees).
+        probe: axial position of the probed node (m).
+        of: "major" (orbit major semi-axis, default), "x" or "y" amplitude.
+        window_hz: (low, high) speeds searched (Hz of rotation); default
+            hz x (1 -+ 0.25).
+
+    Raises:
+        AnalysisError: one line naming the argument and value.
+    """
+    hz, sigma_hz = float(hz), float(sigma_hz)
+    who = f"response_peak {name!r}" if name else "response_peak"
+    if not (math.isfinite(hz) and hz > 0):
+        raise AnalysisError(f"{who}: hz must be a finite number > 0, got {hz!r}")
+    if not (math.isfinite(sigma_hz) and sigma_hz > 0):
+        raise AnalysisError(f"{who}: sigma_hz must be a finite number > 0, got {sigma_hz!r}")
+    if unbalance is None or (isinstance(unbalance, (tuple, list)) and len(unbalance) == 0):
+        raise AnalysisError(f"{who}: unbalance: at least one (at, kg_m[, phase_deg]) is needed, got {unbalance!r}")
+    items = list(unbalance)
+    if items and not isinstance(items[0], (tuple, list)):
+        items = [tuple(items)]
+    out = []
+    for i, u in enumerate(items):
+        if not isinstance(u, (tuple, list)) or len(u) not in (2, 3):
+            raise AnalysisError(f"{who}: unbalance[{i}]: expected (at, kg_m[, phase_deg]), got {u!r}")
+        at, kg = float(u[0]), float(u[1])
+        ph = float(u[2]) if len(u) == 3 else 0.0
+        if not math.isfinite(at):
+            raise AnalysisError(f"{who}: unbalance[{i}].at: must be a finite axial position (m), got {u[0]!r}")
+        if not (math.isfinite(kg) and kg > 0):
+            raise AnalysisError(f"{who}: unbalance[{i}].kg_m: must be a finite number > 0 (kg m), got {u[1]!r}")
+        if not math.isfinite(ph):
+            raise AnalysisError(f"{who}: unbalance[{i}].phase_deg: must be finite (degrees), got {ph!r}")
+        out.append((at, kg, ph))
+    if probe is None or isinstance(probe, bool) or not isinstance(probe, (int, float)) or not math.isfinite(probe):
+        raise AnalysisError(f"{who}: probe: expected a finite axial position (m), got {probe!r}")
+    if of not in OFS:
+        raise AnalysisError(f"{who}: of: must be one of {', '.join(OFS)}, got {of!r}")
+    if window_hz is None:
+        window_hz = (hz * (1.0 - DEFAULT_WINDOW), hz * (1.0 + DEFAULT_WINDOW))
+    try:
+        lo, hi = (float(v) for v in window_hz)
+    except (TypeError, ValueError):
+        raise AnalysisError(f"{who}: window_hz: expected [low, high] (Hz), got {window_hz!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hz < hi):
+        raise AnalysisError(f"{who}: window_hz: must satisfy 0 < low < hz ({hz:g}) < high, got [{lo:g}, {hi:g}]")
+    return Measurement(
+        "response_peak", hz, sigma_hz, name, unbalance=tuple(out), probe=float(probe), of=of, window_hz=(lo, hi)
+    )
+
+
+def check_measurements(measurements, rotor) -> None:
+    """Model-dependent checks (a probe or unbalance off the shaft or between nodes).
+
+    Raises:
+        AnalysisError: one line naming the measurement, the field and the value.
+    """
+    positions = np.asarray(rotor.node_positions())
+    for m in measurements:
+        if m.kind != "response_peak":
+            continue
+        node_index(positions, m.probe, f"measurement {m.name!r}: probe")
+        for i, u in enumerate(m.unbalance):
+            node_index(positions, u[0], f"measurement {m.name!r}: unbalance[{i}].at")
+
+
+def peak_spec(m: Measurement) -> PeakSpec:
+    return PeakSpec(unbalance=m.unbalance, probe=m.probe, of=m.of, window_hz=m.window_hz, near_hz=m.hz)
+
+
 @dataclasses.dataclass(frozen=True)
 class Layout:
     """The static structure of a list of measurements (hashable; fixes what is compiled).
@@ -96,6 +195,7 @@ class Layout:
         freq_index, crit_index: positions (in the measurement list) of each kind.
         freq_group, crit_group: index into `speeds` / `orders` per measurement.
         freq_whirl, crit_whirl: +1 / -1, or 0 for any.
+        peak_index: positions of the response peaks; peak_specs: their `PeakSpec`s.
     """
 
     count: int
@@ -107,6 +207,8 @@ class Layout:
     crit_group: tuple
     freq_whirl: tuple
     crit_whirl: tuple
+    peak_index: tuple = ()
+    peak_specs: tuple = ()
 
 
 def layout(measurements, n_dof: int) -> Layout:
@@ -114,6 +216,7 @@ def layout(measurements, n_dof: int) -> Layout:
     ms = tuple(measurements)
     freq_i = tuple(i for i, m in enumerate(ms) if m.kind == "natural_frequency")
     crit_i = tuple(i for i, m in enumerate(ms) if m.kind == "critical_speed")
+    peak_i = tuple(i for i, m in enumerate(ms) if m.kind == "response_peak")
     speeds = tuple(sorted({float(ms[i].rpm) for i in freq_i}))
     orders = tuple(sorted({float(ms[i].order) for i in crit_i}))
     return Layout(
@@ -126,6 +229,8 @@ def layout(measurements, n_dof: int) -> Layout:
         crit_group=tuple(orders.index(float(ms[i].order)) for i in crit_i),
         freq_whirl=tuple(WHIRLS.get(ms[i].whirl, 0) for i in freq_i),
         crit_whirl=tuple(WHIRLS.get(ms[i].whirl, 0) for i in crit_i),
+        peak_index=peak_i,
+        peak_specs=tuple(peak_spec(ms[i]) for i in peak_i),
     )
 
 
@@ -139,7 +244,8 @@ def mode_count(measurements, n_dof: int) -> int:
 def spectra(rotor, lay: Layout):
     """All predicted modes at the distinct speeds (frequency Hz, whirl, shape) and critical
     speeds (Hz of rotation, whirl) at the distinct orders, each kind in one batched call
-    (`batch_map`: vmap, or lax.map where batched LAPACK can deadlock)."""
+    (`batch_map`: vmap, or lax.map where batched LAPACK can deadlock); the response peaks
+    (Hz of rotation, amplitude, position in the window, whirl), one `peak_speed` each."""
     out = {}
     if lay.speeds:
         # the full model: exact values for the fit (the models are small)
@@ -148,6 +254,9 @@ def spectra(rotor, lay: Layout):
     if lay.orders:
         c = batch_map(lambda n: critical_speeds(rotor, n, reduction="full"), jnp.asarray(lay.orders, dtype=float))
         out["crit"] = (c.rpm / 60.0, c.whirl)
+    if lay.peak_specs:
+        pk = [peak_speed(rotor, spec, spec.near_hz) for spec in lay.peak_specs]
+        out["peak"] = tuple(jnp.stack([p[k] for p in pk]) for k in range(4))
     return out
 
 
@@ -169,13 +278,15 @@ def predict(rotor, lay: Layout, pairing: dict):
             (Mc,) rank among the critical speeds of the measurement's whirl.
 
     Positions: in the ascending list of modes at the measurement's speed (natural
-    frequencies) or of the finite critical speeds of that order (critical speeds).
+    frequencies), of the finite critical speeds of that order (critical speeds) or of the
+    peaks of the run-up curve in the search window (response peaks; hz is NaN when the
+    window has none).
     No Python loop over speeds or modes; jit, vmap and jacfwd work.
 
     Returns:
         (hz, position), arrays of shape (number of measurements,).
     """
-    M = len(lay.freq_index) + len(lay.crit_index)
+    M = len(lay.freq_index) + len(lay.crit_index) + len(lay.peak_index)
     sp = spectra(rotor, lay)
     hz = jnp.zeros(M)
     pos = jnp.zeros(M, jnp.int32)
@@ -206,19 +317,40 @@ def predict(rotor, lay: Layout, pairing: dict):
         ii = np.asarray(lay.crit_index)
         hz = hz.at[ii].set(sel)
         pos = pos.at[ii].set(position.astype(jnp.int32))
+    if lay.peak_index:
+        ph, _, ppos, _ = sp["peak"]
+        ii = np.asarray(lay.peak_index)
+        hz = hz.at[ii].set(ph)
+        pos = pos.at[ii].set(ppos)
     return hz, pos
 
 
-def _greedy(cost):
-    """One-to-one assignment rows -> columns by increasing cost (inf = not allowed)."""
+def _greedy(cost, groups=None):
+    """One-to-one assignment rows -> columns by increasing cost (inf = not allowed).
+
+    `groups` (one label per column): assigning a column takes every column with its label
+    (a degenerate pair is one frequency); None: every column is its own group."""
     cost = np.array(cost, dtype=float)
+    groups = np.arange(cost.shape[1]) if groups is None else np.asarray(groups)
     out = [-1] * cost.shape[0]
     while np.isfinite(cost).any():
         r, c = np.unravel_index(np.argmin(cost), cost.shape)
         out[r] = int(c)
         cost[r, :] = np.inf
-        cost[:, c] = np.inf
+        cost[:, groups == groups[c]] = np.inf
     return out
+
+
+def _degenerate_groups(f):
+    """A label per mode: modes whose frequencies (ascending) agree to `DEGENERATE` relative
+    share one (the x/y pair of an isotropic rotor at rest)."""
+    f = np.asarray(f, dtype=float)
+    labels = np.zeros(f.shape[0], dtype=int)
+    scale = max(float(np.max(np.abs(f))) if f.size else 0.0, 1e-300)
+    for k in range(1, f.shape[0]):
+        same = abs(f[k] - f[k - 1]) <= DEGENERATE * max(abs(f[k]), abs(f[k - 1]), 1e-12 * scale)
+        labels[k] = labels[k - 1] if same else labels[k - 1] + 1
+    return labels
 
 
 def pair(sp, measurements, lay: Layout) -> tuple:
@@ -236,7 +368,8 @@ def pair(sp, measurements, lay: Layout) -> tuple:
 
     Raises:
         PairingError: when a measurement has nothing to pair with (no critical speed of
-            the named whirl, a `mode` beyond the computed ones).
+            the named whirl, a `mode` beyond the computed ones or named twice, no mode or
+            degenerate pair left, no response peak in the search window).
     """
     ms = tuple(measurements)
     sp = jax.tree_util.tree_map(np.asarray, sp)
@@ -249,21 +382,33 @@ def pair(sp, measurements, lay: Layout) -> tuple:
         for gi in range(len(lay.speeds)):
             rows = [j for j, g in enumerate(lay.freq_group) if g == gi]
             cost = np.full((len(rows), count), np.inf)
+            fixed = {}
             for a, j in enumerate(rows):
                 m = ms[lay.freq_index[j]]
                 if m.mode is not None:
                     if m.mode > count:
                         raise PairingError(f"measurement {m.name!r}: mode {m.mode} is beyond the {count} modes computed")
-                    cost[a, m.mode - 1] = -1.0  # fixed: assigned first
+                    if m.mode - 1 in fixed.values():
+                        raise PairingError(f"measurement {m.name!r}: mode {m.mode} is already named by another measurement at {m.rpm:g} rpm")
+                    fixed[j] = m.mode - 1
                     continue
                 ok = (lay.freq_whirl[j] == 0) | (w[gi] == lay.freq_whirl[j])
                 cost[a] = np.where(ok, np.abs(f[gi] - m.hz), np.inf)
-            for j, c in zip(rows, _greedy(cost)):
+            # a named mode is the user's choice (both modes of a pair may be named); it takes
+            # its whole degenerate pair away from the automatic pairing
+            groups = _degenerate_groups(f[gi])
+            taken = np.isin(groups, [groups[c] for c in fixed.values()])
+            cost[:, taken] = np.inf
+            for j, c in zip(rows, _greedy(cost, groups)):
+                if j in fixed:
+                    chosen[j] = fixed[j]
+                    continue
                 if c < 0:
                     m = ms[lay.freq_index[j]]
                     raise PairingError(
                         f"measurement {m.name!r}: no predicted {m.whirl + ' ' if m.whirl else ''}mode at "
-                        f"{m.rpm:g} rpm left to pair with (each mode pairs with one measurement)"
+                        f"{m.rpm:g} rpm left to pair with (each mode, or degenerate pair, pairs with one "
+                        f"measurement; name the mode to pair two with one pair)"
                     )
                 chosen[j] = c
         for j, i in enumerate(lay.freq_index):
@@ -292,6 +437,17 @@ def pair(sp, measurements, lay: Layout) -> tuple:
                 ranks[j] = int(np.sum(same & (c[gi] < c[gi, col])))
                 start[lay.crit_index[j]] = int(np.sum(np.isfinite(c[gi]) & (c[gi] < c[gi, col])))
         crit_rank = [ranks[j] for j in range(len(lay.crit_index))]
+    if lay.peak_index:
+        ph, _, ppos, _ = sp["peak"]
+        for j, i in enumerate(lay.peak_index):
+            m = ms[i]
+            if not np.isfinite(ph[j]):
+                lo, hi = m.window_hz
+                raise PairingError(
+                    f"measurement {m.name!r}: the starting model has no peak of the unbalance response "
+                    f"({m.of} at z = {m.probe:g} m) in the search window {lo:.6g}..{hi:.6g} Hz (window_hz)"
+                )
+            start[i] = int(ppos[j])
     pairing = {
         "reference": np.array(reference) if reference else np.zeros((0, 1), complex),
         "freq_mode": np.array(freq_mode, dtype=np.int32),
@@ -305,6 +461,9 @@ def describe_pairing(measurement: Measurement, position: int, whirl_code: int | 
     w = f" ({WHIRL_NAMES[int(whirl_code)]})" if whirl_code is not None else ""
     if measurement.kind == "natural_frequency":
         return f"mode {position + 1}{w} at {measurement.rpm:g} rpm"
+    if measurement.kind == "response_peak":
+        lo, hi = measurement.window_hz
+        return f"response peak {position + 1}{w} in {lo:.4g}..{hi:.4g} Hz"
     return f"critical speed {position + 1}{w}, {measurement.order:g}X"
 
 
@@ -313,10 +472,12 @@ __all__ = [
     "Measurement",
     "Layout",
     "PairingError",
+    "check_measurements",
     "critical_speed",
     "describe_pairing",
     "natural_frequency",
     "layout",
+    "response_peak",
     "pair",
     "spectra",
     "predict",

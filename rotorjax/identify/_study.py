@@ -13,7 +13,7 @@ import numpy as np
 
 from ..model import get_value, replace_values, value_paths
 from ._fit import CONVERGED_REASONS, REASONS, FitOptions, fit, starting_points
-from ._measurements import Layout, PairingError, describe_pairing, layout, pair, predict, spectra
+from ._measurements import Layout, PairingError, check_measurements, describe_pairing, layout, pair, predict, spectra
 from ._parameters import Parameterisation, parameterise
 from ._uncertainty import Uncertainty, analyse
 
@@ -93,6 +93,7 @@ class Problem:
 def make_problem(rotor, parameterisation, measurements) -> Problem:
     """The `Problem` of fitting `parameterisation` on `rotor` to `measurements`."""
     measurements = tuple(measurements)
+    check_measurements(measurements, rotor)
     return Problem(rotor, parameterisation, measurements, layout(measurements, rotor.n_dof))
 
 
@@ -153,6 +154,8 @@ def _whirl_of(problem: Problem, z, position):
         finite = np.isfinite(c[g])
         wf = w[g][finite][np.argsort(c[g][finite])]
         out[i] = int(wf[position[i]]) if position[i] < len(wf) else 0
+    for j, i in enumerate(lay.peak_index):
+        out[i] = int(sp["peak"][3][j])
     return out
 
 
