@@ -43,13 +43,20 @@ def model_file(elements: int, tmp: Path) -> Path:
     return path
 
 
-def time_process(cmd, env=None):
+def time_process(cmd, env=None, *, memory=False):
+    """Wall time and stdout of a whole process (and, with `memory`, its peak resident set in
+    MB from the kernel's rusage of that one child)."""
     t = time.perf_counter()
-    r = subprocess.run(cmd, capture_output=True, text=True, env=env)
-    dt = time.perf_counter() - t
-    if r.returncode != 0:
-        raise RuntimeError(f"{cmd}: exit {r.returncode}: {r.stderr[-2000:]}")
-    return dt, r.stdout
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        proc = subprocess.Popen(cmd, stdout=out, stderr=err, text=True, env=env)
+        _, status, usage = os.wait4(proc.pid, 0)
+        dt = time.perf_counter() - t
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0), err.seek(0)
+        stdout, stderr = out.read(), err.read()
+    if proc.returncode != 0:
+        raise RuntimeError(f"{cmd}: exit {proc.returncode}: {stderr[-2000:]}")
+    return (dt, stdout, usage.ru_maxrss / 1024.0) if memory else (dt, stdout)
 
 
 def rotorjax_side(elements: int, model: Path, speeds: int, cache: Path):
@@ -99,7 +106,7 @@ def rotorjax_side(elements: int, model: Path, speeds: int, cache: Path):
 
     env = dict(os.environ, ROTORJAX_CACHE_DIR=str(cache))
     cmd = [sys.executable, "-m", "rotorjax.cli", "campbell", str(model), "--rpm", f"0:10000:{speeds}", "--json", os.devnull, "--force"]
-    cold, _ = time_process(cmd, env)
+    cold, _, cold_mb = time_process(cmd, env, memory=True)
     warm, _ = time_process(cmd, env)
     return dict(
         method=c.method,
@@ -112,6 +119,7 @@ def rotorjax_side(elements: int, model: Path, speeds: int, cache: Path):
         n_values=len(paths),
         process_cold_s=cold,
         process_warm_s=warm,
+        process_peak_mb=cold_mb,
     )
 
 
@@ -169,13 +177,13 @@ def main():
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(result, indent=2) + "\n")
     print()
-    print(f"{'elements':>8} {'rotorjax 1000 speeds':>21} {'ROSS 1000 (extrap.)':>20} {'speed-up':>9} {'process rj cold/warm':>21} {'ROSS process':>13} {'crit+grad rj':>13} {'ROSS crit':>10}")
+    print(f"{'elements':>8} {'rotorjax 1000 speeds':>21} {'ROSS 1000 (extrap.)':>20} {'speed-up':>9} {'process rj cold/warm':>21} {'ROSS process':>13} {'crit+grad rj':>13} {'ROSS crit':>10} {'rj peak MB':>10}")
     for r in rows:
         rj, ro = r["rotorjax"], r["ross"] or {}
         print(
             f"{r['elements']:>8} {rj['campbell_s'] * 1000 / args.speeds:>19.4f} s {ro.get('campbell_1000_extrapolated_s', float('nan')):>18.2f} s "
             f"{r.get('campbell_speedup_after_compile', float('nan')):>8.0f}x {rj['process_cold_s']:>9.2f}/{rj['process_warm_s']:<9.2f} s "
-            f"{ro.get('process_1000_extrapolated_s', float('nan')):>11.1f} s {rj['critical_and_gradients_s'] * 1e3:>10.2f} ms {ro.get('critical_speed_s') or float('nan'):>8.2f} s"
+            f"{ro.get('process_1000_extrapolated_s', float('nan')):>11.1f} s {rj['critical_and_gradients_s'] * 1e3:>10.2f} ms {ro.get('critical_speed_s') or float('nan'):>8.2f} s {rj['process_peak_mb']:>10.0f}"
         )
 
 

@@ -86,10 +86,13 @@ def shape_functions(xi, L, phi):
     return Nu, dNu, Nt, dNt
 
 
-def _integrate(f, L):
-    """L * sum_w f(xi): the integral over the element of f, f(xi) -> array."""
-    vals = jnp.stack([f(x) for x in GAUSS_XI])  # 4 static points
-    return L * jnp.tensordot(GAUSS_W, vals, axes=1)
+def _gram(a, b, L):
+    """int over the element of a b^T: L * sum_g w_g a(xi_g) b(xi_g)^T for (4, P) arrays of
+    shape functions at the P Gauss points. With a = b it is formed as (a sqrt(w)) (a sqrt(w))^T,
+    whose (i, j) and (j, i) entries are the same products summed in the same order: exactly
+    symmetric."""
+    sw = jnp.sqrt(GAUSS_W)
+    return L * ((a * sw) @ (b * sw).T)
 
 
 def beam_element(L, od, idia, E, rho, nu, *, timoshenko: bool):
@@ -114,32 +117,16 @@ def beam_element(L, od, idia, E, rho, nu, *, timoshenko: bool):
         kGA = None
         phi = jnp.zeros_like(L)
 
-    def outer(a, b):
-        return jnp.outer(a, b)
-
-    def mass(x):
-        Nu, _, Nt, _ = shape_functions(x, L, phi)
-        return rho * A * outer(Nu, Nu) + rho * I * outer(Nt, Nt)
-
-    def rotary(x):
-        _, _, Nt, _ = shape_functions(x, L, phi)
-        return outer(Nt, Nt)
-
-    def stiffness(x):
-        Nu, dNu, Nt, dNt = shape_functions(x, L, phi)
-        k = E * I * outer(dNt, dNt)
-        if timoshenko:
-            g = dNu - Nt
-            k = k + kGA * outer(g, g)
-        return k
-
-    def load(x):
-        return shape_functions(x, L, phi)[0]
-
-    M = _integrate(mass, L)
-    K = _integrate(stiffness, L)
-    G = 2.0 * rho * I * _integrate(rotary, L)
-    f = _integrate(load, L)
+    # all shape functions at all Gauss points at once: (4 DOFs, 4 points) each
+    Nu, dNu, Nt, dNt = shape_functions(GAUSS_XI, L, phi)
+    rotary = _gram(Nt, Nt, L)
+    M = rho * A * _gram(Nu, Nu, L) + rho * I * rotary
+    K = E * I * _gram(dNt, dNt, L)
+    if timoshenko:
+        g = dNu - Nt
+        K = K + kGA * _gram(g, g, L)
+    G = 2.0 * rho * I * rotary
+    f = L * (Nu @ GAUSS_W)
     return M, K, G, f
 
 

@@ -205,22 +205,58 @@ def rest_modes(rotor: Rotor, solver: str):
     return _rest_modes(sysm.K, sysm.M)
 
 
-def reduced_factors(rotor: Rotor, solver: str, m: int, Phi=None):
-    """Eigen-solver factors of the m-mode reduced model (jit-compatible, differentiable)."""
+def model_matrices(rotor: Rotor, solver: str):
+    """The matrices the bases of `solver` are built from: one-plane `PlaneMatrices`
+    (isotropic) or the full `System`."""
+    return isotropic_plane_system(rotor) if solver == "isotropic" else assemble(rotor)
+
+
+def factors_from_matrices(mats, solver: str, m, Phi, n_nodes: int, attach=None):
+    """Eigen-solver factors of the reduced model of basis size m (`basis_spec`) from the model's
+    matrices (`model_matrices`) and rest modes Phi; `attach`: bearing DOFs that get attachment
+    modes on the general path."""
     if solver == "isotropic":
-        pm = isotropic_plane_system(rotor)
-        W = k_orthonormal(pm.K, plane_basis(pm, m, Phi))
-        return prepare_plane(_project_plane_k(pm, W), rotor.n_nodes, W)
-    sysm = assemble(rotor)
-    V = system_basis(sysm, m, bearing_dofs(rotor) if solver == "general" else None, Phi)
+        W = k_orthonormal(mats.K, plane_basis(mats, m, Phi))
+        return prepare_plane(_project_plane_k(mats, W), n_nodes, W)
+    V = system_basis(mats, m, attach if solver == "general" else None, Phi)
     if solver == "hermitian":
-        W = k_orthonormal(sysm.K, V)
-        return prepare_system(_project_system_k(sysm, W), solver, rotor.n_nodes, W)
+        W = k_orthonormal(mats.K, V)
+        return prepare_system(_project_system_k(mats, W), solver, n_nodes, W)
     # Euclidean-orthonormal basis: reduced state vectors then have the full model's norms and
     # MACs, so Campbell tracking makes the same choices (an M-orthonormal basis changes the
     # metric and, near a veering of damped cross-coupled branches, the branch assignment)
     V, _ = jnp.linalg.qr(V)
-    return prepare_system(project_system(sysm, V), solver, rotor.n_nodes, V)
+    return prepare_system(project_system(mats, V), solver, n_nodes, V)
+
+
+def reduced_factors(rotor: Rotor, solver: str, m, Phi=None):
+    """Eigen-solver factors of the reduced model of basis size m (jit-compatible,
+    differentiable)."""
+    mats = model_matrices(rotor, solver)
+    Phi = _rest_modes(mats.K, mats.M) if Phi is None else Phi
+    return factors_from_matrices(mats, solver, m, Phi, rotor.n_nodes, bearing_dofs(rotor))
+
+
+def reduced_pair(rotor: Rotor, solver: str, m, Phi=None):
+    """Factors of basis m and of the doubled basis its error is estimated against (`_doubled`),
+    from one assembly and one set of rest modes (for analyses that estimate inside their
+    compiled program)."""
+    mats = model_matrices(rotor, solver)
+    Phi = _rest_modes(mats.K, mats.M) if Phi is None else Phi
+    attach = bearing_dofs(rotor)
+    f = factors_from_matrices(mats, solver, m, Phi, rotor.n_nodes, attach)
+    m2 = _doubled(rotor, solver, m)
+    f2 = None if m2 == basis_spec(m) else factors_from_matrices(mats, solver, m2, Phi, rotor.n_nodes, attach)
+    return f, f2
+
+
+def relative_error(a, b):
+    """Max relative difference |a - b| / |b| (traceable); inf where one is finite and the other
+    is not, 0 for entries infinite in both."""
+    ok = jnp.isfinite(a) & jnp.isfinite(b) & (jnp.abs(b) > 0)
+    both_inf = ~jnp.isfinite(a) & ~jnp.isfinite(b)
+    rel = jnp.max(jnp.where(ok, jnp.abs(a - b) / jnp.where(ok, jnp.abs(b), 1.0), 0.0), initial=0.0)
+    return jnp.where(jnp.all(ok | both_inf), rel, jnp.inf)
 
 
 def reduced_critical(rotor: Rotor, order, solver: str, m: int, Phi=None):

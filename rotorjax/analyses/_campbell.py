@@ -10,11 +10,11 @@ import numpy as np
 
 from .._errors import AnalysisError
 from .._pytree import pytree_dataclass, static
-from ..eigen import choose_solver, solve
+from ..eigen import choose_solver, prepare, solve
 from ..model import Rotor
 from ._common import check_count, check_speeds, rpm_to_rad_s, whirl_names
-from ..reduction import basis_name
-from ._reduce import plan_reduction, reduced_or_full_factors
+from ..reduction import basis_name, check_speeds_for, reduced_pair, relative_error
+from ._reduce import plan_rungs
 
 
 @pytree_dataclass
@@ -109,9 +109,19 @@ def _campbell_core(f, rpm, count: int):
     return wd / (2 * jnp.pi), wh, zeta, label
 
 
-@partial(jax.jit, static_argnames=("count", "solver", "m"))
-def _campbell(rotor, rpm, count, solver, m, error_estimate, Phi):
-    f = reduced_or_full_factors(rotor, solver, m, Phi)
+@partial(jax.jit, static_argnames=("count", "solver", "m", "estimate"))
+def _campbell(rotor, rpm, count, solver, m, estimate, check_rpm):
+    """One compiled program: the basis (or full model), the sweep and, with `estimate`, the
+    error estimate of the basis (its frequencies at `check_rpm` against the doubled basis)."""
+    if m is None:
+        f, err = prepare(rotor, solver), jnp.asarray(0.0)
+    else:
+        f, f2 = reduced_pair(rotor, solver, m)
+        err = jnp.asarray(jnp.nan)
+        if estimate:
+            om = rpm_to_rad_s(check_rpm)
+            low = lambda g: jax.vmap(lambda w: solve(g, w).omega_d[:count])(om)
+            err = jnp.asarray(0.0) if f2 is None else relative_error(low(f), low(f2))
     freq, wh, zeta, label = _campbell_core(f, rpm, count)
     return Campbell(
         rpm=jnp.asarray(rpm, dtype=float),
@@ -119,7 +129,7 @@ def _campbell(rotor, rpm, count, solver, m, error_estimate, Phi):
         whirl=wh,
         damping_ratio=zeta,
         branch_whirl=label,
-        error_estimate=jnp.asarray(error_estimate, dtype=float),
+        error_estimate=err,
         solver=solver,
         method="full" if m is None else basis_name(m),
     )
@@ -162,8 +172,21 @@ def campbell(
     check_speeds("rpm", rpm)
     count = check_count(count, rotor.n_dof)
     solver = choose_solver(rotor, solver)
-    m, err, Phi = plan_reduction(rotor, solver, count, tolerance, rpm, reduction)
-    return _campbell(rotor, rpm, count, solver, m, err, Phi)
+    rungs, estimate = plan_rungs(rotor, solver, count, tolerance, rpm, reduction)
+    check = jnp.asarray(check_speeds_for(rpm)) if estimate else jnp.zeros(5)
+    err = np.inf
+    for m in rungs:
+        # each rung is one compiled program that reports its own error estimate; the first
+        # rung of the ladder usually meets the tolerance, so a diagram costs one compilation
+        result = _campbell(rotor, rpm, count, solver, m, estimate, check)
+        if not estimate or m is None:
+            return result
+        err = float(result.error_estimate)
+        if err <= tolerance or len(rungs) == 1:
+            return result
+    if reduction == "reduced":
+        raise AnalysisError(f"reduction: no reduced basis reaches tolerance {tolerance:g} (best estimate {err:.2g}); use the full model")
+    return _campbell(rotor, rpm, count, solver, None, False, check)
 
 
 __all__ = ["Campbell", "campbell", "track"]

@@ -16,6 +16,7 @@ from ..reduction import (
     max_size,
     reduced_factors,
     rest_modes,
+    size_ladder,
 )
 from ._common import is_concrete
 
@@ -23,9 +24,7 @@ from ._common import is_concrete
 AUTO_MIN_DOF = 64
 
 
-def plan_reduction(rotor, solver, count, tolerance, rpm, reduction, *, order=None, min_dof=AUTO_MIN_DOF):
-    """Decide the basis size m (None: full model), the estimated error and the rest modes the
-    basis is built from (None: computed inside the analysis) for an analysis."""
+def _check_tolerance(tolerance):
     if is_concrete(tolerance):
         try:
             ok = not isinstance(tolerance, (bool, str)) and np.ndim(tolerance) == 0 and float(tolerance) > 0
@@ -33,10 +32,10 @@ def plan_reduction(rotor, solver, count, tolerance, rpm, reduction, *, order=Non
             ok = False
         if not ok:
             raise AnalysisError(f"tolerance: must be a number > 0, got {tolerance!r}")
-    if reduction == "full":
-        return None, 0.0, None
-    concrete = is_concrete(rotor) and is_concrete(rpm) and is_concrete(order)
-    check = check_speeds_for(rpm) if rpm is not None and concrete else None
+
+
+def _fixed_basis(rotor, solver, count, reduction):
+    """The validated fixed basis of `reduction` (int m or (m, q)), or None if it names none."""
     fixed = None
     if _is_pair(reduction):
         p, q = (int(v) for v in reduction)
@@ -49,17 +48,59 @@ def plan_reduction(rotor, solver, count, tolerance, rpm, reduction, *, order=Non
         if not 1 <= reduction <= max_size(rotor, solver):
             raise AnalysisError(f"reduction: basis size must be 1..{max_size(rotor, solver)}, got {reduction}")
         fixed = int(reduction)
+    if fixed is not None and capacity(rotor, solver, fixed) < count:
+        raise AnalysisError(
+            f"reduction: basis size {reduction} gives {capacity(rotor, solver, fixed)} modes on the {solver} path, fewer than count={count}"
+        )
+    return fixed
+
+
+def _check_mode(reduction):
+    if not isinstance(reduction, str) or reduction not in ("auto", "full", "reduced"):
+        raise AnalysisError(f"reduction: must be 'auto', 'full', 'reduced', a basis size m or a pair (m, q), got {reduction!r}")
+
+
+def plan_rungs(rotor, solver, count, tolerance, rpm, reduction, *, min_dof=AUTO_MIN_DOF):
+    """The bases an analysis that estimates its own error tries, in order (see `campbell`).
+
+    Returns:
+        (rungs, estimate): `rungs` a list of basis sizes (None: the full model) to try until
+        one's estimated error meets `tolerance`; `estimate` whether the analysis estimates its
+        error (False: under tracing, or for the full model). The caller falls back to the full
+        model after the last rung ("auto") or raises ("reduced").
+    """
+    _check_tolerance(tolerance)
+    concrete = is_concrete(rotor) and is_concrete(rpm)
+    fixed = _fixed_basis(rotor, solver, count, reduction)
     if fixed is not None:
-        if capacity(rotor, solver, fixed) < count:
-            raise AnalysisError(
-                f"reduction: basis size {reduction} gives {capacity(rotor, solver, fixed)} modes on the {solver} path, fewer than count={count}"
-            )
+        return [fixed], concrete
+    _check_mode(reduction)
+    if reduction == "full":
+        return [None], False
+    if not concrete:
+        if reduction == "reduced":
+            raise AnalysisError("reduction: 'reduced' needs concrete model values to size the basis; pass an int basis size under jit")
+        return [None], False
+    if reduction == "auto" and rotor.n_dof < min_dof:
+        return [None], False
+    return size_ladder(rotor, solver, count), True
+
+
+def plan_reduction(rotor, solver, count, tolerance, rpm, reduction, *, order=None, min_dof=AUTO_MIN_DOF):
+    """Decide the basis size m (None: full model), the estimated error and the rest modes the
+    basis is built from (None: computed inside the analysis) for an analysis."""
+    _check_tolerance(tolerance)
+    if isinstance(reduction, str) and reduction == "full":
+        return None, 0.0, None
+    concrete = is_concrete(rotor) and is_concrete(rpm) and is_concrete(order)
+    check = check_speeds_for(rpm) if rpm is not None and concrete else None
+    fixed = _fixed_basis(rotor, solver, count, reduction)
+    if fixed is not None:
         if not concrete:
             return fixed, float("nan"), None
         Phi = rest_modes(rotor, solver)
         return fixed, estimate_error(rotor, solver, fixed, count, check, order=order, Phi=Phi), Phi
-    if not isinstance(reduction, str) or reduction not in ("auto", "reduced"):
-        raise AnalysisError(f"reduction: must be 'auto', 'full', 'reduced', a basis size m or a pair (m, q), got {reduction!r}")
+    _check_mode(reduction)
     if not concrete:
         if reduction == "reduced":
             raise AnalysisError("reduction: 'reduced' needs concrete model values to size the basis; pass an int basis size under jit")
