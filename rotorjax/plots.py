@@ -1,14 +1,16 @@
-"""Figures: Campbell diagrams, mode shapes, unbalance response and orbits (matplotlib, non-interactive backend)."""
+"""Figures: Campbell diagrams, mode shapes, unbalance response and orbits (matplotlib).
+
+The module leaves matplotlib's backend alone (inline in a notebook, a window on a desktop, Agg
+on a headless machine); the `rotorjax` command line draws with Agg. Functions given a `path`
+save the figure there and close it; without one they return it open.
+"""
 
 from __future__ import annotations
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .assembly import node_dofs  # noqa: E402
+from .assembly import node_dofs
 
 WHIRL_COLOURS = {1: "tab:blue", -1: "tab:red", 0: "tab:gray"}
 WHIRL_LABELS = {1: "forward", -1: "backward", 0: "planar"}

@@ -49,6 +49,7 @@ def _enable_compilation_cache():
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    os.environ.setdefault("MPLBACKEND", "Agg")  # figures go to files: no window, no display needed
     _enable_compilation_cache()
     try:
         return int(args.func(args) or 0)
