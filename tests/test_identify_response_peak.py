@@ -40,11 +40,13 @@ def rotor():
     return rj.rotor_from_dict(damped_dict())
 
 
-def peaks_of(rotor, of="major", hz=(8.4, 11.4)):
+def peaks_of(rotor, of="major", hz=(8.4, 11.4), amplitudes=False):
     ms = [
         rid.response_peak(h, 0.01, unbalance=UNBALANCE, probe=1.2, of=of, window_hz=w, name=f"peak {k + 1}")
         for k, (h, w) in enumerate(zip(hz, WINDOWS))
     ]
+    if amplitudes:
+        ms += [rid.peak_amplitude(m, 1e-4, 1e-6) for m in ms]
     lay = rid.layout(ms, rotor.n_dof)
     hz, amp, pos, whirl = jax.jit(lambda r: rid.spectra(r, lay))(rotor)["peak"]
     return ms, lay, np.asarray(hz), np.asarray(amp), np.asarray(whirl)
@@ -94,9 +96,11 @@ def test_peak_matches_dense_numpy_solve(rotor, of):
 
 
 def test_peak_derivatives_match_central_differences(rotor):
-    """d(peak hz)/d(ln value) for kxx, kyy (both bearings each), the damping and the
-    separator Id: jax.grad and jax.jacfwd agree with central differences to 1e-6 relative."""
-    ms, lay, hz0, _, _ = peaks_of(rotor)
+    """d(peak hz)/d(ln value) and d(peak amplitude)/d(ln value) for kxx, kyy (both bearings
+    each), the damping and the separator Id: jax.grad and jax.jacfwd agree with central
+    differences to 1e-6 relative."""
+    ms, lay, hz0, amp0, _ = peaks_of(rotor, amplitudes=True)
+    assert len(lay.peak_specs) == 2 and lay.peak_group == (0, 1, 0, 1)  # one solve per peak
     paths = [
         ("bearing.lower.kxx", "bearing.upper.kxx"),
         ("bearing.lower.kyy", "bearing.upper.kyy"),
@@ -115,13 +119,15 @@ def test_peak_derivatives_match_central_differences(rotor):
     g0 = np.asarray(jax.jit(jax.grad(lambda t: peaks(t)[0]))(t0))
     np.testing.assert_allclose(g0, J[0], rtol=1e-10, atol=0)
     f = jax.jit(peaks)
-    np.testing.assert_allclose(np.asarray(f(t0)), hz0, rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(f(t0)), np.concatenate([hz0, amp0]), rtol=1e-12)
     h = 1e-4  # ln units; truncation ~1e-9 relative
     fd = np.stack([(np.asarray(f(t0.at[i].add(h))) - np.asarray(f(t0.at[i].add(-h)))) / (2 * h) for i in range(len(paths))], axis=1)
     for row_j, row_fd in zip(J, fd):
         assert np.max(np.abs(row_j - row_fd)) <= 1e-6 * np.max(np.abs(row_j)), (row_j, row_fd)
-    assert np.all(np.abs(J[:, :2]) > 1e-3)  # both stiffnesses move the peaks
-    assert np.all(J[:, 2] != 0.0)  # damping moves them too (not a piecewise-constant grid index)
+    assert np.all(np.abs(J[:2, :2]) > 1e-3)  # both stiffnesses move the peaks
+    assert np.all(J[:2, 2] != 0.0)  # damping moves them too (not a piecewise-constant grid index)
+    # the amplitudes: d ln a / d ln c is about -1 (a damping-controlled resonance)
+    assert np.all(J[2:, 2] / amp0 < -0.5), J[2:, 2] / amp0
 
 
 def config_text(hz, windows, *, initial=(KXX * 1.3, KYY / 1.3), model="rotor.toml", extra=""):
@@ -163,6 +169,32 @@ def test_synthetic_fit_recovers_stiffness(tmp_path, rotor):
     assert doc["identifiability"]["poorly_determined"] == []
 
 
+def test_synthetic_fit_with_amplitudes_recovers_damping(rotor):
+    """Peak speeds and amplitudes (4 values) of the true model, three parameters: kxx, kyy
+    and the bearing damping (all four c's linked), started 30 % off in stiffness and 2x off
+    in damping: all recovered to 1e-4 relative."""
+    _, _, hz, amp, _ = peaks_of(rotor)
+    peaks = [
+        rid.response_peak(float(h), 0.01, unbalance=UNBALANCE, probe=1.2, window_hz=w, name=f"peak {k + 1}")
+        for k, (h, w) in enumerate(zip(hz, WINDOWS))
+    ]
+    ms = peaks + [rid.peak_amplitude(p, float(a), 0.01 * float(a)) for p, a in zip(peaks, amp)]
+    params = (
+        rid.Parameter("bearing.lower.kxx", 1e6, 1e10, "log", KXX * 1.3, link=("bearing.upper.kxx",)),
+        rid.Parameter("bearing.lower.kyy", 1e6, 1e10, "log", KYY / 1.3, link=("bearing.upper.kyy",)),
+        rid.Parameter("bearing.lower.cxx", 1e2, 1e6, "log", DAMPING * 2.0, link=("bearing.upper.cxx", "bearing.lower.cyy", "bearing.upper.cyy")),
+    )
+    st = rid.Study(source="test", rotor=rotor, model="damped", measurements=tuple(ms), parameters=params, options=rid.FitOptions(), starts=1)
+    res = rid.identify(st, quiet=True)
+    assert res.converged, res.message
+    np.testing.assert_allclose(res.values, [KXX, KYY, DAMPING], rtol=1e-4)
+    np.testing.assert_allclose(res.predicted, [m.hz for m in ms], rtol=1e-8)
+    doc = rid.to_json(res)
+    assert [e.get("unit") for e in doc["measurements"]] == [None, None, "m", "m"]
+    assert [e["name"] for e in doc["measurements"]][2:] == ["peak 1 amplitude", "peak 2 amplitude"]
+    assert "um" in rid.text(res)
+
+
 GOOD = config_text([8.4, 11.4], WINDOWS)
 BAD = [
     ("unbalance = [{at = 1.2, kg_m = 1e-3, phase_deg = 0.0}]\n", "", "measurement[0].unbalance", "missing"),
@@ -179,6 +211,8 @@ BAD = [
     ("probe = 1.2", "probe = 1.2\norder = 2.0", "measurement[0].order", "2.0"),
     ("probe = 1.2", 'probe = 1.2\nwhirl = "forward"', "measurement[0].whirl", "forward"),
     ("probe = 1.2", "probe = 1.2\nrpm = 100.0", "measurement[0].rpm", "100.0"),
+    ("probe = 1.2", "probe = 1.2\namplitude = 1e-4", "measurement[0].sigma_amplitude", "missing"),
+    ("probe = 1.2", "probe = 1.2\namplitude = -1e-4\nsigma_amplitude = 1e-6", "measurement[0].amplitude", "-0.0001"),
     ('kind = "response_peak"', 'kind = "natural_frequency"', "measurement[0].unbalance", "only for kind = \"response_peak\""),
 ]
 
@@ -206,6 +240,10 @@ def test_good_response_peak_config_loads(tmp_path):
     # the default window is hz x (1 -+ 0.25)
     s2 = rid.study_from_dict(__import__("tomllib").loads(GOOD.replace("window_hz = [6.0, 10.0]\n", "", 1)), source="g", base=tmp_path)
     assert s2.measurements[0].window_hz == pytest.approx((6.3, 10.5))
+    # with an amplitude: two measurements, the speed and the amplitude
+    s3 = rid.study_from_dict(__import__("tomllib").loads(GOOD.replace("probe = 1.2", "probe = 1.2\namplitude = 1e-4\nsigma_amplitude = 1e-6", 1)), source="g", base=tmp_path)
+    assert [(m.kind, m.name, m.hz) for m in s3.measurements[:2]] == [("response_peak", "run-up peak 1", 8.4), ("response_amplitude", "run-up peak 1 amplitude", 1e-4)]
+    assert s3.measurements[1].peak_hz == 8.4 and s3.measurements[1].sigma_hz == 1e-6 and len(s3.measurements) == 3
 
 
 def test_no_peak_in_window_is_one_line(tmp_path, capsys):

@@ -5,8 +5,9 @@ uncertainty and identifiability.
 Pieces (each usable alone):
 
 * parameters: `Parameter`, `parameterise`, transforms (`interval`, `exp_transform`, `chain`);
-* measurements: `natural_frequency`, `critical_speed`, `response_peak`, `pair`, `predict`
-  (response peaks: `peak_speed`, `PeakSpec`; method in `rotorjax.identify._peaks`);
+* measurements: `natural_frequency`, `critical_speed`, `response_peak`, `peak_amplitude`,
+  `pair`, `predict` (response peaks: `peak_speed`, `PeakSpec`; the method is described in
+  `rotorjax.identify._peaks`);
 * the loop: `fit` (jit-compiled, multi-start vmapped, tolerance-based stopping) with
   `levenberg_marquardt` (an optax transformation) or `optax.lbfgs`;
 * uncertainty: `analyse` (Laplace covariance, correlations, SVD identifiability);
@@ -37,6 +38,7 @@ from ._measurements import (
     KINDS,
     Measurement,
     Layout,
+    AMPLITUDE,
     PairingError,
     check_measurements,
     critical_speed,
@@ -44,6 +46,7 @@ from ._measurements import (
     natural_frequency,
     layout,
     pair,
+    peak_amplitude,
     predict,
     response_peak,
     spectra,

@@ -18,7 +18,7 @@ from ..model import check_path, get_value, load_model
 from ..analyses._response import node_index
 from ..model._rotor import Rotor
 from ._fit import OPTIMIZERS, FitOptions
-from ._measurements import KINDS, WHIRLS, Measurement
+from ._measurements import KINDS, WHIRLS, Measurement, peak_amplitude
 from ._peaks import DEFAULT_WINDOW, OFS
 from ._parameters import SCALES, Parameter
 
@@ -29,10 +29,10 @@ class ConfigError(RotorjaxError):
 
 _TOP = ("title", "description", "model", "fit", "measurement", "parameter")
 _FIT = ("optimizer", "starts", "seed", "tolerance", "max_iterations", "accept_sigma")
-_MEAS = ("name", "kind", "hz", "sigma_hz", "rpm", "order", "whirl", "mode", "unbalance", "probe", "of", "window_hz", "note")
+_MEAS = ("name", "kind", "hz", "sigma_hz", "rpm", "order", "whirl", "mode", "unbalance", "probe", "of", "window_hz", "amplitude", "sigma_amplitude", "note")
 _FREQ_ONLY = ("rpm", "mode")
 _CRIT_ONLY = ("order",)
-_PEAK_ONLY = ("unbalance", "probe", "of", "window_hz")
+_PEAK_ONLY = ("unbalance", "probe", "of", "window_hz", "amplitude", "sigma_amplitude")
 _UNBALANCE = ("at", "kg_m", "phase_deg")
 _PARAM = ("path", "lower", "upper", "scale", "initial", "prior_sigma", "link", "note")
 
@@ -146,7 +146,7 @@ def _on_node(positions, value, where):
         raise ConfigError(str(exc)) from None
 
 
-def _response_peak(table, where, name, hz, sigma, rotor) -> Measurement:
+def _response_peak(table, where, name, hz, sigma, rotor) -> list:
     _only(table, where, _FREQ_ONLY, "natural_frequency")
     _only(table, where, _CRIT_ONLY, "critical_speed")
     if "whirl" in table:
@@ -189,12 +189,20 @@ def _response_peak(table, where, name, hz, sigma, rotor) -> Measurement:
             raise ConfigError(f"{where}.window_hz: must satisfy 0 < low < hz ({hz:g}) < high, got [{lo:g}, {hi:g}]")
     else:
         lo, hi = hz * (1.0 - DEFAULT_WINDOW), hz * (1.0 + DEFAULT_WINDOW)
-    return Measurement(
-        "response_peak", hz, sigma, name, unbalance=tuple(unbalance), probe=probe, of=of, window_hz=(lo, hi)
-    )
+    peak = Measurement("response_peak", hz, sigma, name, unbalance=tuple(unbalance), probe=probe, of=of, window_hz=(lo, hi))
+    amp = _num(table, "amplitude", where, positive=True)
+    sig = _num(table, "sigma_amplitude", where, positive=True)
+    if (amp is None) != (sig is None):
+        have, need = ("amplitude", "sigma_amplitude") if sig is None else ("sigma_amplitude", "amplitude")
+        raise ConfigError(f"{where}.{need}: missing required key (given {have} = {table[have]!r}; both or neither)")
+    if amp is None:
+        return [peak]
+    return [peak, peak_amplitude(peak, amp, sig)]
 
 
-def _measurement(table, where, i, rotor) -> Measurement:
+def _measurement(table, where, i, rotor) -> list:
+    """The measurements of one [[measurement]] table (two for a response peak with its
+    amplitude: the speed, then the amplitude named "<name> amplitude")."""
     _keys(table, _MEAS, where)
     kind = _str(table, "kind", where, choices=KINDS, required=True)
     hz = _num(table, "hz", where, required=True, positive=True)
@@ -210,10 +218,10 @@ def _measurement(table, where, i, rotor) -> Measurement:
         mode = _int(table, "mode", where, default=None)
         if whirl is not None and rpm == 0.0:
             raise ConfigError(f"{where}.whirl: a mode at rest (rpm = 0) has no whirl direction, got {whirl!r}")
-        return Measurement(kind, hz, sigma, name, rpm=rpm, whirl=whirl, mode=mode)
+        return [Measurement(kind, hz, sigma, name, rpm=rpm, whirl=whirl, mode=mode)]
     _only(table, where, _FREQ_ONLY, "natural_frequency")
     order = _num(table, "order", where, default=1.0, positive=True)
-    return Measurement(kind, hz, sigma, name, order=order, whirl=whirl)
+    return [Measurement(kind, hz, sigma, name, order=order, whirl=whirl)]
 
 
 def _check_physical(path, value, where, what):
@@ -312,11 +320,12 @@ def study_from_dict(data: dict, *, source: str = "config", base: Path | None = N
         raise ConfigError(f"{w}.measurement: missing required array of tables [[measurement]] (at least one)")
     if not isinstance(meas_in, list):
         raise ConfigError(f"{w}.measurement: expected an array of tables [[measurement]], got {meas_in!r}")
-    measurements = tuple(_measurement(t, f"{w}.measurement[{i}]", i, rotor) for i, t in enumerate(meas_in))
+    rows = [(i, m) for i, t in enumerate(meas_in) for m in _measurement(t, f"{w}.measurement[{i}]", i, rotor)]
+    measurements = tuple(m for _, m in rows)
     names = [m.name for m in measurements]
-    for i, n in enumerate(names):
-        if n in names[:i]:
-            raise ConfigError(f"{w}.measurement[{i}].name: two measurements named {n!r}")
+    for k, (i, m) in enumerate(rows):
+        if m.name in names[:k]:
+            raise ConfigError(f"{w}.measurement[{i}].name: two measurements named {m.name!r}")
 
     par_in = data.get("parameter")
     if not par_in:

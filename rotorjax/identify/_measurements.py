@@ -17,9 +17,9 @@ parameters:
 * critical speed: the nearest valid (finite) critical speed of the named whirl (any whirl
   if none is named) at the starting model; the fit then keeps its rank among the critical
   speeds of that whirl (a static index into the ascending, `inf`-padded array);
-* response peak: at every evaluation, the peak of the run-up curve in the measurement's
-  search window nearest the measured speed (the pairing only checks that the starting
-  model has one).
+* response peak (and its amplitude): at every evaluation, the peak of the run-up curve in
+  the measurement's search window nearest the measured speed (the pairing only checks that
+  the starting model has one).
 
 Pairings are one-to-one within one speed (or one excitation order). Automatic pairing of
 natural frequencies is one-to-one in distinct frequencies: the two modes of a degenerate
@@ -44,6 +44,9 @@ from ._fit import batch_map
 from ._peaks import DEFAULT_WINDOW, OFS, PeakSpec, peak_speed
 
 KINDS = ("natural_frequency", "critical_speed", "response_peak")
+#: the amplitude of a response peak (made by `peak_amplitude`, or `amplitude` in a config)
+AMPLITUDE = "response_amplitude"
+PEAK_KINDS = ("response_peak", AMPLITUDE)
 #: relative frequency difference below which two modes are one degenerate pair
 DEGENERATE = 1e-7
 WHIRLS = {"forward": 1, "backward": -1}
@@ -62,8 +65,10 @@ class Measurement:
         kind: "natural_frequency" (a damped natural frequency at `rpm`), "critical_speed"
             (the rotation frequency, in Hz, at which `order` x rotation meets a natural
             frequency) or "response_peak" (the rotation frequency, in Hz, of a peak of the
-            steady-state unbalance response at `probe`).
-        hz: measured value (Hz; for a critical speed or response peak: rpm / 60).
+            steady-state unbalance response at `probe`); "response_amplitude" (the run-up
+            curve's value at that peak: `peak_amplitude`).
+        hz: measured value (Hz; for a critical speed or response peak: rpm / 60; for a
+            response amplitude: metres, zero-to-peak).
         sigma_hz: its standard deviation (Hz), > 0.
         name: label for reports.
         rpm: speed of the test (natural frequencies only), rpm.
@@ -75,6 +80,7 @@ class Measurement:
         probe: response peaks only: axial position of the probed node (m).
         of: response peaks only: "major" (orbit major semi-axis), "x" or "y" amplitude.
         window_hz: response peaks only: (low, high) search window, Hz of rotation.
+        peak_hz: response amplitudes only: the measured speed of their peak (Hz).
     """
 
     kind: str
@@ -89,6 +95,11 @@ class Measurement:
     probe: float | None = None
     of: str = "major"
     window_hz: tuple | None = None
+    peak_hz: float | None = None
+
+    @property
+    def unit(self) -> str:
+        return "m" if self.kind == AMPLITUDE else "Hz"
 
     def describe(self) -> str:
         w = f", {self.whirl}" if self.whirl else ""
@@ -96,6 +107,8 @@ class Measurement:
             return f"{self.order:g}X critical speed{w}"
         if self.kind == "response_peak":
             return f"response peak ({self.of} at z = {self.probe:g} m)"
+        if self.kind == AMPLITUDE:
+            return f"response peak amplitude ({self.of} at z = {self.probe:g} m)"
         m = f", mode {self.mode}" if self.mode else ""
         return f"natural frequency at {self.rpm:g} rpm{w}{m}"
 
@@ -165,6 +178,28 @@ def response_peak(hz, sigma_hz, *, unbalance, probe, of="major", window_hz=None,
     )
 
 
+def peak_amplitude(peak: Measurement, amplitude, sigma_amplitude, *, name=None) -> Measurement:
+    """The measured value of the run-up curve at the response peak `peak` (from
+    `response_peak`): `amplitude` (m, zero-to-peak; of the orbit's major semi-axis, or of x or
+    y, as `peak.of`) with std `sigma_amplitude` (m). Sees the damping and the unbalance where
+    the peak speed hardly does. Name: `name`, default "<peak name> amplitude".
+
+    Raises:
+        AnalysisError: one line naming the argument and value.
+    """
+    if not isinstance(peak, Measurement) or peak.kind != "response_peak":
+        raise AnalysisError(f"peak: expected a response_peak measurement, got {peak!r}")
+    a, s = float(amplitude), float(sigma_amplitude)
+    who = f"peak_amplitude of {peak.name!r}"
+    if not (math.isfinite(a) and a > 0):
+        raise AnalysisError(f"{who}: amplitude must be a finite number > 0 (m), got {amplitude!r}")
+    if not (math.isfinite(s) and s > 0):
+        raise AnalysisError(f"{who}: sigma_amplitude must be a finite number > 0 (m), got {sigma_amplitude!r}")
+    return dataclasses.replace(
+        peak, kind=AMPLITUDE, hz=a, sigma_hz=s, name=name if name is not None else f"{peak.name} amplitude".strip(), peak_hz=peak.hz
+    )
+
+
 def check_measurements(measurements, rotor) -> None:
     """Model-dependent checks (a probe or unbalance off the shaft or between nodes).
 
@@ -173,7 +208,7 @@ def check_measurements(measurements, rotor) -> None:
     """
     positions = np.asarray(rotor.node_positions())
     for m in measurements:
-        if m.kind != "response_peak":
+        if m.kind not in PEAK_KINDS:
             continue
         node_index(positions, m.probe, f"measurement {m.name!r}: probe")
         for i, u in enumerate(m.unbalance):
@@ -181,7 +216,8 @@ def check_measurements(measurements, rotor) -> None:
 
 
 def peak_spec(m: Measurement) -> PeakSpec:
-    return PeakSpec(unbalance=m.unbalance, probe=m.probe, of=m.of, window_hz=m.window_hz, near_hz=m.hz)
+    near = m.hz if m.kind == "response_peak" else m.peak_hz
+    return PeakSpec(unbalance=m.unbalance, probe=m.probe, of=m.of, window_hz=m.window_hz, near_hz=float(near))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -195,7 +231,9 @@ class Layout:
         freq_index, crit_index: positions (in the measurement list) of each kind.
         freq_group, crit_group: index into `speeds` / `orders` per measurement.
         freq_whirl, crit_whirl: +1 / -1, or 0 for any.
-        peak_index: positions of the response peaks; peak_specs: their `PeakSpec`s.
+        peak_index: positions of the response peaks and amplitudes; peak_specs: the distinct
+            `PeakSpec`s; peak_group: index into `peak_specs` per such measurement;
+            peak_amplitude: True for an amplitude.
     """
 
     count: int
@@ -209,6 +247,8 @@ class Layout:
     crit_whirl: tuple
     peak_index: tuple = ()
     peak_specs: tuple = ()
+    peak_group: tuple = ()
+    peak_amplitude: tuple = ()
 
 
 def layout(measurements, n_dof: int) -> Layout:
@@ -216,7 +256,9 @@ def layout(measurements, n_dof: int) -> Layout:
     ms = tuple(measurements)
     freq_i = tuple(i for i, m in enumerate(ms) if m.kind == "natural_frequency")
     crit_i = tuple(i for i, m in enumerate(ms) if m.kind == "critical_speed")
-    peak_i = tuple(i for i, m in enumerate(ms) if m.kind == "response_peak")
+    peak_i = tuple(i for i, m in enumerate(ms) if m.kind in PEAK_KINDS)
+    specs = tuple(peak_spec(ms[i]) for i in peak_i)
+    distinct = tuple(dict.fromkeys(specs))
     speeds = tuple(sorted({float(ms[i].rpm) for i in freq_i}))
     orders = tuple(sorted({float(ms[i].order) for i in crit_i}))
     return Layout(
@@ -230,7 +272,9 @@ def layout(measurements, n_dof: int) -> Layout:
         freq_whirl=tuple(WHIRLS.get(ms[i].whirl, 0) for i in freq_i),
         crit_whirl=tuple(WHIRLS.get(ms[i].whirl, 0) for i in crit_i),
         peak_index=peak_i,
-        peak_specs=tuple(peak_spec(ms[i]) for i in peak_i),
+        peak_specs=distinct,
+        peak_group=tuple(distinct.index(sp) for sp in specs),
+        peak_amplitude=tuple(ms[i].kind == AMPLITUDE for i in peak_i),
     )
 
 
@@ -245,7 +289,8 @@ def spectra(rotor, lay: Layout):
     """All predicted modes at the distinct speeds (frequency Hz, whirl, shape) and critical
     speeds (Hz of rotation, whirl) at the distinct orders, each kind in one batched call
     (`batch_map`: vmap, or lax.map where batched LAPACK can deadlock); the response peaks
-    (Hz of rotation, amplitude, position in the window, whirl), one `peak_speed` each."""
+    (Hz of rotation, amplitude, position in the window, whirl), one `peak_speed` per distinct
+    peak."""
     out = {}
     if lay.speeds:
         # the full model: exact values for the fit (the models are small)
@@ -280,7 +325,7 @@ def predict(rotor, lay: Layout, pairing: dict):
     Positions: in the ascending list of modes at the measurement's speed (natural
     frequencies), of the finite critical speeds of that order (critical speeds) or of the
     peaks of the run-up curve in the search window (response peaks; hz is NaN when the
-    window has none).
+    window has none; a response amplitude is in metres).
     No Python loop over speeds or modes; jit, vmap and jacfwd work.
 
     Returns:
@@ -318,10 +363,11 @@ def predict(rotor, lay: Layout, pairing: dict):
         hz = hz.at[ii].set(sel)
         pos = pos.at[ii].set(position.astype(jnp.int32))
     if lay.peak_index:
-        ph, _, ppos, _ = sp["peak"]
+        ph, pa, ppos, _ = sp["peak"]
+        g = np.asarray(lay.peak_group)
         ii = np.asarray(lay.peak_index)
-        hz = hz.at[ii].set(ph)
-        pos = pos.at[ii].set(ppos)
+        hz = hz.at[ii].set(jnp.where(jnp.asarray(lay.peak_amplitude), pa[g], ph[g]))
+        pos = pos.at[ii].set(ppos[g])
     return hz, pos
 
 
@@ -441,13 +487,14 @@ def pair(sp, measurements, lay: Layout) -> tuple:
         ph, _, ppos, _ = sp["peak"]
         for j, i in enumerate(lay.peak_index):
             m = ms[i]
-            if not np.isfinite(ph[j]):
+            g = lay.peak_group[j]
+            if not np.isfinite(ph[g]):
                 lo, hi = m.window_hz
                 raise PairingError(
                     f"measurement {m.name!r}: the starting model has no peak of the unbalance response "
                     f"({m.of} at z = {m.probe:g} m) in the search window {lo:.6g}..{hi:.6g} Hz (window_hz)"
                 )
-            start[i] = int(ppos[j])
+            start[i] = int(ppos[g])
     pairing = {
         "reference": np.array(reference) if reference else np.zeros((0, 1), complex),
         "freq_mode": np.array(freq_mode, dtype=np.int32),
@@ -461,13 +508,14 @@ def describe_pairing(measurement: Measurement, position: int, whirl_code: int | 
     w = f" ({WHIRL_NAMES[int(whirl_code)]})" if whirl_code is not None else ""
     if measurement.kind == "natural_frequency":
         return f"mode {position + 1}{w} at {measurement.rpm:g} rpm"
-    if measurement.kind == "response_peak":
+    if measurement.kind in PEAK_KINDS:
         lo, hi = measurement.window_hz
         return f"response peak {position + 1}{w} in {lo:.4g}..{hi:.4g} Hz"
     return f"critical speed {position + 1}{w}, {measurement.order:g}X"
 
 
 __all__ = [
+    "AMPLITUDE",
     "KINDS",
     "Measurement",
     "Layout",
@@ -479,6 +527,7 @@ __all__ = [
     "layout",
     "response_peak",
     "pair",
+    "peak_amplitude",
     "spectra",
     "predict",
 ]

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._measurements import WHIRL_NAMES, describe_pairing
+from ._measurements import AMPLITUDE, WHIRL_NAMES, describe_pairing
 
 PLOT_FILES = ("campbell_before_after.png", "convergence.png", "posterior.png")
 
@@ -25,7 +25,9 @@ def to_json(result) -> dict:
     for log-scale parameters) and `null` where the data and priors cannot determine it;
     `condition_number` is `null` when infinite; correlations are `null` where undefined.
     `paired_mode` is the 1-based position of the paired mode at the fitted model, in the
-    ascending list `rotorjax modes` (at that rpm) or `rotorjax critical` (that order) prints.
+    ascending list `rotorjax modes` (at that rpm) or `rotorjax critical` (that order) prints
+    (a response peak: among the peaks in its window). A response amplitude's entry holds
+    metres in the `*_hz` fields and says so with `"unit": "m"`.
     """
     prob = result.problem
     paths = prob.parameterisation.paths
@@ -40,15 +42,16 @@ def to_json(result) -> dict:
         }
     meas = []
     for m, p, k in zip(prob.measurements, result.predicted, result.position):
-        meas.append(
-            {
-                "name": m.name,
-                "measured_hz": float(m.hz),
-                "predicted_hz": _num(p),
-                "residual_hz": _num(p - m.hz),
-                "paired_mode": int(k) + 1,
-            }
-        )
+        entry = {
+            "name": m.name,
+            "measured_hz": float(m.hz),
+            "predicted_hz": _num(p),
+            "residual_hz": _num(p - m.hz),
+            "paired_mode": int(k) + 1,
+        }
+        if m.kind == AMPLITUDE:
+            entry["unit"] = "m"
+        meas.append(entry)
     unc = result.uncertainty
     corr = {
         a: {b: _num(unc.correlation[i, j]) for j, b in enumerate(paths)} for i, a in enumerate(paths)
@@ -99,14 +102,16 @@ def text(result) -> str:
     rows = []
     for i, m in enumerate(prob.measurements):
         r = result.predicted[i] - m.hz
+        # Hz, or micrometres for a response amplitude (marked "um")
+        f, u = (1e6, " um") if m.kind == AMPLITUDE else (1.0, "")
         rows.append(
             [
                 m.name,
                 m.describe(),
-                f"{m.hz:.4f} +- {m.sigma_hz:g}",
-                f"{result.predicted_start[i]:.4f}",
-                f"{result.predicted[i]:.4f}",
-                f"{r:+.4f} ({r / m.sigma_hz:+.2f} sigma)",
+                f"{f * m.hz:.4f} +- {f * m.sigma_hz:g}{u}",
+                f"{f * result.predicted_start[i]:.4f}{u}",
+                f"{f * result.predicted[i]:.4f}{u}",
+                f"{f * r:+.4f}{u} ({r / m.sigma_hz:+.2f} sigma)",
                 describe_pairing(m, int(result.position[i]), result.whirl[i]),
             ]
         )
@@ -201,8 +206,8 @@ def plots(result, directory, *, max_rpm=None, count=6):
 
     prob = result.problem
     par = prob.parameterisation
-    ms = prob.measurements
-    top = max([m.rpm for m in ms if m.kind == "natural_frequency"] + [60.0 * m.hz / 1.0 for m in ms if m.kind == "critical_speed"] + [100.0])
+    ms = [m for m in prob.measurements if m.kind != AMPLITUDE]  # speeds and frequencies only
+    top = max([m.rpm for m in ms if m.kind == "natural_frequency"] + [60.0 * m.hz / 1.0 for m in ms if m.kind != "natural_frequency"] + [100.0])
     max_rpm = max_rpm or 1.25 * top
     rpm = np.linspace(0.0, max_rpm, 121)
     out = plot_files(directory)

@@ -155,7 +155,7 @@ def _whirl_of(problem: Problem, z, position):
         wf = w[g][finite][np.argsort(c[g][finite])]
         out[i] = int(wf[position[i]]) if position[i] < len(wf) else 0
     for j, i in enumerate(lay.peak_index):
-        out[i] = int(sp["peak"][3][j])
+        out[i] = int(sp["peak"][3][lay.peak_group[j]])
     return out
 
 
@@ -356,7 +356,7 @@ def _message(study, problem, converged, optimiser_ok, reached, code, iters, hz, 
     else:
         head = f"not converged: the targets were not reached inside the bounds (best of {study.starts} starts)"
     missed = [
-        f"{m.name!r} {p:.4g} Hz vs measured {m.hz:.4g} Hz ({(p - m.hz) / m.sigma_hz:+.1f} sigma)"
+        f"{m.name!r} {p:.4g} {m.unit} vs measured {m.hz:.4g} {m.unit} ({(p - m.hz) / m.sigma_hz:+.1f} sigma)"
         for m, p, ok in zip(study.measurements, hz, within)
         if not ok
     ]
