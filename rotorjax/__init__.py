@@ -1,6 +1,24 @@
 """rotorjax: differentiable rotordynamics in JAX."""
 
-import jax as _jax
+import os as _os
+import sys as _sys
+
+
+def _is_cli_process() -> bool:
+    argv0 = _os.path.basename(_sys.argv[0]) if _sys.argv else ""
+    orig = getattr(_sys, "orig_argv", [])
+    return argv0 == "rotorjax" or any(orig[i : i + 2] == ["-m", "rotorjax.cli"] for i in range(len(orig)))
+
+
+# The `rotorjax` command keeps compiled programs in JAX's persistent cache. Loading an entry,
+# XLA:CPU logs an error about the CPU *tuning* attributes +prefer-no-scatter/+prefer-no-gather
+# (not instruction sets; jax-ml/jax#38445) for every entry, every run. In that process only,
+# XLA's C++ log is kept to fatal messages unless the user set a level. This must precede the
+# first import of jax.
+if _is_cli_process():
+    _os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+
+import jax as _jax  # noqa: E402
 
 _jax.config.update("jax_enable_x64", True)
 

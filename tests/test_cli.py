@@ -188,3 +188,19 @@ def test_console_script_exit_code_and_no_traceback(tmp_path):
     assert p.returncode == 2 and p.stdout == ""
     assert p.stderr.count("\n") == 1 and "Traceback" not in p.stderr
     assert "unknown key 'lenght'" in p.stderr
+
+
+def test_compilation_cache_runs_are_quiet(tmp_path):
+    """A second run loads its programs from the persistent cache; XLA's spurious per-entry
+    error lines about CPU tuning attributes (jax-ml/jax#38445) must not reach the user."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "TF_CPP_MIN_LOG_LEVEL"}
+    env["ROTORJAX_CACHE_DIR"] = str(tmp_path / "cache")
+    cmd = [sys.executable, "-m", "rotorjax.cli", "critical", "acww1000", "--json"]
+    for _ in range(2):
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
+        assert p.returncode == 0, p.stderr
+        assert p.stderr == "", p.stderr[:300]
+        assert json.loads(p.stdout)["method"] == "full"
+    assert any((tmp_path / "cache").iterdir())  # the cache was written

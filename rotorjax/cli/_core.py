@@ -48,6 +48,17 @@ def register(sub):
     p.set_defaults(func=run_critical)
 
 
+def _method(result) -> dict:
+    """The model a result came from: "full" or the reduced basis, and its estimated error."""
+    return {"method": result.method, "error_estimate": float(result.error_estimate)}
+
+
+def _method_text(result) -> str:
+    if result.method == "full":
+        return "full model"
+    return f"{result.method}, estimated error {float(result.error_estimate):.1e}"
+
+
 def run_modes(args):
     check_writable(args.plot, args.force, "--plot")
     rotor = load_model(args.model)
@@ -60,6 +71,7 @@ def run_modes(args):
             {
                 "rpm": float(args.rpm),
                 "solver": m.solver,
+                **_method(m),
                 "modes": [
                     {"frequency_hz": float(fi), "whirl": w, "damping_ratio": float(zi)}
                     for fi, w, zi in zip(f, labels, z)
@@ -68,7 +80,7 @@ def run_modes(args):
             None,
         )
     else:
-        out(f"{rotor.name or args.model} at {args.rpm:g} rpm (solver: {m.solver})")
+        out(f"{rotor.name or args.model} at {args.rpm:g} rpm (solver: {m.solver}, {_method_text(m)})")
         out(table(["mode", "frequency [Hz]", "whirl", "damping ratio"], [(i + 1, f"{fi:.6f}", w, f"{zi:.4g}") for i, (fi, w, zi) in enumerate(zip(f, labels, z))]))
     if args.plot:
         from ..plots import plot_mode_shapes
@@ -84,11 +96,11 @@ def run_campbell(args):
     c = analyses.campbell(rotor, args.rpm, count=min(args.count, rotor.n_dof), solver=args.solver)
     f = np.asarray(c.frequency_hz)
     if args.json:
-        write_json({"rpm": [float(r) for r in args.rpm], "solver": c.solver, "frequency_hz": f.tolist(), "whirl": c.whirl_labels()}, args.json)
+        write_json({"rpm": [float(r) for r in args.rpm], "solver": c.solver, **_method(c), "frequency_hz": f.tolist(), "whirl": c.whirl_labels()}, args.json)
     if not args.json or args.json != "-":
         labels = c.whirl_labels()
         idx = sorted(set(np.linspace(0, len(args.rpm) - 1, min(len(args.rpm), 11)).round().astype(int)))
-        out(f"{rotor.name or args.model}: Campbell diagram, {len(args.rpm)} speeds (solver: {c.solver})")
+        out(f"{rotor.name or args.model}: Campbell diagram, {len(args.rpm)} speeds (solver: {c.solver}, {_method_text(c)})")
         heads = ["rpm"] + [f"branch {j + 1}" for j in range(f.shape[1])]
         rows = [[f"{args.rpm[i]:.6g}"] + [f"{f[i, j]:.4f} {labels[i][j][0].upper()}" for j in range(f.shape[1])] for i in idx]
         out(table(heads, rows))
@@ -106,8 +118,8 @@ def run_critical(args):
     c = analyses.critical_speeds(rotor, args.order, max_rpm=args.max_rpm)
     listed = c.listed()
     if args.json:
-        write_json({"order": args.order, "solver": c.solver, "critical_speeds": [{"rpm": r, "whirl": w} for r, w in listed]}, None)
+        write_json({"order": args.order, "solver": c.solver, **_method(c), "critical_speeds": [{"rpm": r, "whirl": w} for r, w in listed]}, None)
     else:
-        out(f"{rotor.name or args.model}: critical speeds for {args.order:g}X excitation up to {args.max_rpm:g} rpm (solver: {c.solver})")
+        out(f"{rotor.name or args.model}: critical speeds for {args.order:g}X excitation up to {args.max_rpm:g} rpm (solver: {c.solver}, {_method_text(c)})")
         out(table(["#", "rpm", "Hz", "whirl"], [(i + 1, f"{r:.2f}", f"{r / 60:.4f}", w) for i, (r, w) in enumerate(listed)]) if listed else "none")
     return 0
