@@ -45,7 +45,8 @@ def test_modes_json(capsys, acww):
     code, out, err = run(capsys, "modes", "acww1000", "--rpm", "1800", "--json")
     assert code == 0 and err == ""
     doc = json.loads(out)
-    assert set(doc) == {"rpm", "solver", "modes"}
+    assert set(doc) == {"rpm", "solver", "method", "error_estimate", "modes"}
+    assert doc["method"] == "full" and doc["error_estimate"] == 0.0
     assert doc["rpm"] == 1800.0 and isinstance(doc["rpm"], float)
     assert doc["solver"] == "isotropic"
     assert len(doc["modes"]) == 6  # default count
@@ -85,7 +86,7 @@ def test_campbell_json(capsys, tmp_path, acww):
     assert code == 0 and err == ""
     doc = json.loads(out)
     # the contract's keys; "solver" is the one addition (as in `modes`)
-    assert {"rpm", "frequency_hz", "whirl"} <= set(doc) <= {"rpm", "frequency_hz", "whirl", "solver"}
+    assert {"rpm", "frequency_hz", "whirl"} <= set(doc) <= {"rpm", "frequency_hz", "whirl", "solver", "method", "error_estimate"}
     assert doc["rpm"] == [0.0, 1000.0, 2000.0, 3000.0]
     assert len(doc["frequency_hz"]) == len(doc["whirl"]) == 4  # speeds x branches
     assert all(len(row) == 4 and all(is_float(x) for x in row) for row in doc["frequency_hz"])
@@ -104,7 +105,7 @@ def test_critical_json(capsys):
     code, out, err = run(capsys, "critical", "acww1000", "--max-rpm", "2000", "--json")
     assert code == 0 and err == ""
     doc = json.loads(out)
-    assert {"order", "critical_speeds"} <= set(doc) <= {"order", "critical_speeds", "solver"}
+    assert {"order", "critical_speeds"} <= set(doc) <= {"order", "critical_speeds", "solver", "method", "error_estimate"}
     assert doc["order"] == 1.0
     cs = doc["critical_speeds"]
     assert all(set(c) == {"rpm", "whirl"} and is_float(c["rpm"]) and c["whirl"] in {"forward", "backward"} for c in cs)
