@@ -258,6 +258,17 @@ def test_no_peak_in_window_is_one_line(tmp_path, capsys):
     assert "run-up peak 1" in err and "no peak" in err and "15..30 Hz" in err and "window_hz" in err, err
 
 
+def test_undamped_model_is_one_line(tmp_path, capsys):
+    """No bearing damping: the run-up peaks are infinite; exit 2 naming the measurement."""
+    (tmp_path / "rotor.toml").write_text(model_toml(small_model_dict()), encoding="utf-8")
+    cfg = tmp_path / "undamped.toml"
+    cfg.write_text(GOOD, encoding="utf-8")
+    assert main(["identify", str(cfg), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert "run-up peak 1" in err and "no damping" in err and "critical_speed" in err, err
+
+
 def test_python_api_errors(rotor):
     with pytest.raises(rj.RotorjaxError, match="unbalance: at least one"):
         rid.response_peak(8.4, 0.01, unbalance=[], probe=1.2)

@@ -83,7 +83,19 @@ class Problem:
         return jax.jit(jax.jacfwd(self.residuals_z))
 
     def pair_at(self, u):
-        """Pairing arrays and start positions on the model at unconstrained u."""
+        """Pairing arrays and start positions on the model at unconstrained u.
+
+        Raises PairingError also for a response peak on a model without damping (every
+        bearing c = 0 there): its run-up peaks are infinite (use critical speeds)."""
+        if self.layout.peak_index:
+            rotor = self.parameterisation.apply(self.rotor, jnp.asarray(u, dtype=float))
+            c = [float(np.asarray(getattr(b, f))) for b in rotor.bearings for f in ("cxx", "cyy", "cxy", "cyx")]
+            if not any(c):
+                m = self.measurements[self.layout.peak_index[0]]
+                raise PairingError(
+                    f"measurement {m.name!r}: the model has no damping (every bearing cxx, cyy, cxy, cyx is 0), "
+                    f"so its unbalance response peaks are infinite; give the bearings damping or use kind = \"critical_speed\""
+                )
         return pair(self.spectra_u(jnp.asarray(u, dtype=float)), self.measurements, self.layout)
 
     def data(self, pairing, hz=None):
