@@ -15,9 +15,9 @@ from ._io import OutputExists, add_force, check_writable, out, write_json
 def register(sub):
     p = sub.add_parser(
         "identify",
-        help="fit model values to measured natural frequencies / critical speeds",
+        help="fit model values to measured natural frequencies / critical speeds / run-up peaks",
         description="Fit bearing stiffnesses, disk inertias or any model value to measured "
-        "resonances, with uncertainty and an identifiability report.",
+        "resonances and run-up (unbalance response) peaks, with uncertainty and an identifiability report.",
     )
     p.add_argument("config", help="identification config (TOML), e.g. identify/acww1000.toml")
     p.add_argument("--json", metavar="FILE", help="write the result as JSON ('-' for stdout)")
