@@ -196,10 +196,7 @@ def plots(result, directory, *, max_rpm=None, count=6):
       (natural coordinates, ln for log scale).
     """
     import jax.numpy as jnp
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # the user's backend; figures are saved and closed
 
     from ..analyses import campbell, critical_speeds
     from ..plots import plot_campbell
