@@ -45,18 +45,23 @@ def model_file(elements: int, tmp: Path) -> Path:
 
 def time_process(cmd, env=None, *, memory=False):
     """Wall time and stdout of a whole process (and, with `memory`, its peak resident set in
-    MB from the kernel's rusage of that one child)."""
+    MB, or None where GNU time is missing).
+
+    The peak comes from GNU `time` (/usr/bin/time -f %M), a small process that forks the
+    measured one: the kernel's maxrss of a child forked straight from this (large) benchmark
+    process would include this process's pages at the fork.
+    """
+    gnu_time = "/usr/bin/time" if memory and os.path.exists("/usr/bin/time") else None
+    full = [gnu_time, "-f", "RSS_KB %M"] + list(cmd) if gnu_time else list(cmd)
     t = time.perf_counter()
-    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
-        proc = subprocess.Popen(cmd, stdout=out, stderr=err, text=True, env=env)
-        _, status, usage = os.wait4(proc.pid, 0)
-        dt = time.perf_counter() - t
-        proc.returncode = os.waitstatus_to_exitcode(status)
-        out.seek(0), err.seek(0)
-        stdout, stderr = out.read(), err.read()
-    if proc.returncode != 0:
-        raise RuntimeError(f"{cmd}: exit {proc.returncode}: {stderr[-2000:]}")
-    return (dt, stdout, usage.ru_maxrss / 1024.0) if memory else (dt, stdout)
+    r = subprocess.run(full, capture_output=True, text=True, env=env)
+    dt = time.perf_counter() - t
+    if r.returncode != 0:
+        raise RuntimeError(f"{cmd}: exit {r.returncode}: {r.stderr[-2000:]}")
+    if not memory:
+        return dt, r.stdout
+    kb = [line.split()[1] for line in r.stderr.splitlines() if line.startswith("RSS_KB ")]
+    return dt, r.stdout, (float(kb[-1]) / 1024.0 if kb else None)
 
 
 def rotorjax_side(elements: int, model: Path, speeds: int, cache: Path):
@@ -183,7 +188,7 @@ def main():
         print(
             f"{r['elements']:>8} {rj['campbell_s'] * 1000 / args.speeds:>19.4f} s {ro.get('campbell_1000_extrapolated_s', float('nan')):>18.2f} s "
             f"{r.get('campbell_speedup_after_compile', float('nan')):>8.0f}x {rj['process_cold_s']:>9.2f}/{rj['process_warm_s']:<9.2f} s "
-            f"{ro.get('process_1000_extrapolated_s', float('nan')):>11.1f} s {rj['critical_and_gradients_s'] * 1e3:>10.2f} ms {ro.get('critical_speed_s') or float('nan'):>8.2f} s {rj['process_peak_mb']:>10.0f}"
+            f"{ro.get('process_1000_extrapolated_s', float('nan')):>11.1f} s {rj['critical_and_gradients_s'] * 1e3:>10.2f} ms {ro.get('critical_speed_s') or float('nan'):>8.2f} s {rj['process_peak_mb'] or float('nan'):>10.0f}"
         )
 
 

@@ -95,6 +95,16 @@ def basis_name(m) -> str:
     return f"reduced(m={p})" if p == q else f"reduced(m={p},q={q})"
 
 
+def basis_of_method(method: str):
+    """The basis size of a `method` string (`basis_name`'s inverse): None for "full"."""
+    if method == "full":
+        return None
+    fields = dict(kv.split("=") for kv in method[len("reduced(") : -1].split(","))
+    p = int(fields["m"])
+    q = int(fields.get("q", p))
+    return p if p == q else (p, q)
+
+
 def plane_basis(pm: PlaneMatrices, m, Phi=None):
     """One-plane basis (n1, m + q): m rest modes and the gyroscopic correction Kp^-1 Gp Phi_q
     of the lowest q of them (`basis_spec`)."""

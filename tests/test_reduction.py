@@ -275,3 +275,11 @@ def test_bad_reduction_arguments_other_paths():
         rj.modes(g, 0.0, count=7, reduction=1)
     with pytest.raises(rj.AnalysisError, match="'reduced' needs concrete model values"):
         jax.jit(lambda rot: rj.campbell(rot, RPM[:3], reduction="reduced").frequency_hz)(r)
+
+
+def test_basis_name_round_trip():
+    from rotorjax.reduction import basis_name, basis_of_method, basis_spec
+
+    for m in (1, 6, (5, 3), (12, 12)):
+        assert basis_spec(basis_of_method(basis_name(m))) == basis_spec(m)
+    assert basis_name((6, 6)) == "reduced(m=6)" and basis_of_method("full") is None
