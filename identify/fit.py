@@ -7,8 +7,13 @@ CONFIG defaults to identify/acww1000.toml next to this script. Same as
 `rotorjax identify CONFIG ...`; exit code 0 converged, 1 not converged, 2 bad input.
 """
 
+import os
 import sys
 from pathlib import Path
+
+# like the `rotorjax` command (see rotorjax/__init__.py): the persistent compilation cache makes
+# XLA log a spurious error per cached program (jax-ml/jax#38445); set before jax is imported
+os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
 try:
     from rotorjax.cli import main
