@@ -14,7 +14,8 @@ eigenproblem whose size does not depend on the number of elements.
 Error control: `estimate_error` compares the reported frequencies of basis size m with those of
 the enriched basis 2m at a few check speeds (an a-posteriori estimate of the m-basis error; the
 2m-basis error is typically many orders smaller). `choose_size` grows m until the estimate is
-below the requested tolerance.
+below the requested tolerance. A Campbell diagram estimates inside its own compiled program, on
+its tracked branches (`rotorjax.analyses._campbell._branch_error`).
 """
 
 from __future__ import annotations
@@ -258,15 +259,6 @@ def reduced_pair(rotor: Rotor, solver: str, m, Phi=None):
     m2 = _doubled(rotor, solver, m)
     f2 = None if m2 == basis_spec(m) else factors_from_matrices(mats, solver, m2, Phi, rotor.n_nodes, attach)
     return f, f2
-
-
-def relative_error(a, b):
-    """Max relative difference |a - b| / |b| (traceable); inf where one is finite and the other
-    is not, 0 for entries infinite in both."""
-    ok = jnp.isfinite(a) & jnp.isfinite(b) & (jnp.abs(b) > 0)
-    both_inf = ~jnp.isfinite(a) & ~jnp.isfinite(b)
-    rel = jnp.max(jnp.where(ok, jnp.abs(a - b) / jnp.where(ok, jnp.abs(b), 1.0), 0.0), initial=0.0)
-    return jnp.where(jnp.all(ok | both_inf), rel, jnp.inf)
 
 
 def reduced_critical(rotor: Rotor, order, solver: str, m: int, Phi=None):

@@ -283,3 +283,42 @@ def test_basis_name_round_trip():
     for m in (1, 6, (5, 3), (12, 12)):
         assert basis_spec(basis_of_method(basis_name(m))) == basis_spec(m)
     assert basis_name((6, 6)) == "reduced(m=6)" and basis_of_method("full") is None
+
+
+# a stepped hollow shaft with a heavy overhung disk at z = 0: its 6th branch (a forward mode,
+# 258 Hz at 5000 rpm) climbs above another mode (136 Hz), so at high speed it is not among the
+# 6 lowest frequencies. Found by a random-model sweep: an estimate on the lowest frequencies
+# at the check speeds passed basis (5, 3) at 5.6e-7 while that branch was 1.0e-5 off.
+CLIMBING = {
+    "name": "climbing branch", "beam": "rayleigh",
+    "material": {"steel": {"E": 2.1e11, "rho": 7850.0, "nu": 0.3}},
+    "shaft": [
+        {"length": 0.6366987191167848, "od": 0.13990054738239147, "id": 0.041970164214717436, "material": "steel", "elements": 8},
+        {"length": 0.6288663099899514, "od": 0.06611651696161419, "id": 0.019834955088484256, "material": "steel", "elements": 6},
+        {"length": 0.6471224376219644, "od": 0.04464342685433686, "id": 0.013393028056301057, "material": "steel", "elements": 12},
+    ],
+    "disk": [
+        {"name": "d0", "at": 0.0, "mass": 148.7899015499504, "Id": 9.585164741238701, "Ip": 26.646340167339176},
+        {"name": "d1", "at": 1.0559429257767523, "mass": 61.16236162871151, "Id": 1.3399933009762584, "Ip": 5.8929560928445195},
+    ],
+    "bearing": [
+        {"name": "b0", "at": 0.6366987191167848, "kxx": 215307578.30737484, "kyy": 215307578.30737484},
+        {"name": "b1", "at": 1.8587605969268703, "kxx": 14556802.02087493, "kyy": 14556802.02087493},
+    ],
+}
+
+
+def test_estimate_follows_the_tracked_branches():
+    r = rj.rotor_from_dict(CLIMBING)
+    rpm = np.linspace(0.0, 5000.0, 101)
+    full = rj.campbell(r, rpm, count=6, reduction="full")
+    f = np.asarray(full.frequency_hz)
+    assert f[-1, 5] > 250.0 and np.sum(f[-1, :5] < 140.0) == 5  # branch 6 has climbed
+    c = rj.campbell(r, rpm, count=6)
+    true = float(np.max(np.abs(np.asarray(c.frequency_hz) - f) / f))
+    print(c.method, float(c.error_estimate), true)
+    assert c.method != "reduced(m=5,q=3)"  # (5, 3) is 1.0e-5 off on branch 6
+    check_honest(float(c.error_estimate), true, 1e-6)
+    fixed = rj.campbell(r, rpm, count=6, reduction=(5, 3))  # the estimate sees that branch
+    true53 = float(np.max(np.abs(np.asarray(fixed.frequency_hz) - f) / f))
+    assert true53 > 1e-6 and true53 / 10 <= float(fixed.error_estimate) <= 10 * true53, (float(fixed.error_estimate), true53)

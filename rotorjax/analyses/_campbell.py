@@ -13,7 +13,7 @@ from .._pytree import pytree_dataclass, static
 from ..eigen import choose_solver, prepare, solve
 from ..model import Rotor
 from ._common import check_count, check_speeds, rpm_to_rad_s, whirl_names
-from ..reduction import basis_name, check_speeds_for, reduced_pair, relative_error
+from ..reduction import basis_name, reduced_pair
 from ._reduce import plan_rungs
 
 
@@ -109,20 +109,39 @@ def _campbell_core(f, rpm, count: int):
     return wd / (2 * jnp.pi), wh, zeta, label
 
 
+#: grid points the error estimate of a reduced Campbell diagram checks (both ends included)
+CHECK_POINTS = 9
+
+
+def _branch_error(freq_hz, rpm, f2, idx):
+    """Estimated relative error of the tracked branches `freq_hz` (S, B) of a reduced model:
+    at the grid points `idx`, each branch against the nearest frequency of the doubled basis
+    (factors `f2`). Branches, not the lowest frequencies at the check speeds: a forward branch
+    that climbs above other modes is still a reported branch."""
+    fc = freq_hz[idx]  # (C, B)
+    ref = jax.vmap(lambda w: solve(f2, w).omega_d)(rpm_to_rad_s(rpm[idx])) / (2 * jnp.pi)  # (C, N2)
+    gap = jnp.min(jnp.abs(fc[:, :, None] - ref[:, None, :]), axis=2)
+    scale = jnp.abs(fc)
+    ok = jnp.isfinite(fc) & (scale > 0)
+    rel = jnp.where(ok, gap / jnp.where(ok, scale, 1.0), 0.0)
+    return jnp.where(jnp.all(ok | (fc == 0)), jnp.max(rel), jnp.inf)
+
+
 @partial(jax.jit, static_argnames=("count", "solver", "m", "estimate"))
-def _campbell(rotor, rpm, count, solver, m, estimate, check_rpm):
+def _campbell(rotor, rpm, count, solver, m, estimate):
     """One compiled program: the basis (or full model), the sweep and, with `estimate`, the
-    error estimate of the basis (its frequencies at `check_rpm` against the doubled basis)."""
+    error estimate of the basis (`_branch_error` at `CHECK_POINTS` grid points against the
+    doubled basis)."""
+    f2 = None
     if m is None:
         f, err = prepare(rotor, solver), jnp.asarray(0.0)
     else:
         f, f2 = reduced_pair(rotor, solver, m)
-        err = jnp.asarray(jnp.nan)
-        if estimate:
-            om = rpm_to_rad_s(check_rpm)
-            low = lambda g: jax.vmap(lambda w: solve(g, w).omega_d[:count])(om)
-            err = jnp.asarray(0.0) if f2 is None else relative_error(low(f), low(f2))
+        err = jnp.asarray(jnp.nan)  # no estimate under tracing
     freq, wh, zeta, label = _campbell_core(f, rpm, count)
+    if m is not None and estimate:
+        idx = jnp.asarray(np.unique(np.linspace(0, rpm.shape[0] - 1, CHECK_POINTS).round().astype(int)))
+        err = jnp.asarray(0.0) if f2 is None else _branch_error(freq, rpm, f2, idx)
     return Campbell(
         rpm=jnp.asarray(rpm, dtype=float),
         frequency_hz=freq,
@@ -173,12 +192,11 @@ def campbell(
     count = check_count(count, rotor.n_dof)
     solver = choose_solver(rotor, solver)
     rungs, estimate = plan_rungs(rotor, solver, count, tolerance, rpm, reduction)
-    check = jnp.asarray(check_speeds_for(rpm)) if estimate else jnp.zeros(5)
     err = np.inf
     for m in rungs:
         # each rung is one compiled program that reports its own error estimate; the first
         # rung of the ladder usually meets the tolerance, so a diagram costs one compilation
-        result = _campbell(rotor, rpm, count, solver, m, estimate, check)
+        result = _campbell(rotor, rpm, count, solver, m, estimate)
         if not estimate or m is None:
             return result
         err = float(result.error_estimate)
@@ -186,7 +204,7 @@ def campbell(
             return result
     if reduction == "reduced":
         raise AnalysisError(f"reduction: no reduced basis reaches tolerance {tolerance:g} (best estimate {err:.2g}); use the full model")
-    return _campbell(rotor, rpm, count, solver, None, False, check)
+    return _campbell(rotor, rpm, count, solver, None, False)
 
 
 __all__ = ["Campbell", "campbell", "track"]
