@@ -110,7 +110,10 @@ def _campbell_core(f, rpm, count: int):
 
 
 #: grid points the error estimate of a reduced Campbell diagram checks (both ends included)
-CHECK_POINTS = 9
+CHECK_POINTS = 17
+#: a basis is accepted when its estimate is below this fraction of the tolerance: the estimate
+#: samples the grid and compares with a basis that has an error of its own
+SAFETY = 0.5
 
 
 def _branch_error(freq_hz, rpm, f2, idx):
@@ -200,7 +203,7 @@ def campbell(
         if not estimate or m is None:
             return result
         err = float(result.error_estimate)
-        if err <= tolerance or len(rungs) == 1:
+        if err <= SAFETY * tolerance or len(rungs) == 1:
             return result
     if reduction == "reduced":
         raise AnalysisError(f"reduction: no reduced basis reaches tolerance {tolerance:g} (best estimate {err:.2g}); use the full model")
