@@ -77,7 +77,7 @@ def rotorjax_side(elements: int, model: Path, speeds: int, cache: Path):
     c.frequency_hz.block_until_ready()
     first = time.perf_counter() - t
     best = float("inf")
-    for _ in range(3):
+    for _ in range(10):  # best of 10: the figure is a few tens of ms, scheduler noise is ms
         t = time.perf_counter()
         c = rj.campbell(rotor, rpm)
         c.frequency_hz.block_until_ready()

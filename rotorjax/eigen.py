@@ -152,7 +152,7 @@ class Eigensolution:
     Fields: `omega_d` damped natural frequency (rad/s), `whirl` (+1 forward, -1 backward,
     0 none: at rest or planar), `damping_ratio`, `eigenvalue` (complex, rad/s), `shape`
     (modes x N complex displacement vectors, largest component 1) and `state` (modes x 2N,
-    unit-norm vectors used to track modes across speeds).
+    unit-norm vectors used to track modes across speeds; real on the isotropic path).
     """
 
     omega_d: jax.Array
@@ -214,7 +214,7 @@ def solve(f: Factors, omega) -> Eigensolution:
             damping_ratio=jnp.zeros_like(w),
             eigenvalue=1j * jnp.abs(w).astype(complex),
             shape=_normalise(shape.astype(complex)),
-            state=V.T.astype(complex),
+            state=V.T,  # real: the MACs of tracking then cost a real product, not a complex one
         )
     if f.solver == "hermitian":
         N = f.F.shape[0]
