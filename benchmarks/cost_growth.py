@@ -89,6 +89,8 @@ def main():
     rows = []
     for n in args.elements:
         r = acww(n)
+        if not rows:  # warm-up: the first measurement of a process runs slow (24 el.: 36 vs 25 us)
+            per_speed(r, args.speeds, "reduced")
         red, setup, method = per_speed(r, args.speeds, "reduced")
         full = None
         if n <= args.full_max:
