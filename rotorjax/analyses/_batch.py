@@ -25,10 +25,9 @@ from .._errors import AnalysisError
 from ..eigen import choose_solver, critical, prepare, solve
 from ..model import Rotor, replace_values
 from ..model._paths import check_path
-from ..reduction import reduced_factors
-from ._campbell import _campbell_core
+from ..reduction import basis_of_method, reduced_factors
+from ._campbell import _campbell_core, campbell
 from ._common import check_count, check_speeds, rad_s_to_rpm, rpm_to_rad_s
-from ._reduce import plan_reduction
 
 
 #: the model builder's ranges, per field: sampled values outside them give NaN, not an answer
@@ -167,15 +166,16 @@ def batch_critical_speeds(rotor: Rotor, samples: dict, order=1.0, solver: str | 
 def batch_campbell(rotor: Rotor, samples: dict, rpm, count: int = 6, solver: str | None = None, reduction="auto", tolerance=1e-6, **kw):
     """Tracked Campbell diagrams of every variant: "frequency_hz" (B, S, count), "whirl" (B, S, count).
 
-    The reduced basis size (if any) is chosen on the nominal model; each variant then
-    rebuilds its own basis of that size inside the compiled call.
+    The reduced basis size (if any) is the one `campbell` chooses for the nominal model (its
+    error estimate on the tracked branches meeting `tolerance`); each variant then rebuilds its
+    own basis of that size inside the compiled call (no per-variant estimate).
     """
     rpm = jnp.asarray(rpm, dtype=float)
     check_speeds("rpm", rpm)
     count = check_count(count, rotor.n_dof)
     items, _ = _split_paths(samples, rotor)
     solver = _batch_solver(rotor, items, solver)
-    m, _, _ = plan_reduction(rotor, solver, count, tolerance, rpm, reduction)
+    m = basis_of_method(campbell(rotor, rpm, count=count, solver=solver, reduction=reduction, tolerance=tolerance).method)
 
     def one(x):
         r = _variant(rotor, items, x)
