@@ -28,12 +28,11 @@ import numpy as np
 
 from .._errors import AnalysisError
 from .._pytree import pytree_dataclass
+from .._validate import node_on_shaft
 from ..assembly import assemble
 from ..model import Rotor
 from ._common import is_concrete, rpm_to_rad_s
 
-#: relative tolerance (of the shaft length) for an axial position to be on a node
-NODE_TOLERANCE = 1e-9
 #: relative size below which one circular component of an orbit is roundoff (set to zero)
 CIRCLE_TOLERANCE = 1e-8
 KINDS = ("displacement", "velocity", "acceleration")
@@ -96,7 +95,7 @@ def node_index(positions, at, name: str = "at"):
     """Index of the node at axial position `at` (m) (nearest node; traced-safe).
 
     When `positions` and `at` are concrete, raises AnalysisError unless `at` is on a node
-    (within `NODE_TOLERANCE` of the shaft length), naming the nearest nodes.
+    (within `rotorjax._validate.NODE_TOLERANCE` of the shaft length), naming the nearest nodes.
     """
     positions = jnp.asarray(positions, dtype=float)
     if is_concrete((positions, at)):
@@ -104,18 +103,7 @@ def node_index(positions, at, name: str = "at"):
         a = np.asarray(at, dtype=float)
         if a.ndim != 0 or not np.isfinite(a):
             raise AnalysisError(f"{name}: expected a finite axial position (m), got {at!r}")
-        a = float(a)
-        total = float(p[-1])
-        if a < -NODE_TOLERANCE * total or a > total * (1 + NODE_TOLERANCE):
-            raise AnalysisError(f"{name}: {a} m is off the shaft (0 to {total:.6g} m)")
-        i = int(np.argmin(np.abs(p - a)))
-        if abs(p[i] - a) > NODE_TOLERANCE * total:
-            lo = int(np.nonzero(p <= a)[0].max())
-            hi = int(np.nonzero(p >= a)[0].min())
-            raise AnalysisError(
-                f"{name}: {a} m is not on a node; nearest nodes are {lo} at {p[lo]:.6g} m and {hi} at {p[hi]:.6g} m"
-            )
-        return i
+        return node_on_shaft(p, float(a), name, AnalysisError)
     return jnp.argmin(jnp.abs(positions - at))
 
 

@@ -8,12 +8,12 @@ documented in the README ("Identification config format").
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import tomllib
 from pathlib import Path
 
 from .._errors import RotorjaxError
+from .._validate import check_keys, number
 from ..model import check_path, get_value, load_model
 from ..analyses._response import node_index
 from ..model._rotor import Rotor
@@ -74,31 +74,11 @@ class Study:
 
 
 def _keys(table, allowed, where):
-    if not isinstance(table, dict):
-        raise ConfigError(f"{where}: expected a table, got {table!r}")
-    for key in table:
-        if key not in allowed:
-            close = difflib.get_close_matches(key, allowed, n=1)
-            hint = f" (did you mean '{close[0]}'?)" if close else ""
-            raise ConfigError(f"{where}: unknown key '{key}'{hint}; allowed: {', '.join(allowed)}")
+    check_keys(table, allowed, where, ConfigError)
 
 
-def _num(table, key, where, *, required=False, default=None, positive=False, nonnegative=False):
-    if key not in table:
-        if required:
-            raise ConfigError(f"{where}.{key}: missing required key")
-        return default
-    v = table[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ConfigError(f"{where}.{key}: expected a number, got {v!r}")
-    v = float(v)
-    if not math.isfinite(v):
-        raise ConfigError(f"{where}.{key}: must be finite, got {v}")
-    if positive and v <= 0:
-        raise ConfigError(f"{where}.{key}: must be > 0, got {v:g}")
-    if nonnegative and v < 0:
-        raise ConfigError(f"{where}.{key}: must be >= 0, got {v:g}")
-    return v
+def _num(table, key, where, *, required=False, **kw):
+    return number(table, key, where, ConfigError, required=required, **kw)
 
 
 def _int(table, key, where, *, default, low=1, high=None):

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import difflib
-import math
 import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from .._errors import ModelError
+from .._validate import check_keys, node_on_shaft, number
 from ._rotor import (
     BEAM_THEORIES,
     BEARING_FIELDS,
@@ -27,36 +26,12 @@ _SHAFT_KEYS = ("length", "od", "id", "material", "elements")
 _DISK_KEYS = ("name", "at", "mass", "Id", "Ip")
 _BEARING_KEYS = ("name", "at") + BEARING_FIELDS
 
-#: relative tolerance (of the shaft length) for a disk or bearing to sit on a node
-NODE_TOLERANCE = 1e-9
-
-
 def _check_keys(table, allowed, where):
-    if not isinstance(table, dict):
-        raise ModelError(f"{where}: expected a table, got {type(table).__name__} {table!r}")
-    for key in table:
-        if key not in allowed:
-            close = difflib.get_close_matches(key, allowed, n=1)
-            hint = f" (did you mean '{close[0]}'?)" if close else ""
-            raise ModelError(f"{where}: unknown key '{key}'{hint}; allowed: {', '.join(allowed)}")
+    check_keys(table, allowed, where, ModelError)
 
 
-def _number(table, key, where, *, required=True, default=None, positive=False, nonnegative=False):
-    if key not in table:
-        if required:
-            raise ModelError(f"{where}.{key}: missing required key")
-        return default
-    value = table[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ModelError(f"{where}.{key}: expected a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ModelError(f"{where}.{key}: must be finite, got {value}")
-    if positive and value <= 0:
-        raise ModelError(f"{where}.{key}: must be > 0, got {value}")
-    if nonnegative and value < 0:
-        raise ModelError(f"{where}.{key}: must be >= 0, got {value}")
-    return value
+def _number(table, key, where, **kw):
+    return number(table, key, where, ModelError, **kw)
 
 
 def _name(table, where, seen, kind):
@@ -75,20 +50,7 @@ def _name(table, where, seen, kind):
 
 
 def _node_at(z, table, where, positions):
-    at = _number(table, "at", where)
-    total = positions[-1]
-    if at < -NODE_TOLERANCE * total or at > total * (1 + NODE_TOLERANCE):
-        raise ModelError(f"{where}.at: {at} m is off the shaft (0 to {total:.6g} m)")
-    i = int(np.argmin(np.abs(positions - at)))
-    if abs(positions[i] - at) > NODE_TOLERANCE * total:
-        lo = positions[positions <= at].max() if np.any(positions <= at) else positions[0]
-        hi = positions[positions >= at].min() if np.any(positions >= at) else positions[-1]
-        ilo, ihi = int(np.argmin(np.abs(positions - lo))), int(np.argmin(np.abs(positions - hi)))
-        raise ModelError(
-            f"{where}.at: {at} m is not on a node; nearest nodes are {ilo} at {lo:.6g} m "
-            f"and {ihi} at {hi:.6g} m"
-        )
-    return i
+    return node_on_shaft(positions, _number(table, "at", where), f"{where}.at", ModelError)
 
 
 def rotor_from_dict(data: dict, *, source: str = "model") -> Rotor:
