@@ -18,14 +18,11 @@ Units in the JSON: speeds in rpm, frequencies in Hz, SI elsewhere.
 """
 
 import argparse
-import contextlib
-import io
 import json
 import os
 import platform
 import sys
 import time
-import warnings
 from pathlib import Path
 
 # Single-threaded BLAS (set before numpy loads): reproducible digits and much
@@ -39,26 +36,10 @@ import scipy.linalg as la
 from scipy.optimize import brentq
 
 
-@contextlib.contextmanager
-def _quiet_import():
-    """ross imports ccp/CoolProp, which prints a REFPROP banner straight to file
-    descriptor 1 (and warns); silence both so stdout stays machine-readable."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(devnull, 1)
-    try:
-        with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            yield
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
+from quiet_import import quiet_import  # noqa: E402  (this folder)
 
 
-with _quiet_import():
+with quiet_import():
     import ross as rs
 
 RPM = np.pi / 30.0  # rpm -> rad/s

@@ -22,13 +22,10 @@ frequencies at the last speed for cross-checking.
 import argparse
 import time
 
-import contextlib
-import io
 import json
 import os
 import platform
 import sys
-import warnings
 
 
 def _blas_threads_from_argv(argv, default="1"):
@@ -49,27 +46,11 @@ if BLAS_THREADS != "auto":
         os.environ[_var] = BLAS_THREADS
 
 
-@contextlib.contextmanager
-def _quiet_import():
-    """ross imports ccp/CoolProp, which prints a REFPROP banner straight to file
-    descriptor 1 (and warns); silence both so stdout stays machine-readable."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(devnull, 1)
-    try:
-        with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            yield
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
+from quiet_import import quiet_import  # noqa: E402  (this folder)
 
 
 _t0 = time.perf_counter()
-with _quiet_import():
+with quiet_import():
     import ross as rs  # noqa: E402
 IMPORT_S = time.perf_counter() - _t0
 
