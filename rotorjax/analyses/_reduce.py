@@ -60,7 +60,7 @@ def _check_mode(reduction):
         raise AnalysisError(f"reduction: must be 'auto', 'full', 'reduced', a basis size m or a pair (m, q), got {reduction!r}")
 
 
-def plan_rungs(rotor, solver, count, tolerance, rpm, reduction, *, min_dof=AUTO_MIN_DOF):
+def plan_rungs(rotor, solver, count, tolerance, rpm, reduction, *, order=None, min_dof=AUTO_MIN_DOF):
     """The bases an analysis that estimates its own error tries, in order (see `campbell`).
 
     Returns:
@@ -70,7 +70,7 @@ def plan_rungs(rotor, solver, count, tolerance, rpm, reduction, *, min_dof=AUTO_
         model after the last rung ("auto") or raises ("reduced").
     """
     _check_tolerance(tolerance)
-    concrete = is_concrete(rotor) and is_concrete(rpm)
+    concrete = is_concrete(rotor) and is_concrete(rpm) and is_concrete(order)
     fixed = _fixed_basis(rotor, solver, count, reduction)
     if fixed is not None:
         return [fixed], concrete
@@ -88,25 +88,17 @@ def plan_rungs(rotor, solver, count, tolerance, rpm, reduction, *, min_dof=AUTO_
 
 def plan_reduction(rotor, solver, count, tolerance, rpm, reduction, *, order=None, min_dof=AUTO_MIN_DOF):
     """Decide the basis size m (None: full model), the estimated error and the rest modes the
-    basis is built from (None: computed inside the analysis) for an analysis."""
-    _check_tolerance(tolerance)
-    if isinstance(reduction, str) and reduction == "full":
+    basis is built from (None: computed inside the analysis) for an analysis that estimates
+    before it runs (`plan_rungs` decides what to try)."""
+    rungs, estimate = plan_rungs(rotor, solver, count, tolerance, rpm, reduction, order=order, min_dof=min_dof)
+    if rungs == [None]:
         return None, 0.0, None
-    concrete = is_concrete(rotor) and is_concrete(rpm) and is_concrete(order)
-    check = check_speeds_for(rpm) if rpm is not None and concrete else None
-    fixed = _fixed_basis(rotor, solver, count, reduction)
-    if fixed is not None:
-        if not concrete:
-            return fixed, float("nan"), None
+    check = check_speeds_for(rpm) if rpm is not None and estimate else None
+    if not isinstance(reduction, str):  # a fixed basis
+        if not estimate:
+            return rungs[0], float("nan"), None
         Phi = rest_modes(rotor, solver)
-        return fixed, estimate_error(rotor, solver, fixed, count, check, order=order, Phi=Phi), Phi
-    _check_mode(reduction)
-    if not concrete:
-        if reduction == "reduced":
-            raise AnalysisError("reduction: 'reduced' needs concrete model values to size the basis; pass an int basis size under jit")
-        return None, 0.0, None
-    if reduction == "auto" and rotor.n_dof < min_dof:
-        return None, 0.0, None
+        return rungs[0], estimate_error(rotor, solver, rungs[0], count, check, order=order, Phi=Phi), Phi
     Phi = rest_modes(rotor, solver)
     m, err = choose_size(rotor, solver, count, tolerance, check, order=order, Phi=Phi)
     if m is None:
