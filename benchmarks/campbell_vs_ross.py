@@ -52,7 +52,7 @@ def time_process(cmd, env=None, *, memory=False):
     process would include this process's pages at the fork.
     """
     gnu_time = "/usr/bin/time" if memory and os.path.exists("/usr/bin/time") else None
-    full = [gnu_time, "-f", "RSS_KB %M"] + list(cmd) if gnu_time else list(cmd)
+    full = [gnu_time, "-f", "RSS_KB %M", *list(cmd)] if gnu_time else list(cmd)
     t = time.perf_counter()
     r = subprocess.run(full, capture_output=True, text=True, env=env)
     dt = time.perf_counter() - t
@@ -110,7 +110,18 @@ def rotorjax_side(elements: int, model: Path, speeds: int, cache: Path):
         tc = min(tc, time.perf_counter() - t)
 
     env = dict(os.environ, ROTORJAX_CACHE_DIR=str(cache))
-    cmd = [sys.executable, "-m", "rotorjax.cli", "campbell", str(model), "--rpm", f"0:10000:{speeds}", "--json", os.devnull, "--force"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "rotorjax.cli",
+        "campbell",
+        str(model),
+        "--rpm",
+        f"0:10000:{speeds}",
+        "--json",
+        os.devnull,
+        "--force",
+    ]
     cold, _, cold_mb = time_process(cmd, env, memory=True)
     warm, _ = time_process(cmd, env)
     return dict(
@@ -130,7 +141,9 @@ def rotorjax_side(elements: int, model: Path, speeds: int, cache: Path):
 
 def ross_side(elements: int, speeds: int):
     try:
-        r = subprocess.run(["bash", str(HERE / "ross" / "setup_ross_env.sh")], capture_output=True, text=True, timeout=1800)
+        r = subprocess.run(
+            ["bash", str(HERE / "ross" / "setup_ross_env.sh")], capture_output=True, text=True, timeout=1800
+        )
         py = r.stdout.strip().splitlines()[-1] if r.returncode == 0 and r.stdout.strip() else None
     except (OSError, subprocess.TimeoutExpired):
         py = None
@@ -164,7 +177,9 @@ def main():
             ross = None if args.no_ross else ross_side(n, args.ross_speeds[min(i, len(args.ross_speeds) - 1)])
             row = dict(elements=n, rotorjax=rj, ross=ross)
             if ross:
-                row["campbell_speedup_after_compile"] = ross["campbell_1000_extrapolated_s"] / (rj["campbell_s"] * 1000 / args.speeds)
+                row["campbell_speedup_after_compile"] = ross["campbell_1000_extrapolated_s"] / (
+                    rj["campbell_s"] * 1000 / args.speeds
+                )
                 row["process_speedup_cold"] = ross["process_1000_extrapolated_s"] / rj["process_cold_s"]
                 row["process_speedup_warm"] = ross["process_1000_extrapolated_s"] / rj["process_warm_s"]
                 if ross.get("critical_speed_s"):
@@ -175,20 +190,34 @@ def main():
     import jax
 
     result = dict(
-        machine=dict(platform=platform.platform(), cpus=os.cpu_count(), python=platform.python_version(), jax=jax.__version__, loadavg=os.getloadavg()),
+        machine=dict(
+            platform=platform.platform(),
+            cpus=os.cpu_count(),
+            python=platform.python_version(),
+            jax=jax.__version__,
+            loadavg=os.getloadavg(),
+        ),
         date=time.strftime("%Y-%m-%d %H:%M"),
         rows=rows,
     )
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(result, indent=2) + "\n")
     print()
-    print(f"{'elements':>8} {'rotorjax 1000 speeds':>21} {'ROSS 1000 (extrap.)':>20} {'speed-up':>9} {'process rj cold/warm':>21} {'ROSS process':>13} {'crit+grad rj':>13} {'ROSS crit':>10} {'rj peak MB':>10}")
+    print(
+        f"{'elements':>8} {'rotorjax 1000 speeds':>21} {'ROSS 1000 (extrap.)':>20} {'speed-up':>9} "
+        f"{'process rj cold/warm':>21} {'ROSS process':>13} {'crit+grad rj':>13} {'ROSS crit':>10} {'rj peak MB':>10}"
+    )
     for r in rows:
         rj, ro = r["rotorjax"], r["ross"] or {}
         print(
-            f"{r['elements']:>8} {rj['campbell_s'] * 1000 / args.speeds:>19.4f} s {ro.get('campbell_1000_extrapolated_s', float('nan')):>18.2f} s "
-            f"{r.get('campbell_speedup_after_compile', float('nan')):>8.0f}x {rj['process_cold_s']:>9.2f}/{rj['process_warm_s']:<9.2f} s "
-            f"{ro.get('process_1000_extrapolated_s', float('nan')):>11.1f} s {rj['critical_and_gradients_s'] * 1e3:>10.2f} ms {ro.get('critical_speed_s') or float('nan'):>8.2f} s {rj['process_peak_mb'] or float('nan'):>10.0f}"
+            f"{r['elements']:>8} {rj['campbell_s'] * 1000 / args.speeds:>19.4f} "
+            f"s {ro.get('campbell_1000_extrapolated_s', float('nan')):>18.2f} "
+            "s "
+            f"{r.get('campbell_speedup_after_compile', float('nan')):>8.0f}x "
+            f"{rj['process_cold_s']:>9.2f}/{rj['process_warm_s']:<9.2f} s "
+            f"{ro.get('process_1000_extrapolated_s', float('nan')):>11.1f} "
+            f"s {rj['critical_and_gradients_s'] * 1e3:>10.2f} "
+            f"ms {ro.get('critical_speed_s') or float('nan'):>8.2f} s {rj['process_peak_mb'] or float('nan'):>10.0f}"
         )
 
 

@@ -95,14 +95,31 @@ def main():
         full = None
         if n <= args.full_max:
             full, _, _ = per_speed(r, max(4, args.speeds // (1 + n // 25)), "full", 3 if n < 200 else 1)
-        rows.append(dict(elements=n, dof=r.n_dof, reduced_per_speed_s=red, reduced_setup_s=setup, reduced_method=method, full_per_speed_s=full))
+        rows.append(
+            dict(
+                elements=n,
+                dof=r.n_dof,
+                reduced_per_speed_s=red,
+                reduced_setup_s=setup,
+                reduced_method=method,
+                full_per_speed_s=full,
+            )
+        )
         print(json.dumps(rows[-1]), flush=True)
     n, red, setup, full, fm = _columns(rows)
     p_red = float(np.polyfit(np.log(n), np.log(red), 1)[0])
     big = n >= 96  # the setup's dense rest-mode eigendecomposition dominates from here
     p_setup = float(np.polyfit(np.log(n[big]), np.log(np.maximum(setup[big], 1e-9)), 1)[0]) if big.sum() >= 2 else None
     p_full = float(np.polyfit(np.log(n[fm]), np.log(full[fm]), 1)[0]) if fm.sum() >= 2 else None
-    out = dict(rows=rows, exponent_reduced=p_red, exponent_reduced_setup=p_setup, exponent_full=p_full, cpus=os.cpu_count(), loadavg=os.getloadavg(), date=time.strftime("%Y-%m-%d %H:%M"))
+    out = dict(
+        rows=rows,
+        exponent_reduced=p_red,
+        exponent_reduced_setup=p_setup,
+        exponent_full=p_full,
+        cpus=os.cpu_count(),
+        loadavg=os.getloadavg(),
+        date=time.strftime("%Y-%m-%d %H:%M"),
+    )
     path.parent.mkdir(exist_ok=True)
     path.write_text(json.dumps(out, indent=2) + "\n")
     plot(out)
@@ -128,7 +145,12 @@ def plot(out):
     p_red, p_setup, p_full = out["exponent_reduced"], out["exponent_reduced_setup"], out["exponent_full"]
     fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=110)
     ax.loglog(n, red * 1e6, "o-", label=f"reduced, per speed (slope {p_red:.2f})")
-    ax.loglog(n, np.maximum(setup, 1e-9) * 1e6, "^--", label="reduced, once per call" + (f" (slope {p_setup:.2f} from 96 el.)" if p_setup else ""))
+    ax.loglog(
+        n,
+        np.maximum(setup, 1e-9) * 1e6,
+        "^--",
+        label="reduced, once per call" + (f" (slope {p_setup:.2f} from 96 el.)" if p_setup else ""),
+    )
     if p_full is not None:
         ax.loglog(n[fm], full[fm] * 1e6, "s-", label=f"full, per speed (slope {p_full:.2f})")
     ax.set_xticks(n)

@@ -36,7 +36,9 @@ def whole_process(config, cache_dir):
         t = time.perf_counter()
         rc = subprocess.run(
             [sys.executable, str(ROOT / "identify" / "fit.py"), str(config), "--quiet", "--json", str(out)],
-            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
         ).returncode
         wall = time.perf_counter() - t
         doc = json.loads(out.read_text()) if out.exists() else {}
@@ -59,7 +61,7 @@ def in_process(config):
     pairing = prob.data(res.pairing)["pairing"]
     batch = {
         "hz": jnp.broadcast_to(jnp.asarray(prob.measured), (B, prob.n_data)),
-        "pairing": jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (B,) + a.shape), pairing),
+        "pairing": jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (B, *a.shape)), pairing),
     }
     opts = dataclasses.replace(study.options, quiet=True)
     jax.block_until_ready(rid.fit(prob.residuals_u, u0, batch, prob.n_data, opts))  # compiles
@@ -79,16 +81,20 @@ def main():
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"jax {jax.__version__}, {os.cpu_count()} CPUs, load average {load:.1f}, config {a.config}")
     wall, rc, doc = whole_process(a.config, "off")
-    print(f"python identify/fit.py, whole process, no compilation cache: {wall:.1f} s (exit {rc}; "
-          f"loss {doc.get('loss')}, {doc.get('iterations')} iterations)")
+    print(
+        f"python identify/fit.py, whole process, no compilation cache: {wall:.1f} s (exit {rc}; "
+        f"loss {doc.get('loss')}, {doc.get('iterations')} iterations)"
+    )
     if a.warm:
         with tempfile.TemporaryDirectory() as cache:
             whole_process(a.config, cache)
             wall, rc, _ = whole_process(a.config, cache)
         print(f"python identify/fit.py, whole process, warm compilation cache: {wall:.1f} s (exit {rc})")
-    res, first, loop, iters, B = in_process(a.config)
-    print(f"in one process: identify() {first:.1f} s with compilation; the compiled fit loop alone "
-          f"{loop:.2f} s ({B} starts, {iters} iterations for the slowest start)")
+    _res, first, loop, iters, B = in_process(a.config)
+    print(
+        f"in one process: identify() {first:.1f} s with compilation; the compiled fit loop alone "
+        f"{loop:.2f} s ({B} starts, {iters} iterations for the slowest start)"
+    )
 
 
 if __name__ == "__main__":

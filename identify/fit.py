@@ -24,5 +24,5 @@ except ImportError:  # not installed: use the checkout this script lives in
 if __name__ == "__main__":
     args = sys.argv[1:]
     if not args or args[0].startswith("-"):
-        args = [str(Path(__file__).resolve().parent / "acww1000.toml")] + args
-    sys.exit(main(["identify"] + args))
+        args = [str(Path(__file__).resolve().parent / "acww1000.toml"), *args]
+    sys.exit(main(["identify", *args]))

@@ -22,7 +22,29 @@ import jax as _jax  # noqa: E402
 
 _jax.config.update("jax_enable_x64", True)
 
+from . import examples  # noqa: E402
 from ._errors import AnalysisError, ModelError, RotorjaxError  # noqa: E402
+from .analyses import (  # noqa: E402  # noqa: E402
+    Campbell,
+    CriticalSpeeds,
+    Modes,
+    Orbit,
+    Peaks,
+    Sensitivity,
+    Unbalance,
+    UnbalanceResponse,
+    batch_campbell,
+    batch_critical_speeds,
+    batch_map,
+    batch_modes,
+    campbell,
+    critical_speeds,
+    find_peaks,
+    modes,
+    sensitivity,
+    unbalance_response,
+)
+from .assembly import assemble, gravity_load, static_deflection  # noqa: E402
 from .model import (  # noqa: E402
     Bearing,
     Disk,
@@ -35,22 +57,44 @@ from .model import (  # noqa: E402
     rotor_from_dict,
     value_paths,
 )
-from . import examples  # noqa: E402
-from .analyses import (  # noqa: E402
-    Campbell,
-    CriticalSpeeds,
-    Modes,
-    Sensitivity,
-    batch_campbell,
-    batch_critical_speeds,
-    batch_map,
-    batch_modes,
-    campbell,
-    critical_speeds,
-    modes,
-    sensitivity,
-)
-from .analyses import Orbit, Peaks, Unbalance, UnbalanceResponse, find_peaks, unbalance_response  # noqa: E402
-from .assembly import assemble, gravity_load, static_deflection  # noqa: E402
 
 __version__ = "0.1.0"
+
+__all__ = [
+    "AnalysisError",
+    "Bearing",
+    "Campbell",
+    "CriticalSpeeds",
+    "Disk",
+    "Material",
+    "ModelError",
+    "Modes",
+    "Orbit",
+    "Peaks",
+    "Rotor",
+    "RotorjaxError",
+    "Section",
+    "Sensitivity",
+    "Unbalance",
+    "UnbalanceResponse",
+    "__version__",
+    "assemble",
+    "batch_campbell",
+    "batch_critical_speeds",
+    "batch_map",
+    "batch_modes",
+    "campbell",
+    "critical_speeds",
+    "examples",
+    "find_peaks",
+    "get_value",
+    "gravity_load",
+    "load_model",
+    "modes",
+    "replace_values",
+    "rotor_from_dict",
+    "sensitivity",
+    "static_deflection",
+    "unbalance_response",
+    "value_paths",
+]

@@ -55,5 +55,7 @@ def node_on_shaft(positions, at: float, name: str, error) -> int:
     if abs(p[i] - at) > NODE_TOLERANCE * total:
         lo = int(np.nonzero(p <= at)[0].max())
         hi = int(np.nonzero(p >= at)[0].min())
-        raise error(f"{name}: {at} m is not on a node; nearest nodes are {lo} at {p[lo]:.6g} m and {hi} at {p[hi]:.6g} m")
+        raise error(
+            f"{name}: {at} m is not on a node; nearest nodes are {lo} at {p[lo]:.6g} m and {hi} at {p[hi]:.6g} m"
+        )
     return i

@@ -51,7 +51,9 @@ class System:
 def plane_matrices(rotor: Rotor) -> PlaneMatrices:
     """Assemble the one-plane shaft and disk matrices of `rotor` (jit-compatible)."""
     p = rotor.element_properties()
-    elem = jax.vmap(lambda L, od, i, E, rho, nu: beam_element(L, od, i, E, rho, nu, timoshenko=rotor.beam == "timoshenko"))
+    elem = jax.vmap(
+        lambda L, od, i, E, rho, nu: beam_element(L, od, i, E, rho, nu, timoshenko=rotor.beam == "timoshenko")
+    )
     Me, Ke, Ge, fe = elem(p["length"], p["od"], p["id"], p["E"], p["rho"], p["nu"])
     rho_A = p["rho"] * jnp.pi * (p["od"] ** 2 - p["id"] ** 2) / 4.0
 

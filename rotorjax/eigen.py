@@ -170,7 +170,7 @@ def whirl_of_shapes(shapes, n_nodes: int, omega):
     Im(conj(ux) uy) < 0; forward means turning with the spin (sign of omega).
     """
     n1 = 2 * n_nodes
-    ux = shapes[..., : n1 : 2]
+    ux = shapes[..., :n1:2]
     uy = shapes[..., n1::2]
     size = jnp.abs(ux) ** 2 + jnp.abs(uy) ** 2
     k = jnp.argmax(size, axis=-1)

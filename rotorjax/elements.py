@@ -59,14 +59,17 @@ def shape_functions(xi, L, phi):
             L * (-(xi**2) + xi**3 - (xi - xi**2) * phi / 2) / d,
         ]
     )
-    dNu = jnp.stack(
-        [
-            (-6 * xi + 6 * xi**2 - phi) / d,
-            L * (1 - 4 * xi + 3 * xi**2 + (1 - 2 * xi) * phi / 2) / d,
-            (6 * xi - 6 * xi**2 + phi) / d,
-            L * (-2 * xi + 3 * xi**2 - (1 - 2 * xi) * phi / 2) / d,
-        ]
-    ) / L
+    dNu = (
+        jnp.stack(
+            [
+                (-6 * xi + 6 * xi**2 - phi) / d,
+                L * (1 - 4 * xi + 3 * xi**2 + (1 - 2 * xi) * phi / 2) / d,
+                (6 * xi - 6 * xi**2 + phi) / d,
+                L * (-2 * xi + 3 * xi**2 - (1 - 2 * xi) * phi / 2) / d,
+            ]
+        )
+        / L
+    )
     Nt = jnp.stack(
         [
             6 * (xi**2 - xi) / (L * d),
@@ -75,14 +78,17 @@ def shape_functions(xi, L, phi):
             (3 * xi**2 - 2 * xi + xi * phi) / d,
         ]
     )
-    dNt = jnp.stack(
-        [
-            6 * (2 * xi - 1) / (L * d),
-            (-4 + 6 * xi - phi) / d,
-            -6 * (2 * xi - 1) / (L * d),
-            (6 * xi - 2 + phi) / d,
-        ]
-    ) / L
+    dNt = (
+        jnp.stack(
+            [
+                6 * (2 * xi - 1) / (L * d),
+                (-4 + 6 * xi - phi) / d,
+                -6 * (2 * xi - 1) / (L * d),
+                (6 * xi - 2 + phi) / d,
+            ]
+        )
+        / L
+    )
     return Nu, dNu, Nt, dNt
 
 

@@ -138,7 +138,18 @@ def plot_mode_shapes(rotor, modes, path=None, *, max_modes=6, stations=13, phase
             ax.plot(np.full(13, z[k]), ox[:13], oy[:13], color=colour, lw=2.6)
             ax.plot([z[k]], [ox[0]], [oy[0]], "o", color=colour, ms=3)
         k = int(np.argmax(np.abs(X) ** 2 + np.abs(Y) ** 2))  # arrow: direction of motion at theta = 0
-        ax.quiver(z[k], X[k].real, Y[k].real, 0.0, -X[k].imag, -Y[k].imag, length=0.6, color="k", lw=1.8, arrow_length_ratio=0.45)
+        ax.quiver(
+            z[k],
+            X[k].real,
+            Y[k].real,
+            0.0,
+            -X[k].imag,
+            -Y[k].imag,
+            length=0.6,
+            color="k",
+            lw=1.8,
+            arrow_length_ratio=0.45,
+        )
         for k in disk_nodes:
             ax.plot([z[k]], [X[k].real], [Y[k].real], "s", color="k", ms=8, mfc="0.75", zorder=10)
         for k in bearing_nodes:
@@ -160,7 +171,13 @@ def plot_mode_shapes(rotor, modes, path=None, *, max_modes=6, stations=13, phase
         for j, (comp, name) in enumerate(((X, "x"), (Y, "y"))):
             a2 = fig.add_subplot(grid[i, 1 + j])
             for m, t in enumerate(inst):
-                a2.plot(z, np.real(comp * np.exp(1j * t)), color=colour, lw=1.6 if m == 0 else 0.8, alpha=1.0 if m == 0 else 0.2 + 0.5 * (phases - m) / phases)
+                a2.plot(
+                    z,
+                    np.real(comp * np.exp(1j * t)),
+                    color=colour,
+                    lw=1.6 if m == 0 else 0.8,
+                    alpha=1.0 if m == 0 else 0.2 + 0.5 * (phases - m) / phases,
+                )
             env = np.abs(comp)
             a2.plot(z, env, "k--", lw=0.7)
             a2.plot(z, -env, "k--", lw=0.7)
@@ -214,6 +231,7 @@ def plot_response(response, at, path=None, *, critical=None, kind="displacement"
     ax_ = np.asarray(response.amplitude(at, "x", kind)) * scale
     ay_ = np.asarray(response.amplitude(at, "y", kind)) * scale
     major = np.asarray(response.orbit(at, kind).major) * scale
+
     def phase(direction, amp):  # undefined where the amplitude is zero (at rest)
         p = np.radians(np.asarray(response.phase_deg(at, direction, kind)))
         ok = amp > 0
@@ -229,7 +247,14 @@ def plot_response(response, at, path=None, *, critical=None, kind="displacement"
     a1.plot(rpm, ay_, color="tab:orange", lw=1.2, ls="--", label="|y|")
     for r, a in peaks.listed():
         a1.plot([r], [a * scale], "v", color="tab:green", ms=8)
-        a1.annotate(f"{r:.0f} rpm\n({r / 60:.2f} Hz)", (r, a * scale), textcoords="offset points", xytext=(6, -4), fontsize=8, va="top")
+        a1.annotate(
+            f"{r:.0f} rpm\n({r / 60:.2f} Hz)",
+            (r, a * scale),
+            textcoords="offset points",
+            xytext=(6, -4),
+            fontsize=8,
+            va="top",
+        )
     if critical is not None:
         seen = set()
         for r, w in zip(np.asarray(critical.rpm), np.asarray(critical.whirl)):
@@ -286,7 +311,9 @@ def plot_orbit(response, at, rpm, path=None, *, kind="displacement", title="", a
         label = f"{grid[k]:.0f} rpm: {w}, {float(orb.major[k]) * scale:.3g} x {float(orb.minor[k]) * scale:.3g} {unit}"
         ax.plot(x[k], y[k], color=c, lw=1.5, label=label)
         ax.plot([x[k, 0]], [y[k, 0]], "o", color=c, ms=5)
-        ax.annotate("", xy=(x[k, 12], y[k, 12]), xytext=(x[k, 8], y[k, 8]), arrowprops=dict(arrowstyle="-|>", color=c, lw=1.5))
+        ax.annotate(
+            "", xy=(x[k, 12], y[k, 12]), xytext=(x[k, 8], y[k, 8]), arrowprops=dict(arrowstyle="-|>", color=c, lw=1.5)
+        )
     ax.axhline(0, color="0.6", lw=0.6)
     ax.axvline(0, color="0.6", lw=0.6)
     ax.set_aspect("equal", adjustable="datalim")

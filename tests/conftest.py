@@ -8,7 +8,7 @@ os.environ["ROTORJAX_CACHE_DIR"] = "off"
 
 jax.config.update("jax_enable_x64", True)
 
-import rotorjax  # noqa: E402,F401  (enables x64 too)
+import rotorjax  # noqa: E402  (enables x64 too)
 
 
 @pytest.fixture(scope="session")

@@ -8,10 +8,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from test_eigen import dense_modes, orbit_direction
 
 import rotorjax as rj
 from rotorjax.examples import EXAMPLES
-from test_eigen import dense_modes, orbit_direction
 
 RPM = np.pi / 30.0
 
@@ -37,7 +37,9 @@ def whirl_closed_form(n, omega):
 
 def critical_closed_form(n):
     k = n * np.pi / LEN
-    return np.sqrt(E * I2 * k**4 / (RHO * AREA - RHO * I2 * k**2)), np.sqrt(E * I2 * k**4 / (RHO * AREA + 3 * RHO * I2 * k**2))
+    return np.sqrt(E * I2 * k**4 / (RHO * AREA - RHO * I2 * k**2)), np.sqrt(
+        E * I2 * k**4 / (RHO * AREA + 3 * RHO * I2 * k**2)
+    )
 
 
 def support_flexibility(n, kb):
@@ -105,7 +107,10 @@ def test_support_flexibility_estimate_holds():
     """The bearing stiffness shifts frequencies by the first-order estimate (so KB's share of
     the error above is known, not assumed)."""
     soft, stiff = simply_supported(80, kb=1e15), simply_supported(80)
-    d = np.asarray(rj.modes(soft, 0.0, count=6).frequency_hz) / np.asarray(rj.modes(stiff, 0.0, count=6).frequency_hz) - 1
+    d = (
+        np.asarray(rj.modes(soft, 0.0, count=6).frequency_hz) / np.asarray(rj.modes(stiff, 0.0, count=6).frequency_hz)
+        - 1
+    )
     est = -np.array([support_flexibility(n, 1e15) - support_flexibility(n, KB) for n in (1, 1, 2, 2, 3, 3)])
     np.testing.assert_allclose(d, est, rtol=0.02)  # measured within 1.5%
 
@@ -170,7 +175,8 @@ def campbell_models():
 
 
 @pytest.mark.parametrize(
-    "model, solver", [("isotropic", "isotropic"), ("isotropic", "hermitian"), ("isotropic", "general"), ("anisotropic", "hermitian")]
+    "model, solver",
+    [("isotropic", "isotropic"), ("isotropic", "hermitian"), ("isotropic", "general"), ("anisotropic", "hermitian")],
 )
 def test_campbell_tracks_branches_through_crossings(campbell_models, model, solver):
     rotor, ref = campbell_models[model]
@@ -271,7 +277,9 @@ def test_no_nan_gradient_at_degenerate_pairs_at_rest(path):
     """Isotropic model at rest solved by the eigenvector-based paths: each frequency is a
     degenerate pair; its derivative along isotropy-preserving changes is still exact."""
     base = acww8()
-    f = lambda k: rj.modes(make_rotor(base, jnp.stack([k, 1.0, 1.0, 1.0]), True), 0.0, count=6, solver=path).frequency_hz
+    f = lambda k: (
+        rj.modes(make_rotor(base, jnp.stack([k, 1.0, 1.0, 1.0]), True), 0.0, count=6, solver=path).frequency_hz
+    )
     J = np.asarray(jax.jacfwd(f)(1.0))
     Jfd = central(f, 1.0, H)
     assert np.all(np.isfinite(J))
@@ -298,7 +306,9 @@ def test_vmap_and_jit_over_models_and_speeds():
 
     rpms = jnp.array([0.0, 1800.0, 7000.0])
     by_speed = jax.vmap(lambda r: rj.modes(base, r).frequency_hz)(rpms)
-    np.testing.assert_allclose(by_speed, np.stack([np.asarray(rj.modes(base, float(r)).frequency_hz) for r in rpms]), rtol=1e-12)
+    np.testing.assert_allclose(
+        by_speed, np.stack([np.asarray(rj.modes(base, float(r)).frequency_hz) for r in rpms]), rtol=1e-12
+    )
 
     grid = jnp.linspace(0.0, 3000.0, 4)
     camp = jax.vmap(lambda k: rj.campbell(model(k), grid, count=4).frequency_hz)(ks)

@@ -44,7 +44,13 @@ def samples():
 
 def variants(rotor, samples):
     k, Id = samples[LINKED], samples["disk.separator.Id"]
-    return [rj.replace_values(rotor, {"bearing.lower.kxx": float(k[i]), "bearing.lower.kyy": float(k[i]), "disk.separator.Id": float(Id[i])}) for i in range(B)]
+    return [
+        rj.replace_values(
+            rotor,
+            {"bearing.lower.kxx": float(k[i]), "bearing.lower.kyy": float(k[i]), "disk.separator.Id": float(Id[i])},
+        )
+        for i in range(B)
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -104,7 +110,9 @@ def test_kxx_alone_uses_the_hermitian_solver(acww):
     circular-whirl approximation, 1e-3 off here)."""
     k = 1e8 * np.linspace(0.5, 1.5, B)
     out = rj.batch_modes(acww, {"bearing.lower.kxx": k}, rpm=RPM, count=6)
-    ref = [rj.modes(rj.replace_values(acww, {"bearing.lower.kxx": float(x)}), RPM, count=6, solver="hermitian") for x in k]
+    ref = [
+        rj.modes(rj.replace_values(acww, {"bearing.lower.kxx": float(x)}), RPM, count=6, solver="hermitian") for x in k
+    ]
     f = np.stack([np.asarray(m.frequency_hz) for m in ref])
     print("kxx alone", row_close(out["frequency_hz"], f))
     np.testing.assert_array_equal(out["whirl"], np.stack([np.asarray(m.whirl) for m in ref]))
@@ -130,17 +138,41 @@ def test_progress_bar(acww, samples, capsys):
     "bad, error, message",
     [
         ({"disk.nothing.Id": np.ones(3)}, rj.ModelError, "path: 'disk.nothing.Id': no disk 'nothing'"),
-        ({"bearing.lower.kxx,bearing.lower.kzz": np.ones(3)}, rj.ModelError, "path: 'bearing.lower.kzz': unknown field 'kzz'"),
-        ({LINKED: np.ones(3) * 1e8, "disk.separator.Id": np.ones(4) * 20}, rj.AnalysisError, "samples['disk.separator.Id']: 4 samples, others have 3"),
+        (
+            {"bearing.lower.kxx,bearing.lower.kzz": np.ones(3)},
+            rj.ModelError,
+            "path: 'bearing.lower.kzz': unknown field 'kzz'",
+        ),
+        (
+            {LINKED: np.ones(3) * 1e8, "disk.separator.Id": np.ones(4) * 20},
+            rj.AnalysisError,
+            "samples['disk.separator.Id']: 4 samples, others have 3",
+        ),
         ({LINKED: np.array([1e8, np.nan, 1e8])}, rj.AnalysisError, f"samples[{LINKED!r}]: values must be finite"),
         ({LINKED: np.array([1e8, np.inf])}, rj.AnalysisError, f"samples[{LINKED!r}]: values must be finite"),
         ({LINKED: np.ones((2, 3))}, rj.AnalysisError, f"samples[{LINKED!r}]: expected a 1-D array, got shape (2, 3)"),
         ({}, rj.AnalysisError, "samples: give at least one varied path"),
         ({LINKED: np.zeros(0)}, rj.AnalysisError, "modes: empty batch"),
-        ({LINKED: np.array([1e8, -1e7])}, rj.AnalysisError, f"samples[{LINKED!r}]: bearing.lower.kxx must be >= 0, got -1e+07"),
-        ({"disk.separator.mass": np.array([200.0, 0.0])}, rj.AnalysisError, "samples['disk.separator.mass']: disk.separator.mass must be > 0, got 0"),
-        ({"material.steel.nu": np.array([0.3, 0.5])}, rj.AnalysisError, "samples['material.steel.nu']: material.steel.nu must be in (-1, 0.5), got 0.5"),
-        ({LINKED: np.ones(2), "bearing.lower.kyy": np.ones(2)}, rj.AnalysisError, "samples['bearing.lower.kyy']: path 'bearing.lower.kyy' is varied twice"),
+        (
+            {LINKED: np.array([1e8, -1e7])},
+            rj.AnalysisError,
+            f"samples[{LINKED!r}]: bearing.lower.kxx must be >= 0, got -1e+07",
+        ),
+        (
+            {"disk.separator.mass": np.array([200.0, 0.0])},
+            rj.AnalysisError,
+            "samples['disk.separator.mass']: disk.separator.mass must be > 0, got 0",
+        ),
+        (
+            {"material.steel.nu": np.array([0.3, 0.5])},
+            rj.AnalysisError,
+            "samples['material.steel.nu']: material.steel.nu must be in (-1, 0.5), got 0.5",
+        ),
+        (
+            {LINKED: np.ones(2), "bearing.lower.kyy": np.ones(2)},
+            rj.AnalysisError,
+            "samples['bearing.lower.kyy']: path 'bearing.lower.kyy' is varied twice",
+        ),
     ],
 )
 def test_bad_samples(acww, bad, error, message):

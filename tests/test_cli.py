@@ -8,10 +8,10 @@ import sys
 
 import numpy as np
 import pytest
+from test_model import BAD, BAD_IDS, BASE, write_model
 
 import rotorjax as rj
 from rotorjax.cli import main
-from test_model import BAD, BAD_IDS, BASE, write_model
 
 WHIRL = {"forward", "backward", "none"}
 SOLVERS = {"isotropic", "hermitian", "general"}
@@ -86,7 +86,11 @@ def test_campbell_json(capsys, tmp_path, acww):
     assert code == 0 and err == ""
     doc = json.loads(out)
     # the contract's keys; "solver" is the one addition (as in `modes`)
-    assert {"rpm", "frequency_hz", "whirl"} <= set(doc) <= {"rpm", "frequency_hz", "whirl", "solver", "method", "error_estimate"}
+    assert (
+        {"rpm", "frequency_hz", "whirl"}
+        <= set(doc)
+        <= {"rpm", "frequency_hz", "whirl", "solver", "method", "error_estimate"}
+    )
     assert doc["rpm"] == [0.0, 1000.0, 2000.0, 3000.0]
     assert len(doc["frequency_hz"]) == len(doc["whirl"]) == 4  # speeds x branches
     assert all(len(row) == 4 and all(is_float(x) for x in row) for row in doc["frequency_hz"])
@@ -105,7 +109,9 @@ def test_critical_json(capsys):
     code, out, err = run(capsys, "critical", "acww1000", "--max-rpm", "2000", "--json")
     assert code == 0 and err == ""
     doc = json.loads(out)
-    assert {"order", "critical_speeds"} <= set(doc) <= {"order", "critical_speeds", "solver", "method", "error_estimate"}
+    assert (
+        {"order", "critical_speeds"} <= set(doc) <= {"order", "critical_speeds", "solver", "method", "error_estimate"}
+    )
     assert doc["order"] == 1.0
     cs = doc["critical_speeds"]
     assert all(set(c) == {"rpm", "whirl"} and is_float(c["rpm"]) and c["whirl"] in {"forward", "backward"} for c in cs)
@@ -168,15 +174,22 @@ def test_solver_that_cannot_solve_the_model(capsys, tmp_path):
 def test_existing_output_needs_force(capsys, tmp_path):
     target = tmp_path / "c.json"
     target.write_text("precious\n")
-    one_line_error(*run(capsys, "campbell", "acww1000", "--rpm", "0:1000:2", "--json", str(target)), "--json", "--force")
+    one_line_error(
+        *run(capsys, "campbell", "acww1000", "--rpm", "0:1000:2", "--json", str(target)), "--json", "--force"
+    )
     assert target.read_text() == "precious\n"
     plot = tmp_path / "c.png"
     plot.write_bytes(b"precious")
     one_line_error(*run(capsys, "campbell", "acww1000", "--rpm", "0:1000:2", "--plot", str(plot)), "--plot", "--force")
     one_line_error(*run(capsys, "modes", "acww1000", "--plot", str(plot)), "--plot", "--force")
     assert plot.read_bytes() == b"precious"
-    one_line_error(*run(capsys, "campbell", "acww1000", "--rpm", "0:1000:2", "--json", str(tmp_path / "no" / "c.json")), "does not exist")
-    code, _, _ = run(capsys, "campbell", "acww1000", "--rpm", "0:1000:2", "--count", "4", "--json", str(target), "--force")
+    one_line_error(
+        *run(capsys, "campbell", "acww1000", "--rpm", "0:1000:2", "--json", str(tmp_path / "no" / "c.json")),
+        "does not exist",
+    )
+    code, _, _ = run(
+        capsys, "campbell", "acww1000", "--rpm", "0:1000:2", "--count", "4", "--json", str(target), "--force"
+    )
     assert code == 0 and len(json.loads(target.read_text())["rpm"]) == 2
 
 
@@ -185,7 +198,7 @@ def test_console_script_exit_code_and_no_traceback(tmp_path):
     path = write_model(tmp_path, dict(BASE, shaft=[dict(BASE["shaft"][0], lenght=0.3)]))
     exe = shutil.which("rotorjax")
     cmd = [exe] if exe else [sys.executable, "-m", "rotorjax.cli"]
-    p = subprocess.run(cmd + ["modes", str(path), "--json"], capture_output=True, text=True, timeout=120)
+    p = subprocess.run([*cmd, "modes", str(path), "--json"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and p.stdout == ""
     assert p.stderr.count("\n") == 1 and "Traceback" not in p.stderr
     assert "unknown key 'lenght'" in p.stderr

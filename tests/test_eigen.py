@@ -113,7 +113,7 @@ def test_every_path_matches_dense_reference(rotors, case, rpm):
     lam, V = dense_modes(rotor, rpm)
     n = rotor.n_dof
     assert len(lam) == n  # every mode oscillates (no overdamped pairs here)
-    paths = PATHS[PATHS.index(rotor.structure):]
+    paths = PATHS[PATHS.index(rotor.structure) :]
     for path in paths:
         m = rj.modes(rotor, rpm, count=n, solver=path)
         assert m.solver == path
@@ -213,7 +213,7 @@ def test_strict_dtype_promotion(rotors):
 
     with jax.numpy_dtype_promotion("strict"):
         for p in PATHS:
-            jax.eval_shape(jax.grad(lambda k: freq(k, iso, p)), 5e7)
+            jax.eval_shape(jax.grad(lambda k, p=p: freq(k, iso, p)), 5e7)
         jax.eval_shape(jax.grad(lambda k: freq(k, gen, "general")), 5e7)
         jax.eval_shape(lambda: rj.critical_speeds(iso))
         jax.eval_shape(lambda: rj.critical_speeds(gen))

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 import rotorjax as rj
-from rotorjax.assembly import assemble as _assemble, gravity_load, static_deflection
+from rotorjax.assembly import assemble as _assemble
+from rotorjax.assembly import gravity_load, static_deflection
 from rotorjax.elements import beam_element, cowper_shear_coefficient, disk_element
 
 assemble = jax.jit(_assemble)  # one compile instead of op-by-op dispatch
@@ -24,14 +25,18 @@ I = np.pi * (OD**4 - ID**4) / 64
 
 
 def consistent_mass(L):
-    return np.array(
-        [
-            [156, 22 * L, 54, -13 * L],
-            [22 * L, 4 * L**2, 13 * L, -3 * L**2],
-            [54, 13 * L, 156, -22 * L],
-            [-13 * L, -3 * L**2, -22 * L, 4 * L**2],
-        ]
-    ) / 420 * L
+    return (
+        np.array(
+            [
+                [156, 22 * L, 54, -13 * L],
+                [22 * L, 4 * L**2, 13 * L, -3 * L**2],
+                [54, 13 * L, 156, -22 * L],
+                [-13 * L, -3 * L**2, -22 * L, 4 * L**2],
+            ]
+        )
+        / 420
+        * L
+    )
 
 
 def rotary_inertia(L):
@@ -46,13 +51,17 @@ def rotary_inertia(L):
 
 
 def timoshenko_stiffness(L, EI, p):
-    return EI / ((1 + p) * L**3) * np.array(
-        [
-            [12, 6 * L, -12, 6 * L],
-            [6 * L, (4 + p) * L**2, -6 * L, (2 - p) * L**2],
-            [-12, -6 * L, 12, -6 * L],
-            [6 * L, (2 - p) * L**2, -6 * L, (4 + p) * L**2],
-        ]
+    return (
+        EI
+        / ((1 + p) * L**3)
+        * np.array(
+            [
+                [12, 6 * L, -12, 6 * L],
+                [6 * L, (4 + p) * L**2, -6 * L, (2 - p) * L**2],
+                [-12, -6 * L, 12, -6 * L],
+                [6 * L, (2 - p) * L**2, -6 * L, (4 + p) * L**2],
+            ]
+        )
     )
 
 
@@ -63,9 +72,17 @@ def timoshenko_mass(L, p):
     m12, m14 = (22 + 38.5 * p + 17.5 * p**2) * L, -(13 + 31.5 * p + 17.5 * p**2) * L
     m22, m24 = (4 + 7 * p + 3.5 * p**2) * L**2, -(3 + 7 * p + 3.5 * p**2) * L**2
     m23 = (13 + 31.5 * p + 17.5 * p**2) * L
-    Mt = L / (420 * a2) * np.array([[m11, m12, m13, m14], [m12, m22, m23, m24], [m13, m23, m11, -m12], [m14, m24, -m12, m22]])
+    Mt = (
+        L
+        / (420 * a2)
+        * np.array([[m11, m12, m13, m14], [m12, m22, m23, m24], [m13, m23, m11, -m12], [m14, m24, -m12, m22]])
+    )
     r12, r22, r24 = (3 - 15 * p) * L, (4 + 5 * p + 10 * p**2) * L**2, (-1 - 5 * p + 5 * p**2) * L**2
-    Mr = 1 / (30 * a2 * L) * np.array([[36, r12, -36, r12], [r12, r22, -r12, r24], [-36, -r12, 36, -r12], [r12, r24, -r12, r22]])
+    Mr = (
+        1
+        / (30 * a2 * L)
+        * np.array([[36, r12, -36, r12], [r12, r22, -r12, r24], [-36, -r12, 36, -r12], [r12, r24, -r12, r22]])
+    )
     return Mt, Mr
 
 
@@ -81,8 +98,18 @@ def test_rayleigh_element_equals_closed_forms():
     M, K, G, f = element(False)
     Mr = RHO * I * rotary_inertia(L)
     assert rel(M, RHO * A * consistent_mass(L) + Mr) < 1e-14
-    K_eb = E * I / L**3 * np.array(
-        [[12, 6 * L, -12, 6 * L], [6 * L, 4 * L**2, -6 * L, 2 * L**2], [-12, -6 * L, 12, -6 * L], [6 * L, 2 * L**2, -6 * L, 4 * L**2]]
+    K_eb = (
+        E
+        * I
+        / L**3
+        * np.array(
+            [
+                [12, 6 * L, -12, 6 * L],
+                [6 * L, 4 * L**2, -6 * L, 2 * L**2],
+                [-12, -6 * L, 12, -6 * L],
+                [6 * L, 2 * L**2, -6 * L, 4 * L**2],
+            ]
+        )
     )
     assert rel(K, K_eb) < 1e-14
     assert rel(G, 2.0 * Mr) < 1e-14  # polar inertia per length 2 rho I
@@ -98,7 +125,9 @@ def test_timoshenko_element_equals_closed_forms():
     M, K, G, _ = element(True)
     kappa = float(cowper_shear_coefficient(OD, ID, NU))
     m2 = (ID / OD) ** 2  # Cowper (1966), hollow circular section
-    assert kappa == pytest.approx(6 * (1 + NU) * (1 + m2) ** 2 / ((7 + 6 * NU) * (1 + m2) ** 2 + (20 + 12 * NU) * m2), rel=1e-15)
+    assert kappa == pytest.approx(
+        6 * (1 + NU) * (1 + m2) ** 2 / ((7 + 6 * NU) * (1 + m2) ** 2 + (20 + 12 * NU) * m2), rel=1e-15
+    )
     assert float(cowper_shear_coefficient(OD, 0.0, NU)) == pytest.approx(6 * (1 + NU) / (7 + 6 * NU), rel=1e-15)
     phi = 12 * E * I / (kappa * E / (2 * (1 + NU)) * A * L**2)
     assert phi > 0.5  # a short thick element: shear matters, the test has teeth
@@ -192,5 +221,5 @@ def test_static_deflection_of_simply_supported_shaft_under_gravity():
     q = np.asarray(jax.jit(static_deflection)(rotor))
     np.testing.assert_allclose(q[n1::2], exact, rtol=1e-10, atol=1e-12 * np.abs(exact).max())
     assert np.abs(q[:n1]).max() == 0.0
-    with pytest.raises(rj.RotorjaxError, match="direction.*'z'"):
+    with pytest.raises(rj.RotorjaxError, match=r"direction.*'z'"):
         gravity_load(rotor, direction="z")

@@ -88,8 +88,22 @@ def synthetic(truth_rotor):
 def parameters(start_factor_k=3.0, start_factor_I=1.2):
     """kxx, kyy (each linked over both bearings), separator Id and Ip; started off the truth."""
     return (
-        rid.Parameter("bearing.lower.kxx", 1e6, 1e10, "log", TRUTH["bearing.lower.kxx"] * start_factor_k, link=("bearing.upper.kxx",)),
-        rid.Parameter("bearing.lower.kyy", 1e6, 1e10, "log", TRUTH["bearing.lower.kyy"] * start_factor_k, link=("bearing.upper.kyy",)),
+        rid.Parameter(
+            "bearing.lower.kxx",
+            1e6,
+            1e10,
+            "log",
+            TRUTH["bearing.lower.kxx"] * start_factor_k,
+            link=("bearing.upper.kxx",),
+        ),
+        rid.Parameter(
+            "bearing.lower.kyy",
+            1e6,
+            1e10,
+            "log",
+            TRUTH["bearing.lower.kyy"] * start_factor_k,
+            link=("bearing.upper.kyy",),
+        ),
         rid.Parameter("disk.separator.Id", 10.0, 30.0, "log", TRUTH["disk.separator.Id"] * start_factor_I),
         rid.Parameter("disk.separator.Ip", 10.0, 40.0, "log", TRUTH["disk.separator.Ip"] / start_factor_I),
     )
@@ -151,11 +165,25 @@ def test_noiseless_recovery_through_cli_and_json(tmp_path, synthetic):
     (tmp_path / "rotor.toml").write_text(model_toml(small_model_dict(kxx=1e8, kyy=1e8)), encoding="utf-8")
     lines = ['model = "rotor.toml"', "[fit]", "starts = 2"]
     for m in synthetic:
-        lines += ["[[measurement]]", f'name = "{m.name}"', 'kind = "natural_frequency"', f"hz = {m.hz!r}", f"sigma_hz = {m.sigma_hz!r}", f"rpm = {m.rpm!r}"]
+        lines += [
+            "[[measurement]]",
+            f'name = "{m.name}"',
+            'kind = "natural_frequency"',
+            f"hz = {m.hz!r}",
+            f"sigma_hz = {m.sigma_hz!r}",
+            f"rpm = {m.rpm!r}",
+        ]
         if m.whirl:
             lines.append(f'whirl = "{m.whirl}"')
     for p in parameters():
-        lines += ["[[parameter]]", f'path = "{p.path}"', f"lower = {p.lower!r}", f"upper = {p.upper!r}", f'scale = "{p.scale}"', f"initial = {p.initial!r}"]
+        lines += [
+            "[[parameter]]",
+            f'path = "{p.path}"',
+            f"lower = {p.lower!r}",
+            f"upper = {p.upper!r}",
+            f'scale = "{p.scale}"',
+            f"initial = {p.initial!r}",
+        ]
         if p.link:
             lines.append("link = [" + ", ".join(f'"{q}"' for q in p.link) + "]")
     cfg = tmp_path / "study.toml"
@@ -163,7 +191,16 @@ def test_noiseless_recovery_through_cli_and_json(tmp_path, synthetic):
     out = tmp_path / "fit.json"
     assert main(["identify", str(cfg), "--json", str(out), "--quiet"]) == 0
     doc = json.loads(out.read_text())
-    assert set(doc) == {"converged", "message", "loss", "iterations", "parameters", "measurements", "identifiability", "correlations"}
+    assert set(doc) == {
+        "converged",
+        "message",
+        "loss",
+        "iterations",
+        "parameters",
+        "measurements",
+        "identifiability",
+        "correlations",
+    }
     assert doc["converged"] is True
     assert doc["iterations"] >= 1
     for path, want in TRUTH.items():
@@ -195,7 +232,10 @@ def test_noisy_recovery_coverage(truth_rotor, synthetic):
     clean = prob.measured
     noise = np.random.default_rng(20240611).normal(0.0, SIGMA_HZ, size=(n_sets, len(clean)))
     data = prob.data(pairing)
-    batch = {"hz": jnp.asarray(clean + noise), "pairing": jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (n_sets,) + a.shape), data["pairing"])}
+    batch = {
+        "hz": jnp.asarray(clean + noise),
+        "pairing": jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (n_sets, *a.shape)), data["pairing"]),
+    }
     # every data set starts at the truth: the coverage is a property of the optimum and of
     # its Laplace covariance (recovery from far away is tested above)
     u0 = jnp.broadcast_to(param.init(list(TRUTH.values())), (n_sets, param.size))
@@ -218,7 +258,10 @@ def test_under_determined_is_flagged(truth_rotor):
     coupling), so its direction is invisible: flagged, std unbounded; with a prior its std
     is the prior's."""
     m0 = rj.modes(truth_rotor, 0.0, count=2)
-    meas = [rid.natural_frequency(float(f), SIGMA_HZ, rpm=0.0, name=f"rest {i + 1}") for i, f in enumerate(np.asarray(m0.frequency_hz))]
+    meas = [
+        rid.natural_frequency(float(f), SIGMA_HZ, rpm=0.0, name=f"rest {i + 1}")
+        for i, f in enumerate(np.asarray(m0.frequency_hz))
+    ]
     params = (
         rid.Parameter("bearing.lower.kxx", 1e6, 1e10, "log", 1e8, link=("bearing.upper.kxx",)),
         rid.Parameter("disk.separator.Id", 10.0, 30.0, "log", 19.95),
@@ -234,7 +277,7 @@ def test_under_determined_is_flagged(truth_rotor):
     assert doc["parameters"]["disk.separator.Ip"]["std"] is None
     assert doc["parameters"]["disk.separator.Ip"]["value"] == pytest.approx(24.83, rel=1e-12)  # untouched
     # with a prior (0.1 ln units) the posterior std of the invisible Ip is exactly the prior's
-    with_prior = params[:2] + (rid.Parameter("disk.separator.Ip", 10.0, 40.0, "log", 24.83, prior_sigma=0.1),)
+    with_prior = (*params[:2], rid.Parameter("disk.separator.Ip", 10.0, 40.0, "log", 24.83, prior_sigma=0.1))
     res2 = rid.identify(study(truth_rotor, meas, with_prior, starts=1), quiet=True)
     assert res2.uncertainty.std[2] == pytest.approx(0.1, rel=1e-9)
     assert "disk.separator.Ip" in [res2.problem.parameterisation.paths[i] for i in res2.uncertainty.poorly_determined]
@@ -364,7 +407,14 @@ def test_lbfgs_recovers_too():
     f = np.asarray(rj.modes(rotor, 0.0, count=4).frequency_hz)[::2]  # one of each rest pair
     ms = [rid.natural_frequency(float(x), SIGMA_HZ, mode=2 * k + 1, name=f"rest {k}") for k, x in enumerate(f)]
     params = (
-        rid.Parameter("bearing.lower.kxx", 1e6, 1e10, "log", 3e8, link=("bearing.lower.kyy", "bearing.upper.kxx", "bearing.upper.kyy")),
+        rid.Parameter(
+            "bearing.lower.kxx",
+            1e6,
+            1e10,
+            "log",
+            3e8,
+            link=("bearing.lower.kyy", "bearing.upper.kxx", "bearing.upper.kyy"),
+        ),
         rid.Parameter("disk.separator.Id", 10.0, 30.0, "log", 19.95 * 1.2),
     )
     res = rid.identify(study(rotor, ms, params, starts=1, optimizer="lbfgs", max_iterations=400), quiet=True)

@@ -15,12 +15,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from test_identify import model_toml, small_model_dict
 
 import rotorjax as rj
 import rotorjax.identify as rid
 from rotorjax.cli import main
-
-from test_identify import model_toml, small_model_dict
 
 KXX, KYY, DAMPING = 5.0e7, 2.0e8, 3.0e4
 UNBALANCE = ((1.2, 1e-3, 0.0),)
@@ -48,7 +47,7 @@ def peaks_of(rotor, of="major", hz=(8.4, 11.4), amplitudes=False):
     if amplitudes:
         ms += [rid.peak_amplitude(m, 1e-4, 1e-6) for m in ms]
     lay = rid.layout(ms, rotor.n_dof)
-    hz, amp, pos, whirl = jax.jit(lambda r: rid.spectra(r, lay))(rotor)["peak"]
+    hz, amp, _pos, whirl = jax.jit(lambda r: rid.spectra(r, lay))(rotor)["peak"]
     return ms, lay, np.asarray(hz), np.asarray(amp), np.asarray(whirl)
 
 
@@ -99,7 +98,7 @@ def test_peak_derivatives_match_central_differences(rotor):
     """d(peak hz)/d(ln value) and d(peak amplitude)/d(ln value) for kxx, kyy (both bearings
     each), the damping and the separator Id: jax.grad and jax.jacfwd agree with central
     differences to 1e-6 relative."""
-    ms, lay, hz0, amp0, _ = peaks_of(rotor, amplitudes=True)
+    _ms, lay, hz0, amp0, _ = peaks_of(rotor, amplitudes=True)
     assert len(lay.peak_specs) == 2 and lay.peak_group == (0, 1, 0, 1)  # one solve per peak
     paths = [
         ("bearing.lower.kxx", "bearing.upper.kxx"),
@@ -121,7 +120,10 @@ def test_peak_derivatives_match_central_differences(rotor):
     f = jax.jit(peaks)
     np.testing.assert_allclose(np.asarray(f(t0)), np.concatenate([hz0, amp0]), rtol=1e-12)
     h = 1e-4  # ln units; truncation ~1e-9 relative
-    fd = np.stack([(np.asarray(f(t0.at[i].add(h))) - np.asarray(f(t0.at[i].add(-h)))) / (2 * h) for i in range(len(paths))], axis=1)
+    fd = np.stack(
+        [(np.asarray(f(t0.at[i].add(h))) - np.asarray(f(t0.at[i].add(-h)))) / (2 * h) for i in range(len(paths))],
+        axis=1,
+    )
     for row_j, row_fd in zip(J, fd):
         assert np.max(np.abs(row_j - row_fd)) <= 1e-6 * np.max(np.abs(row_j)), (row_j, row_fd)
     assert np.all(np.abs(J[:2, :2]) > 1e-3)  # both stiffnesses move the peaks
@@ -144,8 +146,18 @@ def config_text(hz, windows, *, initial=(KXX * 1.3, KYY / 1.3), model="rotor.tom
             "unbalance = [{at = 1.2, kg_m = 1e-3, phase_deg = 0.0}]",
         ]
     lines.append(extra)
-    for path, other, x0 in (("bearing.lower.kxx", "bearing.upper.kxx", initial[0]), ("bearing.lower.kyy", "bearing.upper.kyy", initial[1])):
-        lines += ["[[parameter]]", f'path = "{path}"', "lower = 1e6", "upper = 1e10", f"initial = {x0!r}", f'link = ["{other}"]']
+    for path, other, x0 in (
+        ("bearing.lower.kxx", "bearing.upper.kxx", initial[0]),
+        ("bearing.lower.kyy", "bearing.upper.kyy", initial[1]),
+    ):
+        lines += [
+            "[[parameter]]",
+            f'path = "{path}"',
+            "lower = 1e6",
+            "upper = 1e10",
+            f"initial = {x0!r}",
+            f'link = ["{other}"]',
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -182,9 +194,24 @@ def test_synthetic_fit_with_amplitudes_recovers_damping(rotor):
     params = (
         rid.Parameter("bearing.lower.kxx", 1e6, 1e10, "log", KXX * 1.3, link=("bearing.upper.kxx",)),
         rid.Parameter("bearing.lower.kyy", 1e6, 1e10, "log", KYY / 1.3, link=("bearing.upper.kyy",)),
-        rid.Parameter("bearing.lower.cxx", 1e2, 1e6, "log", DAMPING * 2.0, link=("bearing.upper.cxx", "bearing.lower.cyy", "bearing.upper.cyy")),
+        rid.Parameter(
+            "bearing.lower.cxx",
+            1e2,
+            1e6,
+            "log",
+            DAMPING * 2.0,
+            link=("bearing.upper.cxx", "bearing.lower.cyy", "bearing.upper.cyy"),
+        ),
     )
-    st = rid.Study(source="test", rotor=rotor, model="damped", measurements=tuple(ms), parameters=params, options=rid.FitOptions(), starts=1)
+    st = rid.Study(
+        source="test",
+        rotor=rotor,
+        model="damped",
+        measurements=tuple(ms),
+        parameters=params,
+        options=rid.FitOptions(),
+        starts=1,
+    )
     res = rid.identify(st, quiet=True)
     assert res.converged, res.message
     np.testing.assert_allclose(res.values, [KXX, KYY, DAMPING], rtol=1e-4)
@@ -213,7 +240,12 @@ BAD = [
     ("probe = 1.2", "probe = 1.2\nrpm = 100.0", "measurement[0].rpm", "100.0"),
     ("probe = 1.2", "probe = 1.2\namplitude = 1e-4", "measurement[0].sigma_amplitude", "missing"),
     ("probe = 1.2", "probe = 1.2\namplitude = -1e-4\nsigma_amplitude = 1e-6", "measurement[0].amplitude", "-0.0001"),
-    ('kind = "response_peak"', 'kind = "natural_frequency"', "measurement[0].unbalance", "only for kind = \"response_peak\""),
+    (
+        'kind = "response_peak"',
+        'kind = "natural_frequency"',
+        "measurement[0].unbalance",
+        'only for kind = "response_peak"',
+    ),
 ]
 
 
@@ -236,13 +268,31 @@ def test_good_response_peak_config_loads(tmp_path):
     cfg.write_text(GOOD, encoding="utf-8")
     s = rid.load_study(cfg)
     m = s.measurements[0]
-    assert (m.kind, m.hz, m.probe, m.of, m.window_hz, m.unbalance) == ("response_peak", 8.4, 1.2, "major", (6.0, 10.0), ((1.2, 1e-3, 0.0),))
+    assert (m.kind, m.hz, m.probe, m.of, m.window_hz, m.unbalance) == (
+        "response_peak",
+        8.4,
+        1.2,
+        "major",
+        (6.0, 10.0),
+        ((1.2, 1e-3, 0.0),),
+    )
     # the default window is hz x (1 -+ 0.25)
-    s2 = rid.study_from_dict(__import__("tomllib").loads(GOOD.replace("window_hz = [6.0, 10.0]\n", "", 1)), source="g", base=tmp_path)
+    s2 = rid.study_from_dict(
+        __import__("tomllib").loads(GOOD.replace("window_hz = [6.0, 10.0]\n", "", 1)), source="g", base=tmp_path
+    )
     assert s2.measurements[0].window_hz == pytest.approx((6.3, 10.5))
     # with an amplitude: two measurements, the speed and the amplitude
-    s3 = rid.study_from_dict(__import__("tomllib").loads(GOOD.replace("probe = 1.2", "probe = 1.2\namplitude = 1e-4\nsigma_amplitude = 1e-6", 1)), source="g", base=tmp_path)
-    assert [(m.kind, m.name, m.hz) for m in s3.measurements[:2]] == [("response_peak", "run-up peak 1", 8.4), ("response_amplitude", "run-up peak 1 amplitude", 1e-4)]
+    s3 = rid.study_from_dict(
+        __import__("tomllib").loads(
+            GOOD.replace("probe = 1.2", "probe = 1.2\namplitude = 1e-4\nsigma_amplitude = 1e-6", 1)
+        ),
+        source="g",
+        base=tmp_path,
+    )
+    assert [(m.kind, m.name, m.hz) for m in s3.measurements[:2]] == [
+        ("response_peak", "run-up peak 1", 8.4),
+        ("response_amplitude", "run-up peak 1 amplitude", 1e-4),
+    ]
     assert s3.measurements[1].peak_hz == 8.4 and s3.measurements[1].sigma_hz == 1e-6 and len(s3.measurements) == 3
 
 
@@ -280,7 +330,7 @@ def test_python_api_errors(rotor):
         rid.response_peak(8.4, 0.01, unbalance=UNBALANCE, probe=1.2, of="z")
     off = rid.response_peak(8.4, 0.01, unbalance=UNBALANCE, probe=5.0, name="far")
     param = rid.parameterise([rid.Parameter("bearing.lower.kxx", 1e6, 1e10)], rotor)
-    with pytest.raises(rj.RotorjaxError, match="'far': probe: 5.0 m is off the shaft"):
+    with pytest.raises(rj.RotorjaxError, match=r"'far': probe: 5\.0 m is off the shaft"):
         rid.make_problem(rotor, param, [off])
 
 
@@ -304,9 +354,14 @@ def test_degenerate_pair_is_paired_one_to_one():
     pa, pb = positions([a, b])
     assert {pa // 2, pb // 2} == {0, 1}, (pa, pb)  # pair 1 and pair 2, one each
     assert pa // 2 == 0  # the nearer measurement keeps the first pair
-    named = [rid.natural_frequency(f[0] * 0.99, 0.01, mode=1, name="a"), rid.natural_frequency(f[0] * 1.02, 0.01, mode=2, name="b")]
+    named = [
+        rid.natural_frequency(f[0] * 0.99, 0.01, mode=1, name="a"),
+        rid.natural_frequency(f[0] * 1.02, 0.01, mode=2, name="b"),
+    ]
     assert positions(named) == (0, 1)
     mixed = [rid.natural_frequency(f[0] * 0.99, 0.01, mode=1, name="a"), b]
     assert positions(mixed)[1] // 2 == 1
     with pytest.raises(rid.PairingError, match="mode 1 is already named"):
-        positions([rid.natural_frequency(f[0], 0.01, mode=1, name="a"), rid.natural_frequency(f[0], 0.01, mode=1, name="b")])
+        positions(
+            [rid.natural_frequency(f[0], 0.01, mode=1, name="a"), rid.natural_frequency(f[0], 0.01, mode=1, name="b")]
+        )

@@ -75,7 +75,10 @@ BASE = {
         {"name": "coupling", "at": 0.0, "mass": 20.0, "Id": 0.15, "Ip": 0.28},
         {"name": "wheel", "at": 0.7, "mass": 50.0, "Id": 1.0, "Ip": 1.8},
     ],
-    "bearing": [{"name": "upper", "at": 0.1, "kxx": 1e8, "kyy": 1e8}, {"name": "lower", "at": 0.3, "kxx": 1e8, "kyy": 1e8}],
+    "bearing": [
+        {"name": "upper", "at": 0.1, "kxx": 1e8, "kyy": 1e8},
+        {"name": "lower", "at": 0.3, "kxx": 1e8, "kyy": 1e8},
+    ],
 }
 
 
@@ -116,9 +119,17 @@ BAD = [
     ("id equal to od", mutated(("shaft", 0, "id"), 0.07), ["shaft[0].id", "0.07"]),
     ("id larger than od", mutated(("shaft", 1, "id"), 0.06), ["shaft[1].id", "0.06", "0.05"]),
     ("disk off the shaft", mutated(("disk", 1, "at"), 0.9), ["disk[1].at", "0.9", "off the shaft"]),
-    ("disk not on a node", mutated(("disk", 1, "at"), 0.42), ["disk[1].at", "0.42", "nodes are 7 at 0.4 m and 8 at 0.5 m"]),
+    (
+        "disk not on a node",
+        mutated(("disk", 1, "at"), 0.42),
+        ["disk[1].at", "0.42", "nodes are 7 at 0.4 m and 8 at 0.5 m"],
+    ),
     ("bearing off the shaft", mutated(("bearing", 0, "at"), -0.1), ["bearing[0].at", "-0.1", "off the shaft"]),
-    ("bearing not on a node", mutated(("bearing", 0, "at"), 0.12), ["bearing[0].at", "0.12", "nodes are 2 at 0.1 m and 3 at 0.15 m"]),
+    (
+        "bearing not on a node",
+        mutated(("bearing", 0, "at"), 0.12),
+        ["bearing[0].at", "0.12", "nodes are 2 at 0.1 m and 3 at 0.15 m"],
+    ),
     ("two disks with one name", mutated(("disk", 1, "name"), "coupling"), ["disk[1].name", "'coupling'"]),
     ("two bearings with one name", mutated(("bearing", 1, "name"), "upper"), ["bearing[1].name", "'upper'"]),
     ("NaN modulus", mutated(("material", "steel", "E"), math.nan), ["material.steel.E", "nan"]),
@@ -135,7 +146,7 @@ BAD = [
     ("no supports", mutated(("bearing",), []), ["bearing", "not supported", "found 0"]),
     ("one support", mutated(("bearing",), BASE["bearing"][:1]), ["bearing", "not supported", "found 1"]),
     ("supported in x only", mutated(("bearing", 1, "kyy"), 0.0), ["bearing", "not supported in y", "found 1"]),
-    ("not TOML", "name = \"x\"\n[[shaft]\nlength = = 1\n", ["not a valid TOML"]),
+    ("not TOML", 'name = "x"\n[[shaft]\nlength = = 1\n', ["not a valid TOML"]),
     ("not text", b"\x89PNG\r\n\x1a\n\x00\x00\xff\xfe", ["not a valid TOML"]),
 ]
 BAD_IDS = [b[0] for b in BAD]
@@ -197,6 +208,10 @@ def test_value_paths_and_replace(acww):
     r = rj.replace_values(acww, {"bearing.lower.kxx": 2e8})
     assert r.structure == "hermitian" and acww.structure == "isotropic"  # pure: the original is unchanged
     assert float(rj.get_value(r, "bearing.lower.kxx")) == 2e8 and float(rj.get_value(acww, "bearing.lower.kxx")) == 1e8
-    for bad, msg in [("bearing.lowr.kxx", "no bearing 'lowr'; bearings: upper, lower"), ("disk.separator.J", "unknown field 'J'"), ("kxx", "not of the form")]:
+    for bad, msg in [
+        ("bearing.lowr.kxx", "no bearing 'lowr'; bearings: upper, lower"),
+        ("disk.separator.J", "unknown field 'J'"),
+        ("kxx", "not of the form"),
+    ]:
         with pytest.raises(ModelError, match=re.escape(msg)):
             rj.get_value(acww, bad)

@@ -20,8 +20,16 @@ def test_importing_plots_keeps_the_backend():
 def test_cli_draws_with_agg(tmp_path):
     # main() sets MPLBACKEND=Agg unless the user chose one
     run = lambda env: subprocess.run(
-        [sys.executable, "-c", "import os, rotorjax.cli as c\ntry:\n    c.main(['modes', 'nonexistent.toml'])\nexcept SystemExit:\n    pass\nprint(os.environ.get('MPLBACKEND'))"],
-        capture_output=True, text=True, timeout=120, env=env,
+        [
+            sys.executable,
+            "-c",
+            "import os, rotorjax.cli as c\ntry:\n    c.main(['modes', 'nonexistent.toml'])\nexcept "
+            "SystemExit:\n    pass\nprint(os.environ.get('MPLBACKEND'))",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
     )
     import os
 

@@ -15,7 +15,6 @@ import functools
 import tomllib
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 import pytest
 import scipy.linalg as sl
@@ -43,14 +42,14 @@ def acww(elements, **bearing):
     return rj.rotor_from_dict(d)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def model(elements, support):
     r = acww(elements, **SUPPORTS[support])
     assert r.structure == support
     return r
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def reference(elements, support, rpm):
     return reference_hz(model(elements, support), rpm)
 
@@ -60,7 +59,9 @@ def reference_hz(rotor, rpm):
     s = assemble(rotor)
     M, C, G, K = (np.asarray(a) for a in (s.M, s.C, s.G, s.K))
     N = M.shape[0]
-    A = np.block([[np.zeros((N, N)), np.eye(N)], [-np.linalg.solve(K, M), -np.linalg.solve(K, C + rpm * np.pi / 30 * G)]])
+    A = np.block(
+        [[np.zeros((N, N)), np.eye(N)], [-np.linalg.solve(K, M), -np.linalg.solve(K, C + rpm * np.pi / 30 * G)]]
+    )
     lam = 1.0 / sl.eigvals(A)
     return np.sort(lam.imag[lam.imag > 0]) / (2 * np.pi)
 
@@ -72,21 +73,21 @@ def grid(elements):
     return RPM if elements == 24 else RPM_96
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def full_campbell(elements, support):
     c = rj.campbell(model(elements, support), grid(elements), count=6, reduction="full")
     assert c.method == "full" and float(c.error_estimate) == 0.0
     return c
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def full_critical(elements, support):
     k = rj.critical_speeds(model(elements, support), reduction="full")
     assert k.method == "full" and float(k.error_estimate) == 0.0
     return k
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def full_modes(support):
     m = rj.modes(model(24, support), 3000.0, count=6, reduction="full")
     assert m.method == "full" and float(m.error_estimate) == 0.0
@@ -147,7 +148,9 @@ def test_reduced_campbell_agrees_with_full_model(elements, support):
         true = rel(c.frequency_hz, fc.frequency_hz)
         if floor > tol:
             assert true <= floor, true
-            true = max(nearest_rel(c.frequency_hz[i], reference(elements, support, rpm[i])[:20]) for i in range(len(rpm)))
+            true = max(
+                nearest_rel(c.frequency_hz[i], reference(elements, support, rpm[i])[:20]) for i in range(len(rpm))
+            )
         print(elements, support, tol, c.method, float(c.error_estimate), true)
         check_honest(float(c.error_estimate), true, tol)
 
@@ -190,7 +193,7 @@ def test_error_decreases_with_basis_size():
     ref = full_modes("isotropic").frequency_hz
     errs = []
     for m in (2, 4, 6):
-        f = jax.jit(lambda rot: rj.modes(rot, 3000.0, count=6, reduction=m).frequency_hz)(r)
+        f = jax.jit(lambda rot, m=m: rj.modes(rot, 3000.0, count=6, reduction=m).frequency_hz)(r)
         errs.append(rel(f, ref))
     assert errs[0] > 1e-2 and 1e-8 < errs[1] < 1e-4 and errs[2] < 1e-10, errs
     # the estimate (basis m against 2m) of an unconverged basis follows the true error
@@ -201,7 +204,11 @@ def test_error_decreases_with_basis_size():
 # ============================================================================ method, jit, errors
 def test_full_reduction_reports_full():
     r = model(24, "isotropic")
-    for res in (rj.campbell(r, RPM, reduction="full"), rj.modes(r, 3000.0, reduction="full"), rj.critical_speeds(r, reduction="full")):
+    for res in (
+        rj.campbell(r, RPM, reduction="full"),
+        rj.modes(r, 3000.0, reduction="full"),
+        rj.critical_speeds(r, reduction="full"),
+    ):
         assert res.method == "full" and float(res.error_estimate) == 0.0
     # "auto" solves the single-speed analyses of small models (< 600 DOFs) in full, and
     # Campbell diagrams from 64 DOFs reduced
@@ -244,14 +251,29 @@ def test_fixed_basis_size_under_jit():
         ({"reduction": 0}, "reduction: basis size must be 1..25, got 0"),
         ({"reduction": -2}, "reduction: basis size must be 1..25, got -2"),
         ({"reduction": 26}, "reduction: basis size must be 1..25, got 26"),
-        ({"reduction": True}, "reduction: must be 'auto', 'full', 'reduced', a basis size m or a pair (m, q), got True"),
+        (
+            {"reduction": True},
+            "reduction: must be 'auto', 'full', 'reduced', a basis size m or a pair (m, q), got True",
+        ),
         ({"reduction": 6.0}, "reduction: must be 'auto', 'full', 'reduced', a basis size m or a pair (m, q), got 6.0"),
-        ({"reduction": "fast"}, "reduction: must be 'auto', 'full', 'reduced', a basis size m or a pair (m, q), got 'fast'"),
-        ({"reduction": 1, "count": 6}, "reduction: basis size 1 gives 4 modes on the isotropic path, fewer than count=6"),
+        (
+            {"reduction": "fast"},
+            "reduction: must be 'auto', 'full', 'reduced', a basis size m or a pair (m, q), got 'fast'",
+        ),
+        (
+            {"reduction": 1, "count": 6},
+            "reduction: basis size 1 gives 4 modes on the isotropic path, fewer than count=6",
+        ),
         ({"reduction": (3, 4)}, "reduction: basis (m, q) needs 1 <= q <= m and m + q <= 50, got (3, 4)"),
         ({"reduction": (30, 21)}, "reduction: basis (m, q) needs 1 <= q <= m and m + q <= 50, got (30, 21)"),
-        ({"reduction": (2, 1), "count": 7}, "reduction: basis size (2, 1) gives 6 modes on the isotropic path, fewer than count=7"),
-        ({"reduction": (2, 1.0)}, "reduction: must be 'auto', 'full', 'reduced', a basis size m or a pair (m, q), got (2, 1.0)"),
+        (
+            {"reduction": (2, 1), "count": 7},
+            "reduction: basis size (2, 1) gives 6 modes on the isotropic path, fewer than count=7",
+        ),
+        (
+            {"reduction": (2, 1.0)},
+            "reduction: must be 'auto', 'full', 'reduced', a basis size m or a pair (m, q), got (2, 1.0)",
+        ),
         ({"tolerance": 0.0}, "tolerance: must be a number > 0, got 0.0"),
         ({"tolerance": -1e-6, "reduction": "full"}, "tolerance: must be a number > 0, got -1e-06"),
         ({"tolerance": float("nan")}, "tolerance: must be a number > 0, got nan"),
@@ -267,7 +289,10 @@ def test_bad_reduction_arguments(kwargs, match):
 
 
 def test_bad_reduction_arguments_other_paths():
-    with pytest.raises(rj.AnalysisError, match=r"^reduction: no reduced basis reaches tolerance 1e-16 \(best estimate [0-9.e-]+\); use the full model$"):
+    with pytest.raises(
+        rj.AnalysisError,
+        match=r"^reduction: no reduced basis reaches tolerance 1e-16 \(best estimate [0-9.e-]+\); use the full model$",
+    ):
         rj.campbell(model(24, "isotropic"), RPM, reduction="reduced", tolerance=1e-16)
     r = model(24, "hermitian")
     with pytest.raises(rj.AnalysisError, match="basis size 2 gives 4 modes on the hermitian path, fewer than count=6"):
@@ -295,16 +320,41 @@ def test_basis_name_round_trip():
 # 6 lowest frequencies. Found by a random-model sweep: an estimate on the lowest frequencies
 # at the check speeds passed basis (5, 3) at 5.6e-7 while that branch was 1.0e-5 off.
 CLIMBING = {
-    "name": "climbing branch", "beam": "rayleigh",
+    "name": "climbing branch",
+    "beam": "rayleigh",
     "material": {"steel": {"E": 2.1e11, "rho": 7850.0, "nu": 0.3}},
     "shaft": [
-        {"length": 0.6366987191167848, "od": 0.13990054738239147, "id": 0.041970164214717436, "material": "steel", "elements": 8},
-        {"length": 0.6288663099899514, "od": 0.06611651696161419, "id": 0.019834955088484256, "material": "steel", "elements": 6},
-        {"length": 0.6471224376219644, "od": 0.04464342685433686, "id": 0.013393028056301057, "material": "steel", "elements": 12},
+        {
+            "length": 0.6366987191167848,
+            "od": 0.13990054738239147,
+            "id": 0.041970164214717436,
+            "material": "steel",
+            "elements": 8,
+        },
+        {
+            "length": 0.6288663099899514,
+            "od": 0.06611651696161419,
+            "id": 0.019834955088484256,
+            "material": "steel",
+            "elements": 6,
+        },
+        {
+            "length": 0.6471224376219644,
+            "od": 0.04464342685433686,
+            "id": 0.013393028056301057,
+            "material": "steel",
+            "elements": 12,
+        },
     ],
     "disk": [
         {"name": "d0", "at": 0.0, "mass": 148.7899015499504, "Id": 9.585164741238701, "Ip": 26.646340167339176},
-        {"name": "d1", "at": 1.0559429257767523, "mass": 61.16236162871151, "Id": 1.3399933009762584, "Ip": 5.8929560928445195},
+        {
+            "name": "d1",
+            "at": 1.0559429257767523,
+            "mass": 61.16236162871151,
+            "Id": 1.3399933009762584,
+            "Ip": 5.8929560928445195,
+        },
     ],
     "bearing": [
         {"name": "b0", "at": 0.6366987191167848, "kxx": 215307578.30737484, "kyy": 215307578.30737484},
@@ -326,7 +376,10 @@ def test_estimate_follows_the_tracked_branches():
     check_honest(float(c.error_estimate), true, 1e-6)
     fixed = rj.campbell(r, rpm, count=6, reduction=(5, 3))  # the estimate sees that branch
     true53 = float(np.max(np.abs(np.asarray(fixed.frequency_hz) - f) / f))
-    assert true53 > 1e-6 and true53 / 10 <= float(fixed.error_estimate) <= 10 * true53, (float(fixed.error_estimate), true53)
+    assert true53 > 1e-6 and true53 / 10 <= float(fixed.error_estimate) <= 10 * true53, (
+        float(fixed.error_estimate),
+        true53,
+    )
 
 
 def _random_rotor(rng, kind):
@@ -335,15 +388,37 @@ def _random_rotor(rng, kind):
     secs, z = [], 0.0
     for _ in range(rng.integers(1, 4)):
         L, od = rng.uniform(0.2, 0.8), rng.uniform(0.04, 0.15)
-        secs.append({"length": L, "od": od, "id": float(rng.choice([0.0, 0.3 * od])), "material": "steel", "elements": int(rng.integers(6, 16))})
+        secs.append(
+            {
+                "length": L,
+                "od": od,
+                "id": float(rng.choice([0.0, 0.3 * od])),
+                "material": "steel",
+                "elements": int(rng.integers(6, 16)),
+            }
+        )
         z += L
-    nodes = np.concatenate([[0.0]] + [sum(s["length"] for s in secs[:i]) + s["length"] * np.arange(1, s["elements"] + 1) / s["elements"] for i, s in enumerate(secs)])
+    nodes = np.concatenate(
+        [[0.0]]
+        + [
+            sum(s["length"] for s in secs[:i]) + s["length"] * np.arange(1, s["elements"] + 1) / s["elements"]
+            for i, s in enumerate(secs)
+        ]
+    )
     snap = lambda x: float(nodes[np.argmin(np.abs(nodes - x))])
     disks = []
     for j in range(rng.integers(1, 4)):
         m, rad = rng.uniform(5, 300), rng.uniform(0.1, 0.6)
         at = snap(float(rng.choice([0.0, z, z * rng.uniform(0.2, 0.8)])))
-        disks.append({"name": f"d{j}", "at": at, "mass": m, "Id": m * rad**2 / 4 * rng.uniform(0.5, 2), "Ip": m * rad**2 / 2 * rng.uniform(0.5, 2)})
+        disks.append(
+            {
+                "name": f"d{j}",
+                "at": at,
+                "mass": m,
+                "Id": m * rad**2 / 4 * rng.uniform(0.5, 2),
+                "Ip": m * rad**2 / 2 * rng.uniform(0.5, 2),
+            }
+        )
     at = sorted({snap(x) for x in rng.uniform(0, z, 2)} | ({snap(z)} if rng.random() < 0.3 else set()))
     if len(at) < 2:
         at = [0.0, snap(z)]
@@ -354,8 +429,14 @@ def _random_rotor(rng, kind):
         if kind == "general":
             b.update(cxx=rng.uniform(100, 5000), cyy=rng.uniform(100, 5000), kxy=0.1 * k, kyx=-0.1 * k)
         bearings.append(b)
-    return {"name": f"random {kind}", "beam": str(rng.choice(["rayleigh", "timoshenko"])),
-            "material": {"steel": {"E": 2.1e11, "rho": 7850.0, "nu": 0.3}}, "shaft": secs, "disk": disks, "bearing": bearings}
+    return {
+        "name": f"random {kind}",
+        "beam": str(rng.choice(["rayleigh", "timoshenko"])),
+        "material": {"steel": {"E": 2.1e11, "rho": 7850.0, "nu": 0.3}},
+        "shaft": secs,
+        "disk": disks,
+        "bearing": bearings,
+    }
 
 
 @pytest.mark.parametrize("seed", [3, 4])
@@ -370,7 +451,9 @@ def test_random_rotors_meet_the_default_tolerance(seed):
         c = rj.campbell(r, rpm, count=6)
         f = rj.campbell(r, rpm, count=6, reduction="full")
         np.testing.assert_array_equal(c.whirl, f.whirl)
-        true = float(np.max(np.abs(np.asarray(c.frequency_hz) - np.asarray(f.frequency_hz)) / np.asarray(f.frequency_hz)))
+        true = float(
+            np.max(np.abs(np.asarray(c.frequency_hz) - np.asarray(f.frequency_hz)) / np.asarray(f.frequency_hz))
+        )
         est = float(c.error_estimate)
         print(kind, r.n_dof, c.method, est, true)
         assert true <= 1e-6, (kind, c.method, true)

@@ -139,8 +139,9 @@ def test_dense_solve_and_time_domain(general_acww):
     q = np.asarray(r.q)
     for j, rpm in enumerate(GEN_RPM):
         w = rpm * np.pi / 30
+
         # the physical force: each unbalance's centrifugal force along angle w t + phase
-        def force(t):
+        def force(t, w=w):
             f = np.zeros(4 * len(z))
             for u in UNB:
                 i = int(np.argmin(np.abs(z - u.at)))
@@ -262,7 +263,7 @@ def _check_gradient(f, x0: dict, tol=1e-6, rel=1e-4):
     jac = jax.jacfwd(f)({k: jnp.asarray(v, dtype=float) for k, v in x0.items()})
     worst = 0.0
     for k, v in x0.items():
-        fd = np.asarray(_fd(lambda x: np.asarray(f({**x0, k: x})), v, rel))
+        fd = np.asarray(_fd(lambda x, k=k: np.asarray(f({**x0, k: x})), v, rel))
         g = np.asarray(jac[k])
         nz = np.abs(fd) > 0
         err = np.where(nz, np.abs(g - fd) / np.where(nz, np.abs(fd), 1.0), np.abs(g))  # exact zeros stay zero
@@ -298,7 +299,9 @@ def test_gradients_match_finite_differences(jeff, damped_acww):
     # with 500 N s/m (damping ratio 2e-5) the amplitude 0.3 rpm below the critical speed is
     # too ill-conditioned for finite differences (cond ~ 3e9): check against the adjoint
     # derivative of a numpy solve instead, d|X|/dc = Re(conj(X) dX) / |X|, dQ = -D^-1 dD Q
-    f = lambda c: rj.unbalance_response(rj.replace_values(damped_acww, {"bearing.lower.cxx": c}), (1.2, 1e-3), [689.0]).amplitude(1.2)[0]
+    f = lambda c: rj.unbalance_response(
+        rj.replace_values(damped_acww, {"bearing.lower.cxx": c}), (1.2, 1e-3), [689.0]
+    ).amplitude(1.2)[0]
     g = float(jax.grad(f)(500.0))
     s = rj.assemble(damped_acww)
     M, C, G, K = (np.asarray(x) for x in (s.M, s.C, s.G, s.K))
@@ -317,8 +320,14 @@ def test_gradients_match_finite_differences(jeff, damped_acww):
     # orbit the major axis has a kink for perturbations that make it elliptic)
     def peak_out(values):
         k = values["k"]
-        r = rj.unbalance_response(rj.replace_values(damped_acww, {"bearing.upper.kxx": k, "bearing.upper.kyy": k}), (1.2, 1e-3), RUNUP_RPM[11:18])
-        rx = rj.unbalance_response(rj.replace_values(damped_acww, {"bearing.upper.kxx": values["kxx"]}), (1.2, 1e-3), RUNUP_RPM[11:18])
+        r = rj.unbalance_response(
+            rj.replace_values(damped_acww, {"bearing.upper.kxx": k, "bearing.upper.kyy": k}),
+            (1.2, 1e-3),
+            RUNUP_RPM[11:18],
+        )
+        rx = rj.unbalance_response(
+            rj.replace_values(damped_acww, {"bearing.upper.kxx": values["kxx"]}), (1.2, 1e-3), RUNUP_RPM[11:18]
+        )
         return jnp.stack([r.peaks(1.2, count=2).rpm[0], rx.peaks(1.2, of="x", count=2).rpm[0]])
 
     worst = max(worst, _check_gradient(peak_out, {"k": 1e8, "kxx": 1e8}, rel=1e-3))
@@ -331,7 +340,9 @@ def test_jit_and_vmap(jeff, jeff_response):
     np.testing.assert_allclose(f(jeff, KG_M), jeff_response.orbit(A).major[::10], rtol=1e-12)
 
     cs = jnp.array([1000.0, 3000.0, 6000.0])
-    amp = lambda c: rj.unbalance_response(rj.replace_values(jeff, {"bearing.b1.cxx": c, "bearing.b1.cyy": c}), (A, KG_M, PHASE), rpm).amplitude(A)
+    amp = lambda c: rj.unbalance_response(
+        rj.replace_values(jeff, {"bearing.b1.cxx": c, "bearing.b1.cyy": c}), (A, KG_M, PHASE), rpm
+    ).amplitude(A)
     batched = np.asarray(jax.vmap(amp)(cs))
     for i, c in enumerate(cs):
         np.testing.assert_allclose(batched[i, 1:], np.abs(jeffcott_closed_form(rpm, c1=float(c))[0][1:]), rtol=1e-9)
@@ -372,7 +383,21 @@ def test_bad_probe_and_options(jeff, jeff_response):
 # ---------------------------------------------------------------------------------------
 # CLI and plots
 def test_cli_response_json(capsys, acww):
-    rc = main(["response", "acww1000", "--unbalance", "1.2:1e-3", "--unbalance", "0:2e-4:90", "--rpm", "0:12000:241", "--probe", "1.2", "--json"])
+    rc = main(
+        [
+            "response",
+            "acww1000",
+            "--unbalance",
+            "1.2:1e-3",
+            "--unbalance",
+            "0:2e-4:90",
+            "--rpm",
+            "0:12000:241",
+            "--probe",
+            "1.2",
+            "--json",
+        ]
+    )
     assert rc == 0
     data = json.loads(capsys.readouterr().out)
     assert data["rpm"] == pytest.approx(list(RUNUP_RPM)) and data["probe"] == 1.2 and data["probe_node"] == 24
@@ -388,13 +413,28 @@ def test_cli_response_json(capsys, acww):
 
 def test_cli_response_table_and_plot(capsys, tmp_path):
     png = tmp_path / "r.png"
-    rc = main(["response", "acww1000", "--unbalance", "1.2:1e-3:45", "--rpm", "0:2000:81", "--probe", "0.9", "--plot", str(png)])
+    rc = main(
+        [
+            "response",
+            "acww1000",
+            "--unbalance",
+            "1.2:1e-3:45",
+            "--rpm",
+            "0:2000:81",
+            "--probe",
+            "0.9",
+            "--plot",
+            str(png),
+        ]
+    )
     assert rc == 0 and png.stat().st_size > 20000
     text = capsys.readouterr().out
-    line = [t for t in text.splitlines() if t.startswith("peaks of the orbit major semi-axis: ")][0]
+    line = next(t for t in text.splitlines() if t.startswith("peaks of the orbit major semi-axis: "))
     first = float(line.split(": ")[1].split(" rpm")[0])
     assert abs(first - 689.31) < 25.0  # the first forward critical speed, within the step
-    rc = main(["response", "acww1000", "--unbalance", "1.2:1e-3", "--rpm", "0:2000:5", "--probe", "0.9", "--plot", str(png)])
+    rc = main(
+        ["response", "acww1000", "--unbalance", "1.2:1e-3", "--rpm", "0:2000:5", "--probe", "0.9", "--plot", str(png)]
+    )
     assert rc == 2 and "--force" in capsys.readouterr().err
 
 
@@ -402,7 +442,10 @@ def test_cli_response_table_and_plot(capsys, tmp_path):
     "args, match",
     [
         (["--unbalance", "1.21:1e-3"], "--unbalance 1.21:0.001:0: 1.21 m is off the shaft"),
-        (["--unbalance", "1.19:1e-3"], "--unbalance 1.19:0.001:0: 1.19 m is not on a node; nearest nodes are 23 at 1.15 m and 24 at 1.2 m"),
+        (
+            ["--unbalance", "1.19:1e-3"],
+            "--unbalance 1.19:0.001:0: 1.19 m is not on a node; nearest nodes are 23 at 1.15 m and 24 at 1.2 m",
+        ),
         (["--unbalance", "1.2:-1e-3"], "KG_M (mass x eccentricity) must be > 0"),
         (["--unbalance", "1.2"], "expected AT:KG_M[:DEG]"),
         (["--unbalance", "1.2:abc"], "expected AT:KG_M[:DEG]"),

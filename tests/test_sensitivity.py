@@ -7,7 +7,6 @@ ACWW model is compared with a 4-point central difference of `rotorjax.modes` /
 worst agreement 2e-7 relative).
 """
 
-import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -166,7 +165,9 @@ def test_normalised_is_relative_derivative(sens):
         np.testing.assert_allclose(s.normalised, expect, rtol=1e-13, atol=0)
         v = np.asarray(s.critical_valid)
         c, dc = np.asarray(s.critical_rpm)[v], np.asarray(s.critical_derivative)[v]
-        np.testing.assert_allclose(np.asarray(s.critical_normalised)[v], np.where(p != 0, dc * p[None, :] / c[:, None], 0.0), rtol=1e-13)
+        np.testing.assert_allclose(
+            np.asarray(s.critical_normalised)[v], np.where(p != 0, dc * p[None, :] / c[:, None], 0.0), rtol=1e-13
+        )
 
 
 def test_ranked(sens):
@@ -203,7 +204,7 @@ def test_default_paths_cover_every_value(acww, sens):
 
 
 def test_bad_input(acww):
-    with pytest.raises(rj.ModelError, match="path: 'disk.nothing.mass': no disk 'nothing'"):
+    with pytest.raises(rj.ModelError, match=r"path: 'disk\.nothing\.mass': no disk 'nothing'"):
         rj.sensitivity(acww, 0.0, paths=["disk.nothing.mass"])
     with pytest.raises(rj.AnalysisError, match="rpm: speeds must be finite"):
         rj.sensitivity(acww, float("nan"))

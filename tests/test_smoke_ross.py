@@ -8,7 +8,14 @@ import pytest
 import rotorjax as rj
 
 REST = [9.805155, 9.805155, 41.608815, 41.608815, 160.974340, 160.974340]
-AT_1800 = [(6.071847, "backward"), (13.909516, "forward"), (32.171083, "backward"), (61.252881, "forward"), (157.1835, "backward"), (164.7010, "forward")]
+AT_1800 = [
+    (6.071847, "backward"),
+    (13.909516, "forward"),
+    (32.171083, "backward"),
+    (61.252881, "forward"),
+    (157.1835, "backward"),
+    (164.7010, "forward"),
+]
 
 
 @pytest.mark.parametrize("solver", ["isotropic", "hermitian", "general"])

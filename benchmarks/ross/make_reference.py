@@ -33,11 +33,8 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import numpy as np
 import scipy
 import scipy.linalg as la
+from quiet_import import quiet_import
 from scipy.optimize import brentq
-
-
-from quiet_import import quiet_import  # noqa: E402  (this folder)
-
 
 with quiet_import():
     import ross as rs
@@ -104,13 +101,9 @@ def build_rotor(sections, element, bearing):
                 )
             )
             nodes_z.append(nodes_z[-1] + le)
-    disks = [
-        rs.DiskElement(n=node_at(d["z"], nodes_z), m=d["m"], Id=d["Id"], Ip=d["Ip"], tag=d["tag"])
-        for d in DISKS
-    ]
+    disks = [rs.DiskElement(n=node_at(d["z"], nodes_z), m=d["m"], Id=d["Id"], Ip=d["Ip"], tag=d["tag"]) for d in DISKS]
     bearings = [
-        rs.BearingElement(n=node_at(z, nodes_z), tag=f"bearing_{i}", **bearing)
-        for i, z in enumerate(BEARING_Z)
+        rs.BearingElement(n=node_at(z, nodes_z), tag=f"bearing_{i}", **bearing) for i, z in enumerate(BEARING_Z)
     ]
     return rs.Rotor(shaft, disks, bearings)
 
@@ -222,7 +215,7 @@ def crossings(rotor, order, max_rpm, n_modes, cache, grid_step_rpm=250.0):
         vals = [g(s, i) for s in grid]
         for a, b, va, vb in zip(grid[:-1], grid[1:], vals[:-1], vals[1:]):
             if va == 0.0 or va * vb < 0:
-                root = a if va == 0.0 else brentq(lambda s: g(s, i), a, b, xtol=1e-7, rtol=1e-13)
+                root = a if va == 0.0 else brentq(lambda s, i=i: g(s, i), a, b, xtol=1e-7, rtol=1e-13)
                 m = rotor.run_modal(root * RPM, num_modes=2 * n_modes)
                 out.append(
                     dict(
@@ -246,15 +239,23 @@ def element_fingerprints():
         ("solid_od0.07_timoshenko", 0.07, 0.0, True),
         ("hollow_od0.08_id0.03_timoshenko", 0.08, 0.03, True),
     ]:
-        el = rs.ShaftElement(L=0.05, idl=idd, odl=od, material=STEEL, shear_effects=shear,
-                             rotary_inertia=True, gyroscopic=True)
+        el = rs.ShaftElement(
+            L=0.05, idl=idd, odl=od, material=STEEL, shear_effects=shear, rotary_inertia=True, gyroscopic=True
+        )
         out[name] = dict(
-            L=0.05, od=od, id=idd, shear_effects=shear,
-            A=float(el.A), Ie=float(el.Ie), mass=float(el.m),
+            L=0.05,
+            od=od,
+            id=idd,
+            shear_effects=shear,
+            A=float(el.A),
+            Ie=float(el.Ie),
+            mass=float(el.m),
             kappa=float(getattr(el, "kappa", float("nan"))) if shear else None,
             phi=float(el.phi),
             dof_order="[x0, y0, z0, alpha0, beta0, theta0, x1, y1, z1, alpha1, beta1, theta1]",
-            M=el.M().tolist(), K=el.K().tolist(), G=el.G().tolist(),
+            M=el.M().tolist(),
+            K=el.K().tolist(),
+            G=el.G().tolist(),
         )
     return out
 
@@ -262,39 +263,56 @@ def element_fingerprints():
 CASES = {
     "a_rayleigh_isotropic": dict(
         description="uniform solid shaft, Rayleigh beam (shear_effects=False), isotropic undamped bearings",
-        sections=uniform_sections(), element="rayleigh",
+        sections=uniform_sections(),
+        element="rayleigh",
         bearing=dict(kxx=1e8, kyy=1e8, cxx=0.0),
-        speeds_rpm=[0, 1800, 5000, 10000], critical=True,
+        speeds_rpm=[0, 1800, 5000, 10000],
+        critical=True,
     ),
     "b_timoshenko_isotropic": dict(
-        description="uniform solid shaft, Timoshenko beam (shear_effects=True, Cowper kappa), isotropic undamped bearings",
-        sections=uniform_sections(), element="timoshenko",
+        description=(
+            "uniform solid shaft, Timoshenko beam (shear_effects=True, Cowper kappa), isotropic undamped bearings"
+        ),
+        sections=uniform_sections(),
+        element="timoshenko",
         bearing=dict(kxx=1e8, kyy=1e8, cxx=0.0),
-        speeds_rpm=[0, 1800, 5000, 10000], critical=True,
+        speeds_rpm=[0, 1800, 5000, 10000],
+        critical=True,
     ),
     "c_rayleigh_anisotropic": dict(
         description="uniform solid shaft, Rayleigh beam, anisotropic undamped bearings kxx=1e8, kyy=5e7",
-        sections=uniform_sections(), element="rayleigh",
+        sections=uniform_sections(),
+        element="rayleigh",
         bearing=dict(kxx=1e8, kyy=5e7, cxx=0.0),
-        speeds_rpm=[0, 1800], critical=True,
+        speeds_rpm=[0, 1800],
+        critical=True,
     ),
     "d_rayleigh_damped": dict(
         description="uniform solid shaft, Rayleigh beam, isotropic bearings with damping cxx=cyy=2000 N s/m",
-        sections=uniform_sections(), element="rayleigh",
+        sections=uniform_sections(),
+        element="rayleigh",
         bearing=dict(kxx=1e8, kyy=1e8, cxx=2000.0, cyy=2000.0),
-        speeds_rpm=[0, 1800], critical=False,
+        speeds_rpm=[0, 1800],
+        critical=False,
     ),
     "e_rayleigh_cross_coupled": dict(
         description="uniform solid shaft, Rayleigh beam, bearings kxx=kyy=1e8, kxy=2e7, kyx=-2e7, cxx=cyy=1000 N s/m",
-        sections=uniform_sections(), element="rayleigh",
+        sections=uniform_sections(),
+        element="rayleigh",
         bearing=dict(kxx=1e8, kyy=1e8, kxy=2e7, kyx=-2e7, cxx=1000.0, cyy=1000.0),
-        speeds_rpm=[0, 1800], critical=False,
+        speeds_rpm=[0, 1800],
+        critical=False,
     ),
     "f_timoshenko_hollow_stepped": dict(
-        description="stepped shaft: 0.4 m od 0.08 id 0.03 (8 el.) then 0.8 m od 0.07 solid (16 el.), Timoshenko, isotropic undamped bearings",
-        sections=stepped_sections(), element="timoshenko",
+        description=(
+            "stepped shaft: 0.4 m od 0.08 id 0.03 (8 el.) then 0.8 m od 0.07 solid (16 el.), "
+            "Timoshenko, isotropic undamped bearings"
+        ),
+        sections=stepped_sections(),
+        element="timoshenko",
         bearing=dict(kxx=1e8, kyy=1e8, cxx=0.0),
-        speeds_rpm=[0, 3000], critical=False,
+        speeds_rpm=[0, 3000],
+        critical=False,
     ),
 }
 
@@ -305,7 +323,9 @@ CRIT_MAX_RPM = 12000.0
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[2] / "tests" / "data" / "ross_reference.json"))
+    ap.add_argument(
+        "--out", default=str(Path(__file__).resolve().parents[2] / "tests" / "data" / "ross_reference.json")
+    )
     args = ap.parse_args()
 
     t_start = time.perf_counter()
@@ -317,8 +337,9 @@ def main():
             numpy=np.__version__,
             scipy=scipy.__version__,
         ),
-        units=dict(speed="rpm", frequency="Hz", length="m", mass="kg", inertia="kg m^2",
-                   stiffness="N/m", damping="N s/m"),
+        units=dict(
+            speed="rpm", frequency="Hz", length="m", mass="kg", inertia="kg m^2", stiffness="N/m", damping="N s/m"
+        ),
         notes=[
             "ROSS uses 6 DOF per node [x, y, z, alpha, beta, theta]; alpha = rotation about x "
             "(= -dy/dz), beta = rotation about y (= +dx/dz); spin is about +z, forward whirl is x->y.",

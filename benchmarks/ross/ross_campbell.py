@@ -20,12 +20,11 @@ frequencies at the last speed for cross-checking.
 """
 
 import argparse
-import time
-
 import json
 import os
 import platform
 import sys
+import time
 
 
 def _blas_threads_from_argv(argv, default="1"):
@@ -46,15 +45,14 @@ if BLAS_THREADS != "auto":
         os.environ[_var] = BLAS_THREADS
 
 
-from quiet_import import quiet_import  # noqa: E402  (this folder)
-
+from quiet_import import quiet_import
 
 _t0 = time.perf_counter()
 with quiet_import():
-    import ross as rs  # noqa: E402
+    import ross as rs
 IMPORT_S = time.perf_counter() - _t0
 
-import numpy as np  # noqa: E402
+import numpy as np
 
 RPM = np.pi / 30.0
 HZ = 1.0 / (2.0 * np.pi)
@@ -72,11 +70,18 @@ def build(n_elements, element="rayleigh"):
     steel = rs.Material(name="ACWW_steel", rho=7850.0, E=2.1e11, Poisson=0.3)
     le = LENGTH / n_elements
     shaft = [
-        rs.ShaftElement(L=le, idl=0.0, odl=OD, material=steel,
-                        shear_effects=(element == "timoshenko"), rotary_inertia=True, gyroscopic=True)
+        rs.ShaftElement(
+            L=le,
+            idl=0.0,
+            odl=OD,
+            material=steel,
+            shear_effects=(element == "timoshenko"),
+            rotary_inertia=True,
+            gyroscopic=True,
+        )
         for _ in range(n_elements)
     ]
-    node = lambda z: int(round(z / le))
+    node = lambda z: round(z / le)
     disks = [rs.DiskElement(n=node(z), m=m, Id=Id, Ip=Ip) for z, m, Id, Ip in DISKS]
     bearings = [rs.BearingElement(n=node(z), kxx=K_BEARING, kyy=K_BEARING, cxx=0.0) for z in BEARING_Z]
     return rs.Rotor(shaft, disks, bearings)
@@ -90,8 +95,11 @@ def main():
     ap.add_argument("--max-rpm", type=float, default=10000.0)
     ap.add_argument("--element", choices=("rayleigh", "timoshenko"), default="rayleigh")
     ap.add_argument("--no-critical", action="store_true", help="skip run_critical_speed")
-    ap.add_argument("--blas-threads", default="1",
-                    help="OPENBLAS/OMP/MKL_NUM_THREADS for the run ('auto' leaves the environment alone)")
+    ap.add_argument(
+        "--blas-threads",
+        default="1",
+        help="OPENBLAS/OMP/MKL_NUM_THREADS for the run ('auto' leaves the environment alone)",
+    )
     args = ap.parse_args()
 
     t = time.perf_counter()

@@ -14,7 +14,6 @@ from __future__ import annotations
 import math
 import sys
 import time
-from functools import partial
 
 import jax
 import jax.numpy as jnp
@@ -28,7 +27,6 @@ from ..model._paths import check_path
 from ..reduction import basis_of_method, reduced_factors
 from ._campbell import _campbell_core, campbell
 from ._common import check_count, check_speeds, rad_s_to_rpm, rpm_to_rad_s
-
 
 #: the model builder's ranges, per field: sampled values outside them give NaN, not an answer
 _POSITIVE = ("E", "rho", "length", "od", "mass")
@@ -100,11 +98,11 @@ def batch_map(fn, xs, *, chunk_size: int = 1024, progress: bool | None = None, d
     B = int(xs.shape[0])
     if B < 1:
         raise AnalysisError(f"{label}: empty batch")
-    chunk = max(nd, int(math.ceil(min(chunk_size, B) / nd)) * nd)
+    chunk = max(nd, math.ceil(min(chunk_size, B) / nd) * nd)
     mesh = Mesh(np.array(devices), ("batch",))
     sharding = NamedSharding(mesh, PartitionSpec("batch"))
     f = jax.jit(jax.vmap(fn), in_shardings=sharding, out_shardings=sharding)
-    n_chunks = int(math.ceil(B / chunk))
+    n_chunks = math.ceil(B / chunk)
     show = (n_chunks > 1 and sys.stderr.isatty()) if progress is None else progress
     outs, t0 = [], time.time()
     for i in range(n_chunks):
@@ -114,7 +112,7 @@ def batch_map(fn, xs, *, chunk_size: int = 1024, progress: bool | None = None, d
             part = jnp.concatenate([part, jnp.repeat(part[-1:], pad, axis=0)])
         out = f(jax.device_put(part, sharding))
         if pad:
-            out = jax.tree_util.tree_map(lambda a: a[: chunk - pad], out)
+            out = jax.tree_util.tree_map(lambda a, keep=chunk - pad: a[:keep], out)
         outs.append(jax.tree_util.tree_map(np.asarray, out))
         if show:
             done = min(B, (i + 1) * chunk)
@@ -145,7 +143,11 @@ def batch_modes(rotor: Rotor, samples: dict, rpm=0.0, count: int = 6, solver: st
     def one(x):
         r = _variant(rotor, items, x)
         s = solve(prepare(r, solver), om)
-        return {"frequency_hz": s.omega_d[:count] / (2 * jnp.pi), "whirl": s.whirl[:count], "damping_ratio": s.damping_ratio[:count]}
+        return {
+            "frequency_hz": s.omega_d[:count] / (2 * jnp.pi),
+            "whirl": s.whirl[:count],
+            "damping_ratio": s.damping_ratio[:count],
+        }
 
     return batch_map(one, _stack(items), label="modes", **kw)
 
@@ -163,7 +165,9 @@ def batch_critical_speeds(rotor: Rotor, samples: dict, order=1.0, solver: str | 
     return batch_map(one, _stack(items), label="critical speeds", **kw)
 
 
-def batch_campbell(rotor: Rotor, samples: dict, rpm, count: int = 6, solver: str | None = None, reduction="auto", tolerance=1e-6, **kw):
+def batch_campbell(
+    rotor: Rotor, samples: dict, rpm, count: int = 6, solver: str | None = None, reduction="auto", tolerance=1e-6, **kw
+):
     """Tracked Campbell diagrams of every variant: "frequency_hz" (B, S, count), "whirl" (B, S, count).
 
     The reduced basis size (if any) is the one `campbell` chooses for the nominal model (its
@@ -175,7 +179,9 @@ def batch_campbell(rotor: Rotor, samples: dict, rpm, count: int = 6, solver: str
     count = check_count(count, rotor.n_dof)
     items, _ = _split_paths(samples, rotor)
     solver = _batch_solver(rotor, items, solver)
-    m = basis_of_method(campbell(rotor, rpm, count=count, solver=solver, reduction=reduction, tolerance=tolerance).method)
+    m = basis_of_method(
+        campbell(rotor, rpm, count=count, solver=solver, reduction=reduction, tolerance=tolerance).method
+    )
 
     def one(x):
         r = _variant(rotor, items, x)

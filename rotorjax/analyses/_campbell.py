@@ -12,8 +12,8 @@ from .._errors import AnalysisError
 from .._pytree import pytree_dataclass, static
 from ..eigen import choose_solver, prepare, solve
 from ..model import Rotor
-from ._common import check_count, check_speeds, rpm_to_rad_s, whirl_names
 from ..reduction import basis_name, reduced_pair
+from ._common import check_count, check_speeds, rpm_to_rad_s, whirl_names
 from ._reduce import plan_rungs
 
 
@@ -31,7 +31,8 @@ class Campbell:
         error_estimate: estimated max relative error of the reported frequencies against the
             full model (0 for the full model; see `rotorjax.reduction`).
         solver: the eigen-solver path used.
-        method: "full" or "reduced(m=...)" or "reduced(m=...,q=...)" (`rotorjax.reduction.basis_spec`) (pseudo-modal basis of m modes + gyroscopic correction).
+        method: "full" or "reduced(m=...)" or "reduced(m=...,q=...)" (`rotorjax.reduction.basis_spec`):
+            pseudo-modal basis of m modes + gyroscopic correction.
     """
 
     rpm: jax.Array
@@ -86,7 +87,9 @@ def track(states, values, k: int):
 
     _, idx = jax.lax.scan(step, states[0, :k], states[1:])
     idx = jnp.concatenate([first[None, :], idx], axis=0)  # (S, k)
-    return jax.tree_util.tree_map(lambda v: jnp.take_along_axis(v, idx.reshape(idx.shape + (1,) * (v.ndim - 2)), axis=1), values)
+    return jax.tree_util.tree_map(
+        lambda v: jnp.take_along_axis(v, idx.reshape(idx.shape + (1,) * (v.ndim - 2)), axis=1), values
+    )
 
 
 def _campbell_core(f, rpm, count: int):
@@ -206,7 +209,9 @@ def campbell(
         if err <= SAFETY * tolerance or len(rungs) == 1:
             return result
     if reduction == "reduced":
-        raise AnalysisError(f"reduction: no reduced basis reaches tolerance {tolerance:g} (best estimate {err:.2g}); use the full model")
+        raise AnalysisError(
+            f"reduction: no reduced basis reaches tolerance {tolerance:g} (best estimate {err:.2g}); use the full model"
+        )
     return _campbell(rotor, rpm, count, solver, None, False)
 
 

@@ -106,7 +106,9 @@ def critical_speeds(
     solver = choose_solver(rotor, solver)
     path = "isotropic" if solver == "isotropic" else "hermitian"
     checked = min(CRITICAL_CHECKED, rotor.n_dof // 2)
-    m, err, Phi = plan_reduction(rotor, path, checked, tolerance, None, reduction, order=order, min_dof=CRITICAL_AUTO_MIN_DOF)
+    m, err, Phi = plan_reduction(
+        rotor, path, checked, tolerance, None, reduction, order=order, min_dof=CRITICAL_AUTO_MIN_DOF
+    )
     return _critical(rotor, order, max_rpm, solver, m, err, Phi)
 
 

@@ -10,8 +10,8 @@ import jax.numpy as jnp
 from .._pytree import pytree_dataclass, static
 from ..eigen import choose_solver, solve
 from ..model import Rotor
-from ._common import check_count, check_speeds, rpm_to_rad_s, whirl_names
 from ..reduction import basis_name
+from ._common import check_count, check_speeds, rpm_to_rad_s, whirl_names
 from ._reduce import plan_reduction, reduced_or_full_factors
 
 #: `modes` reduces automatically only from this many DOFs (one speed: the full solve is cheap)
@@ -101,5 +101,7 @@ def modes(
     check_speeds("rpm", rpm)
     count = check_count(count, rotor.n_dof)
     solver = choose_solver(rotor, solver)
-    m, err, Phi = plan_reduction(rotor, solver, count, tolerance, jnp.atleast_1d(rpm), reduction, min_dof=MODES_AUTO_MIN_DOF)
+    m, err, Phi = plan_reduction(
+        rotor, solver, count, tolerance, jnp.atleast_1d(rpm), reduction, min_dof=MODES_AUTO_MIN_DOF
+    )
     return _modes(rotor, rpm, count, solver, m, err, Phi)

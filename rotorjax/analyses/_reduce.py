@@ -41,7 +41,8 @@ def _fixed_basis(rotor, solver, count, reduction):
         p, q = (int(v) for v in reduction)
         if not (1 <= q <= p and p + q <= basis_dim(rotor, solver)):
             raise AnalysisError(
-                f"reduction: basis (m, q) needs 1 <= q <= m and m + q <= {basis_dim(rotor, solver)}, got {tuple(reduction)}"
+                "reduction: basis (m, q) needs 1 <= q <= m and m + q "
+                f"<= {basis_dim(rotor, solver)}, got {tuple(reduction)}"
             )
         fixed = (p, q) if p != q else p
     elif isinstance(reduction, (int, np.integer)) and not isinstance(reduction, bool):
@@ -50,14 +51,17 @@ def _fixed_basis(rotor, solver, count, reduction):
         fixed = int(reduction)
     if fixed is not None and capacity(rotor, solver, fixed) < count:
         raise AnalysisError(
-            f"reduction: basis size {reduction} gives {capacity(rotor, solver, fixed)} modes on the {solver} path, fewer than count={count}"
+            f"reduction: basis size {reduction} gives {capacity(rotor, solver, fixed)} "
+            f"modes on the {solver} path, fewer than count={count}"
         )
     return fixed
 
 
 def _check_mode(reduction):
     if not isinstance(reduction, str) or reduction not in ("auto", "full", "reduced"):
-        raise AnalysisError(f"reduction: must be 'auto', 'full', 'reduced', a basis size m or a pair (m, q), got {reduction!r}")
+        raise AnalysisError(
+            f"reduction: must be 'auto', 'full', 'reduced', a basis size m or a pair (m, q), got {reduction!r}"
+        )
 
 
 def plan_rungs(rotor, solver, count, tolerance, rpm, reduction, *, order=None, min_dof=AUTO_MIN_DOF):
@@ -79,7 +83,9 @@ def plan_rungs(rotor, solver, count, tolerance, rpm, reduction, *, order=None, m
         return [None], False
     if not concrete:
         if reduction == "reduced":
-            raise AnalysisError("reduction: 'reduced' needs concrete model values to size the basis; pass an int basis size under jit")
+            raise AnalysisError(
+                "reduction: 'reduced' needs concrete model values to size the basis; pass an int basis size under jit"
+            )
         return [None], False
     if reduction == "auto" and rotor.n_dof < min_dof:
         return [None], False
@@ -103,7 +109,10 @@ def plan_reduction(rotor, solver, count, tolerance, rpm, reduction, *, order=Non
     m, err = choose_size(rotor, solver, count, tolerance, check, order=order, Phi=Phi)
     if m is None:
         if reduction == "reduced":
-            raise AnalysisError(f"reduction: no reduced basis reaches tolerance {tolerance:g} (best estimate {err:.2g}); use the full model")
+            raise AnalysisError(
+                "reduction: no reduced basis reaches tolerance "
+                f"{tolerance:g} (best estimate {err:.2g}); use the full model"
+            )
         return None, 0.0, None
     return m, err, Phi
 

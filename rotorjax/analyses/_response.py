@@ -87,7 +87,9 @@ def _as_unbalances(unbalance) -> list:
         elif isinstance(u, (tuple, list)) and len(u) in (2, 3):
             out.append(Unbalance(*u))
         else:
-            raise AnalysisError(f"unbalance[{i}]: expected Unbalance(at, kg_m, phase_deg) or (at, kg_m[, phase_deg]), got {u!r}")
+            raise AnalysisError(
+                f"unbalance[{i}]: expected Unbalance(at, kg_m, phase_deg) or (at, kg_m[, phase_deg]), got {u!r}"
+            )
     return out
 
 
@@ -326,7 +328,9 @@ class UnbalanceResponse:
         e = jnp.exp(1j * jnp.linspace(0.0, 2 * jnp.pi, points))
         return jnp.real(ux[:, None] * e), jnp.real(uy[:, None] * e)
 
-    def peaks(self, at, of: str = "major", kind: str = "displacement", count: int | None = None, min_relative: float = 0.0) -> Peaks:
+    def peaks(
+        self, at, of: str = "major", kind: str = "displacement", count: int | None = None, min_relative: float = 0.0
+    ) -> Peaks:
         """Peaks of the run-up curve at `at`: of the orbit's major semi-axis (`of="major"`)
         or of the x or y amplitude; see `find_peaks`."""
         if of == "major":

@@ -56,7 +56,9 @@ class Sensitivity:
         der = np.asarray(self.critical_derivative if critical_speed else self.derivative)[mode]
         vals = np.asarray(self.values)
         nonzero = vals != 0
-        order = sorted(range(len(self.paths)), key=lambda j: (not nonzero[j], -abs(norm[j]) if nonzero[j] else -abs(der[j])))
+        order = sorted(
+            range(len(self.paths)), key=lambda j: (not nonzero[j], -abs(norm[j]) if nonzero[j] else -abs(der[j]))
+        )
         rows = [(self.paths[j], float(norm[j]) if nonzero[j] else None, float(der[j])) for j in order]
         return rows[:top] if top else rows
 

@@ -42,8 +42,15 @@ def register(sub):
 
     p = sub.add_parser("critical", help="critical speeds (computed directly)")
     add_model(p)
-    p.add_argument("--max-rpm", type=finite_float("max-rpm", positive=True), default=10000.0, help="highest speed (rpm), default 10000")
-    p.add_argument("--order", type=finite_float("order", positive=True), default=1.0, help="excitation order (1 = 1X, default)")
+    p.add_argument(
+        "--max-rpm",
+        type=finite_float("max-rpm", positive=True),
+        default=10000.0,
+        help="highest speed (rpm), default 10000",
+    )
+    p.add_argument(
+        "--order", type=finite_float("order", positive=True), default=1.0, help="excitation order (1 = 1X, default)"
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=run_critical)
 
@@ -81,7 +88,12 @@ def run_modes(args):
         )
     else:
         out(f"{rotor.name or args.model} at {args.rpm:g} rpm (solver: {m.solver}, {_method_text(m)})")
-        out(table(["mode", "frequency [Hz]", "whirl", "damping ratio"], [(i + 1, f"{fi:.6f}", w, f"{zi:.4g}") for i, (fi, w, zi) in enumerate(zip(f, labels, z))]))
+        out(
+            table(
+                ["mode", "frequency [Hz]", "whirl", "damping ratio"],
+                [(i + 1, f"{fi:.6f}", w, f"{zi:.4g}") for i, (fi, w, zi) in enumerate(zip(f, labels, z))],
+            )
+        )
     if args.plot:
         from ..plots import plot_mode_shapes
 
@@ -96,13 +108,28 @@ def run_campbell(args):
     c = analyses.campbell(rotor, args.rpm, count=min(args.count, rotor.n_dof), solver=args.solver)
     f = np.asarray(c.frequency_hz)
     if args.json:
-        write_json({"rpm": [float(r) for r in args.rpm], "solver": c.solver, **_method(c), "frequency_hz": f.tolist(), "whirl": c.whirl_labels()}, args.json)
+        write_json(
+            {
+                "rpm": [float(r) for r in args.rpm],
+                "solver": c.solver,
+                **_method(c),
+                "frequency_hz": f.tolist(),
+                "whirl": c.whirl_labels(),
+            },
+            args.json,
+        )
     if not args.json or args.json != "-":
         labels = c.whirl_labels()
         idx = sorted(set(np.linspace(0, len(args.rpm) - 1, min(len(args.rpm), 11)).round().astype(int)))
-        out(f"{rotor.name or args.model}: Campbell diagram, {len(args.rpm)} speeds (solver: {c.solver}, {_method_text(c)})")
+        out(
+            f"{rotor.name or args.model}: Campbell diagram, {len(args.rpm)} "
+            f"speeds (solver: {c.solver}, {_method_text(c)})"
+        )
         heads = ["rpm"] + [f"branch {j + 1}" for j in range(f.shape[1])]
-        rows = [[f"{args.rpm[i]:.6g}"] + [f"{f[i, j]:.4f} {labels[i][j][0].upper()}" for j in range(f.shape[1])] for i in idx]
+        rows = [
+            [f"{args.rpm[i]:.6g}"] + [f"{f[i, j]:.4f} {labels[i][j][0].upper()}" for j in range(f.shape[1])]
+            for i in idx
+        ]
         out(table(heads, rows))
         out("(F forward, B backward, N planar)")
     if args.plot:
@@ -118,8 +145,26 @@ def run_critical(args):
     c = analyses.critical_speeds(rotor, args.order, max_rpm=args.max_rpm)
     listed = c.listed()
     if args.json:
-        write_json({"order": args.order, "solver": c.solver, **_method(c), "critical_speeds": [{"rpm": r, "whirl": w} for r, w in listed]}, None)
+        write_json(
+            {
+                "order": args.order,
+                "solver": c.solver,
+                **_method(c),
+                "critical_speeds": [{"rpm": r, "whirl": w} for r, w in listed],
+            },
+            None,
+        )
     else:
-        out(f"{rotor.name or args.model}: critical speeds for {args.order:g}X excitation up to {args.max_rpm:g} rpm (solver: {c.solver}, {_method_text(c)})")
-        out(table(["#", "rpm", "Hz", "whirl"], [(i + 1, f"{r:.2f}", f"{r / 60:.4f}", w) for i, (r, w) in enumerate(listed)]) if listed else "none")
+        out(
+            f"{rotor.name or args.model}: critical speeds for {args.order:g}X excitation "
+            f"up to {args.max_rpm:g} rpm (solver: {c.solver}, {_method_text(c)})"
+        )
+        out(
+            table(
+                ["#", "rpm", "Hz", "whirl"],
+                [(i + 1, f"{r:.2f}", f"{r / 60:.4f}", w) for i, (r, w) in enumerate(listed)],
+            )
+            if listed
+            else "none"
+        )
     return 0

@@ -21,14 +21,16 @@ def register(sub):
     )
     p.add_argument("config", help="identification config (TOML), e.g. identify/acww1000.toml")
     p.add_argument("--json", metavar="FILE", help="write the result as JSON ('-' for stdout)")
-    p.add_argument("--plot", metavar="DIR", help="write Campbell before/after, convergence and posterior figures into DIR")
+    p.add_argument(
+        "--plot", metavar="DIR", help="write Campbell before/after, convergence and posterior figures into DIR"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress line")
     add_force(p)
     p.set_defaults(func=run_identify)
 
 
 def run_identify(args):
-    from ..identify import load_study, identify
+    from ..identify import identify, load_study
     from ..identify._report import plot_files, plots, text, to_json
 
     check_writable(args.json, args.force, "--json")

@@ -26,10 +26,14 @@ def speed_grid(text: str):
         start, stop, num = float(parts[0]), float(parts[1]), int(parts[2])
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected START:STOP:NUM (rpm), e.g. 0:10000:201, got {text!r}") from None
-    if not (math.isfinite(start) and math.isfinite(stop)) or num < 1 or start < 0 or stop < start or (num > 1 and stop == start):
-        raise argparse.ArgumentTypeError(
-            f"expected 0 <= START < STOP finite and NUM >= 1 (rpm), got {text!r}"
-        )
+    if (
+        not (math.isfinite(start) and math.isfinite(stop))
+        or num < 1
+        or start < 0
+        or stop < start
+        or (num > 1 and stop == start)
+    ):
+        raise argparse.ArgumentTypeError(f"expected 0 <= START < STOP finite and NUM >= 1 (rpm), got {text!r}")
     return np.linspace(start, stop, num)
 
 

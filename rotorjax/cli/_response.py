@@ -22,7 +22,9 @@ def unbalance_spec(text: str) -> Unbalance:
             raise ValueError
         vals = [float(p) for p in parts]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected AT:KG_M[:DEG] (m, kg m, degrees), e.g. 1.2:1e-3:90, got {text!r}") from None
+        raise argparse.ArgumentTypeError(
+            f"expected AT:KG_M[:DEG] (m, kg m, degrees), e.g. 1.2:1e-3:90, got {text!r}"
+        ) from None
     if not all(math.isfinite(v) for v in vals):
         raise argparse.ArgumentTypeError(f"AT, KG_M and DEG must be finite, got {text!r}")
     if vals[1] <= 0:
@@ -39,10 +41,15 @@ def register(sub):
         action="append",
         required=True,
         metavar="AT:KG_M[:DEG]",
-        help="unbalance at axial position AT (m, on a node): mass x eccentricity KG_M (kg m), phase DEG (default 0); repeatable",
+        help=(
+            "unbalance at axial position AT (m, on a node): mass x eccentricity KG_M (kg m), "
+            "phase DEG (default 0); repeatable"
+        ),
     )
     p.add_argument("--rpm", type=speed_grid, required=True, metavar="START:STOP:NUM", help="speed grid (rpm)")
-    p.add_argument("--probe", type=finite_float("probe"), required=True, metavar="AT", help="axial position of the probed node (m)")
+    p.add_argument(
+        "--probe", type=finite_float("probe"), required=True, metavar="AT", help="axial position of the probed node (m)"
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--plot", metavar="FILE.png", help="plot amplitude and phase against speed")
     add_force(p)
@@ -92,11 +99,28 @@ def run_response(args):
         out(f"{rotor.name or args.model}: unbalance response at z = {args.probe:g} m (node {node}); unbalance {us}")
         idx = sorted(set(np.linspace(0, len(rpm) - 1, min(len(rpm), 11)).round().astype(int)))
         rows = [
-            (f"{rpm[i]:.6g}", f"{amp['x'][i] * 1e6:.4g}", f"{ph['x'][i]:.2f}", f"{amp['y'][i] * 1e6:.4g}", f"{ph['y'][i]:.2f}", f"{major[i] * 1e6:.4g}", f"{minor[i] * 1e6:.4g}", whirl[i])
+            (
+                f"{rpm[i]:.6g}",
+                f"{amp['x'][i] * 1e6:.4g}",
+                f"{ph['x'][i]:.2f}",
+                f"{amp['y'][i] * 1e6:.4g}",
+                f"{ph['y'][i]:.2f}",
+                f"{major[i] * 1e6:.4g}",
+                f"{minor[i] * 1e6:.4g}",
+                whirl[i],
+            )
             for i in idx
         ]
-        out(table(["rpm", "|x| [um]", "x phase [deg]", "|y| [um]", "y phase [deg]", "major [um]", "minor [um]", "whirl"], rows))
-        out("peaks of the orbit major semi-axis: " + (", ".join(f"{pr:.2f} rpm ({pa * 1e6:.4g} um)" for pr, pa in peaks) or "none"))
+        out(
+            table(
+                ["rpm", "|x| [um]", "x phase [deg]", "|y| [um]", "y phase [deg]", "major [um]", "minor [um]", "whirl"],
+                rows,
+            )
+        )
+        out(
+            "peaks of the orbit major semi-axis: "
+            + (", ".join(f"{pr:.2f} rpm ({pa * 1e6:.4g} um)" for pr, pa in peaks) or "none")
+        )
     if args.plot:
         from ..plots import plot_response
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import jax
@@ -26,7 +25,9 @@ def register(sub):
     add_model(p)
     p.add_argument("--rpm", type=finite_float("rpm", nonnegative=True), default=0.0, help="speed of the modes (rpm)")
     p.add_argument("--count", type=positive_int, default=6, help="number of modes (default 6)")
-    p.add_argument("--max-rpm", type=finite_float("max-rpm", positive=True), default=10000.0, help="critical speeds up to (rpm)")
+    p.add_argument(
+        "--max-rpm", type=finite_float("max-rpm", positive=True), default=10000.0, help="critical speeds up to (rpm)"
+    )
     p.add_argument("--top", type=positive_int, default=8, help="rows per mode in the table and plot (default 8)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--plot", metavar="FILE.png", help="tornado plot per mode")
@@ -42,11 +43,14 @@ def register(sub):
         required=True,
         metavar="PATH=DIST",
         help="e.g. bearing.lower.kxx,bearing.lower.kyy=lognormal:20%%, disk.separator.Id=normal:19.95:0.5, "
-        "shaft.0.od=uniform:0.069:0.071; relative forms normal:5%% (std), lognormal:20%% (sigma of ln), uniform:10%% (half-width)",
+        "shaft.0.od=uniform:0.069:0.071; relative forms normal:5%% "
+        "(std), lognormal:20%% (sigma of ln), uniform:10%% (half-width)",
     )
     p.add_argument("--rpm", type=finite_float("rpm", nonnegative=True), default=0.0, help="speed of the modes (rpm)")
     p.add_argument("--count", type=positive_int, default=6, help="number of modes (default 6)")
-    p.add_argument("--max-rpm", type=finite_float("max-rpm", positive=True), default=10000.0, help="critical speeds up to (rpm)")
+    p.add_argument(
+        "--max-rpm", type=finite_float("max-rpm", positive=True), default=10000.0, help="critical speeds up to (rpm)"
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--chunk", type=positive_int, default=2048, help="samples per compiled call (memory bound)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
@@ -76,9 +80,15 @@ def run_sensitivity(args):
             {
                 "rpm": float(args.rpm),
                 "solver": s.solver,
-                "modes": [{"frequency_hz": float(f[i]), "whirl": wh[i], "sensitivities": rows(i)} for i in range(len(f))],
+                "modes": [
+                    {"frequency_hz": float(f[i]), "whirl": wh[i], "sensitivities": rows(i)} for i in range(len(f))
+                ],
                 "critical_speeds": [
-                    {"rpm": float(s.critical_rpm[i]), "whirl": analyses._common.WHIRL_NAMES[int(s.critical_whirl[i])], "sensitivities": rows(i, True)}
+                    {
+                        "rpm": float(s.critical_rpm[i]),
+                        "whirl": analyses._common.WHIRL_NAMES[int(s.critical_whirl[i])],
+                        "sensitivities": rows(i, True),
+                    }
                     for i in crit_idx
                 ],
             },
@@ -88,10 +98,39 @@ def run_sensitivity(args):
         out(f"{rotor.name or args.model}: sensitivities d ln f / d ln p at {args.rpm:g} rpm (solver: {s.solver})")
         for i in range(len(f)):
             out(f"\nmode {i + 1}: {f[i]:.6f} Hz {wh[i]}")
-            out(table(["path", "value", "d ln f/d ln p", "df/dp [Hz/unit]"], [(r["path"], f"{r['value']:.6g}", "-" if r["normalised"] is None else f"{r['normalised']:+.4f}", f"{r['derivative']:+.4g}") for r in rows(i, top=args.top)]))
+            out(
+                table(
+                    ["path", "value", "d ln f/d ln p", "df/dp [Hz/unit]"],
+                    [
+                        (
+                            r["path"],
+                            f"{r['value']:.6g}",
+                            "-" if r["normalised"] is None else f"{r['normalised']:+.4f}",
+                            f"{r['derivative']:+.4g}",
+                        )
+                        for r in rows(i, top=args.top)
+                    ],
+                )
+            )
         for i in crit_idx:
-            out(f"\ncritical speed {float(s.critical_rpm[i]):.2f} rpm {analyses._common.WHIRL_NAMES[int(s.critical_whirl[i])]}")
-            out(table(["path", "value", "d ln n/d ln p", "dn/dp [rpm/unit]"], [(r["path"], f"{r['value']:.6g}", "-" if r["normalised"] is None else f"{r['normalised']:+.4f}", f"{r['derivative']:+.4g}") for r in rows(i, True, args.top)]))
+            out(
+                f"\ncritical speed {float(s.critical_rpm[i]):.2f} rpm "
+                f"{analyses._common.WHIRL_NAMES[int(s.critical_whirl[i])]}"
+            )
+            out(
+                table(
+                    ["path", "value", "d ln n/d ln p", "dn/dp [rpm/unit]"],
+                    [
+                        (
+                            r["path"],
+                            f"{r['value']:.6g}",
+                            "-" if r["normalised"] is None else f"{r['normalised']:+.4f}",
+                            f"{r['derivative']:+.4g}",
+                        )
+                        for r in rows(i, True, args.top)
+                    ],
+                )
+            )
     if args.plot:
         from ..plots import plot_tornado
 
@@ -170,9 +209,18 @@ def _samples(rotor, specs, n, seed):
         key, sub = jax.random.split(key)
         x = np.asarray(sampler(sub, n), dtype=float)
         field = plist[0].split(".")[-1]
-        bad = int(np.sum(x <= 0)) if field in _POSITIVE_FIELDS else int(np.sum(x < 0)) if field in ("id", "Id", "Ip") else 0
+        bad = (
+            int(np.sum(x <= 0))
+            if field in _POSITIVE_FIELDS
+            else int(np.sum(x < 0))
+            if field in ("id", "Id", "Ip")
+            else 0
+        )
         if bad:
-            raise SampleError(f"{where}: {desc} gives {bad} of {n} samples outside the physical range; use lognormal or a narrower spread")
+            raise SampleError(
+                f"{where}: {desc} gives {bad} of {n} samples outside "
+                "the physical range; use lognormal or a narrower spread"
+            )
         samples[",".join(plist)] = x
         described[",".join(plist)] = desc
     return samples, described
@@ -180,7 +228,13 @@ def _samples(rotor, specs, n, seed):
 
 def _stats(x):
     x = np.asarray(x, dtype=float)
-    return {"mean": float(np.mean(x)), "std": float(np.std(x, ddof=1)) if x.size > 1 else 0.0, "p5": float(np.percentile(x, 5)), "p50": float(np.percentile(x, 50)), "p95": float(np.percentile(x, 95))}
+    return {
+        "mean": float(np.mean(x)),
+        "std": float(np.std(x, ddof=1)) if x.size > 1 else 0.0,
+        "p5": float(np.percentile(x, 5)),
+        "p50": float(np.percentile(x, 50)),
+        "p95": float(np.percentile(x, 95)),
+    }
 
 
 def run_montecarlo(args):
@@ -198,7 +252,13 @@ def run_montecarlo(args):
     modes = []
     for i in range(count):
         vals, counts = np.unique(w[:, i], return_counts=True)
-        modes.append({"mode": i + 1, "whirl": names[int(vals[np.argmax(counts)])], **{f"{k}_hz": v for k, v in _stats(f[:, i]).items()}})
+        modes.append(
+            {
+                "mode": i + 1,
+                "whirl": names[int(vals[np.argmax(counts)])],
+                **{f"{k}_hz": v for k, v in _stats(f[:, i]).items()},
+            }
+        )
     nominal = analyses.critical_speeds(rotor, max_rpm=args.max_rpm)
     n_crit = int(np.sum(np.asarray(nominal.valid)))
     n_crit = max(n_crit, int(np.max(np.sum(crit <= args.max_rpm, axis=1), initial=0)))
@@ -208,9 +268,23 @@ def run_montecarlo(args):
         entry = {"index": k + 1, "fraction_below_max": float(np.mean(below))}
         if np.any(below):
             vals, counts = np.unique(cw[below, k], return_counts=True)
-            entry.update({"whirl": names[int(vals[np.argmax(counts)])], **{f"{kk}_rpm": v for kk, v in _stats(crit[below, k]).items()}})
+            entry.update(
+                {
+                    "whirl": names[int(vals[np.argmax(counts)])],
+                    **{f"{kk}_rpm": v for kk, v in _stats(crit[below, k]).items()},
+                }
+            )
         crits.append(entry)
-    result = {"samples": args.samples, "seed": args.seed, "rpm": float(args.rpm), "max_rpm": float(args.max_rpm), "vary": described, "modes": modes, "critical_speeds": crits, "elapsed_s": elapsed}
+    result = {
+        "samples": args.samples,
+        "seed": args.seed,
+        "rpm": float(args.rpm),
+        "max_rpm": float(args.max_rpm),
+        "vary": described,
+        "modes": modes,
+        "critical_speeds": crits,
+        "elapsed_s": elapsed,
+    }
     if args.json:
         write_json(result, None)
     else:
@@ -218,9 +292,33 @@ def run_montecarlo(args):
         for k, d in described.items():
             out(f"  {k} ~ {d}")
         out(f"\nmodes at {args.rpm:g} rpm [Hz]")
-        out(table(["mode", "whirl", "mean", "std", "p5", "p50", "p95"], [(r["mode"], r["whirl"], *(f"{r[k + '_hz']:.4f}" for k in ("mean", "std", "p5", "p50", "p95"))) for r in modes]))
+        out(
+            table(
+                ["mode", "whirl", "mean", "std", "p5", "p50", "p95"],
+                [
+                    (r["mode"], r["whirl"], *(f"{r[k + '_hz']:.4f}" for k in ("mean", "std", "p5", "p50", "p95")))
+                    for r in modes
+                ],
+            )
+        )
         out(f"\n1X critical speeds up to {args.max_rpm:g} rpm [rpm]")
-        out(table(["#", "whirl", "below max", "mean", "std", "p5", "p50", "p95"], [(r["index"], r.get("whirl", "-"), f"{r['fraction_below_max']:.1%}", *(f"{r[k + '_rpm']:.2f}" if k + "_rpm" in r else "-" for k in ("mean", "std", "p5", "p50", "p95"))) for r in crits]))
+        out(
+            table(
+                ["#", "whirl", "below max", "mean", "std", "p5", "p50", "p95"],
+                [
+                    (
+                        r["index"],
+                        r.get("whirl", "-"),
+                        f"{r['fraction_below_max']:.1%}",
+                        *(
+                            f"{r[k + '_rpm']:.2f}" if k + "_rpm" in r else "-"
+                            for k in ("mean", "std", "p5", "p50", "p95")
+                        ),
+                    )
+                    for r in crits
+                ],
+            )
+        )
     if args.plot:
         from ..plots import plot_montecarlo
 

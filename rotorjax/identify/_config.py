@@ -14,13 +14,13 @@ from pathlib import Path
 
 from .._errors import RotorjaxError
 from .._validate import check_keys, number
-from ..model import check_path, get_value, load_model
 from ..analyses._response import node_index
+from ..model import check_path, get_value, load_model
 from ..model._rotor import Rotor
 from ._fit import OPTIMIZERS, FitOptions
 from ._measurements import KINDS, WHIRLS, Measurement, peak_amplitude
-from ._peaks import DEFAULT_WINDOW, OFS
 from ._parameters import SCALES, Parameter
+from ._peaks import DEFAULT_WINDOW, OFS
 
 
 class ConfigError(RotorjaxError):
@@ -29,7 +29,23 @@ class ConfigError(RotorjaxError):
 
 _TOP = ("title", "description", "model", "fit", "measurement", "parameter")
 _FIT = ("optimizer", "starts", "seed", "tolerance", "max_iterations", "accept_sigma")
-_MEAS = ("name", "kind", "hz", "sigma_hz", "rpm", "order", "whirl", "mode", "unbalance", "probe", "of", "window_hz", "amplitude", "sigma_amplitude", "note")
+_MEAS = (
+    "name",
+    "kind",
+    "hz",
+    "sigma_hz",
+    "rpm",
+    "order",
+    "whirl",
+    "mode",
+    "unbalance",
+    "probe",
+    "of",
+    "window_hz",
+    "amplitude",
+    "sigma_amplitude",
+    "note",
+)
 _FREQ_ONLY = ("rpm", "mode")
 _CRIT_ONLY = ("order",)
 _PEAK_ONLY = ("unbalance", "probe", "of", "window_hz", "amplitude", "sigma_amplitude")
@@ -38,9 +54,18 @@ _PARAM = ("path", "lower", "upper", "scale", "initial", "prior_sigma", "link", "
 
 #: lowest physically meaningful value per field: (bound, strict)
 _FIELD_MIN = {
-    "E": (0.0, True), "rho": (0.0, True), "length": (0.0, True), "od": (0.0, True),
-    "mass": (0.0, True), "id": (0.0, False), "Id": (0.0, False), "Ip": (0.0, False),
-    "kxx": (0.0, False), "kyy": (0.0, False), "cxx": (0.0, False), "cyy": (0.0, False),
+    "E": (0.0, True),
+    "rho": (0.0, True),
+    "length": (0.0, True),
+    "od": (0.0, True),
+    "mass": (0.0, True),
+    "id": (0.0, False),
+    "Id": (0.0, False),
+    "Ip": (0.0, False),
+    "kxx": (0.0, False),
+    "kyy": (0.0, False),
+    "cxx": (0.0, False),
+    "cyy": (0.0, False),
     "nu": (-1.0, True),
 }
 _FIELD_MAX = {"nu": 0.5}
@@ -116,7 +141,7 @@ def _path(rotor, value, where):
 def _only(table, where, keys, kind):
     for key in keys:
         if key in table:
-            raise ConfigError(f"{where}.{key}: only for kind = \"{kind}\", got {table[key]!r}")
+            raise ConfigError(f'{where}.{key}: only for kind = "{kind}", got {table[key]!r}')
 
 
 def _on_node(positions, value, where):
@@ -131,19 +156,22 @@ def _response_peak(table, where, name, hz, sigma, rotor) -> list:
     _only(table, where, _CRIT_ONLY, "critical_speed")
     if "whirl" in table:
         raise ConfigError(
-            f"{where}.whirl: not for kind = \"response_peak\" (the peak nearest hz in window_hz is used), got {table['whirl']!r}"
+            f'{where}.whirl: not for kind = "response_peak" (the peak '
+            f"nearest hz in window_hz is used), got {table['whirl']!r}"
         )
     positions = rotor.node_positions()
     if "unbalance" not in table:
         raise ConfigError(
-            f"{where}.unbalance: missing required key (kind = \"response_peak\" needs at least one "
+            f'{where}.unbalance: missing required key (kind = "response_peak" needs at least one '
             f"{{at = m, kg_m = kg m, phase_deg = deg}})"
         )
     ub = table["unbalance"]
     if isinstance(ub, dict):
         ub = [ub]
     if not isinstance(ub, list) or not ub:
-        raise ConfigError(f"{where}.unbalance: expected a list of tables {{at, kg_m[, phase_deg]}} (at least one), got {ub!r}")
+        raise ConfigError(
+            f"{where}.unbalance: expected a list of tables {{at, kg_m[, phase_deg]}} (at least one), got {ub!r}"
+        )
     unbalance = []
     for j, u in enumerate(ub):
         w = f"{where}.unbalance[{j}]"
@@ -169,7 +197,9 @@ def _response_peak(table, where, name, hz, sigma, rotor) -> list:
             raise ConfigError(f"{where}.window_hz: must satisfy 0 < low < hz ({hz:g}) < high, got [{lo:g}, {hi:g}]")
     else:
         lo, hi = hz * (1.0 - DEFAULT_WINDOW), hz * (1.0 + DEFAULT_WINDOW)
-    peak = Measurement("response_peak", hz, sigma, name, unbalance=tuple(unbalance), probe=probe, of=of, window_hz=(lo, hi))
+    peak = Measurement(
+        "response_peak", hz, sigma, name, unbalance=tuple(unbalance), probe=probe, of=of, window_hz=(lo, hi)
+    )
     amp = _num(table, "amplitude", where, positive=True)
     sig = _num(table, "sigma_amplitude", where, positive=True)
     if (amp is None) != (sig is None):
@@ -225,7 +255,7 @@ def _parameter(table, where, rotor) -> Parameter:
         raise ConfigError(f"{where}.lower: must be < upper ({upper:g}), got {lower:g}")
     scale = _str(table, "scale", where, choices=SCALES, default="log")
     if scale == "log" and lower <= 0:
-        raise ConfigError(f"{where}.lower: must be > 0 for scale = \"log\", got {lower:g}")
+        raise ConfigError(f'{where}.lower: must be > 0 for scale = "log", got {lower:g}')
     _check_physical(path, lower, where, "lower")
     _check_physical(path, upper, where, "upper")
     if "initial" in table:
@@ -235,7 +265,9 @@ def _parameter(table, where, rotor) -> Parameter:
         initial = float(get_value(rotor, path))
         what = f"initial (the model's value of {path})"
     if not lower < initial < upper:
-        raise ConfigError(f"{where}.{what}: must be strictly between lower ({lower:g}) and upper ({upper:g}), got {initial:g}")
+        raise ConfigError(
+            f"{where}.{what}: must be strictly between lower ({lower:g}) and upper ({upper:g}), got {initial:g}"
+        )
     prior = _num(table, "prior_sigma", where, positive=True)
     link = table.get("link", [])
     if isinstance(link, str):

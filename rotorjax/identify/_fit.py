@@ -54,6 +54,7 @@ def batch_map(f, *xs):
         return jax.vmap(f)(*xs)
     return jax.lax.map(lambda args: f(*args), xs)
 
+
 #: reason codes of `FitResult.reason`
 REASONS = {
     0: "running",
@@ -217,7 +218,7 @@ def fit(residual_fn, u0, data, n_data: int, options: FitOptions = FitOptions()) 
     Returns:
         A `FitResult` with a leading axis B.
     """
-    B, P = u0.shape
+    B, _P = u0.shape
     tol = options.tolerance
     lm = options.optimizer == "levenberg-marquardt"
     opt = levenberg_marquardt() if lm else optax.lbfgs()
@@ -293,9 +294,7 @@ def fit(residual_fn, u0, data, n_data: int, options: FitOptions = FitOptions()) 
                 ),
             ),
         )
-        keep = lambda new, old: jnp.where(
-            running.reshape(running.shape + (1,) * (new.ndim - 1)), new, old
-        )
+        keep = lambda new, old: jnp.where(running.reshape(running.shape + (1,) * (new.ndim - 1)), new, old)
         u = keep(u_new, u)
         r = keep(r_new, r)
         st = jax.tree_util.tree_map(keep, st_new, st)
@@ -328,11 +327,11 @@ def starting_points(parameterisation, starts: int, seed: int = 0) -> np.ndarray:
 
 __all__ = [
     "CONVERGED_REASONS",
+    "OPTIMIZERS",
+    "REASONS",
     "FitOptions",
     "FitResult",
     "LevenbergMarquardtState",
-    "OPTIMIZERS",
-    "REASONS",
     "batch_map",
     "fit",
     "levenberg_marquardt",

@@ -196,7 +196,12 @@ def peak_amplitude(peak: Measurement, amplitude, sigma_amplitude, *, name=None) 
     if not (math.isfinite(s) and s > 0):
         raise AnalysisError(f"{who}: sigma_amplitude must be a finite number > 0 (m), got {sigma_amplitude!r}")
     return dataclasses.replace(
-        peak, kind=AMPLITUDE, hz=a, sigma_hz=s, name=name if name is not None else f"{peak.name} amplitude".strip(), peak_hz=peak.hz
+        peak,
+        kind=AMPLITUDE,
+        hz=a,
+        sigma_hz=s,
+        name=name if name is not None else f"{peak.name} amplitude".strip(),
+        peak_hz=peak.hz,
     )
 
 
@@ -294,7 +299,9 @@ def spectra(rotor, lay: Layout):
     out = {}
     if lay.speeds:
         # the full model: exact values for the fit (the models are small)
-        m = batch_map(lambda r: modes(rotor, r, count=lay.count, reduction="full"), jnp.asarray(lay.speeds, dtype=float))
+        m = batch_map(
+            lambda r: modes(rotor, r, count=lay.count, reduction="full"), jnp.asarray(lay.speeds, dtype=float)
+        )
         out["freq"] = (m.frequency_hz, m.whirl, m.shape)
     if lay.orders:
         c = batch_map(lambda n: critical_speeds(rotor, n, reduction="full"), jnp.asarray(lay.orders, dtype=float))
@@ -433,9 +440,14 @@ def pair(sp, measurements, lay: Layout) -> tuple:
                 m = ms[lay.freq_index[j]]
                 if m.mode is not None:
                     if m.mode > count:
-                        raise PairingError(f"measurement {m.name!r}: mode {m.mode} is beyond the {count} modes computed")
+                        raise PairingError(
+                            f"measurement {m.name!r}: mode {m.mode} is beyond the {count} modes computed"
+                        )
                     if m.mode - 1 in fixed.values():
-                        raise PairingError(f"measurement {m.name!r}: mode {m.mode} is already named by another measurement at {m.rpm:g} rpm")
+                        raise PairingError(
+                            f"measurement {m.name!r}: mode {m.mode} is already "
+                            f"named by another measurement at {m.rpm:g} rpm"
+                        )
                     fixed[j] = m.mode - 1
                     continue
                 ok = (lay.freq_whirl[j] == 0) | (w[gi] == lay.freq_whirl[j])
@@ -517,17 +529,17 @@ def describe_pairing(measurement: Measurement, position: int, whirl_code: int | 
 __all__ = [
     "AMPLITUDE",
     "KINDS",
-    "Measurement",
     "Layout",
+    "Measurement",
     "PairingError",
     "check_measurements",
     "critical_speed",
     "describe_pairing",
-    "natural_frequency",
     "layout",
-    "response_peak",
+    "natural_frequency",
     "pair",
     "peak_amplitude",
-    "spectra",
     "predict",
+    "response_peak",
+    "spectra",
 ]

@@ -19,7 +19,8 @@ Coordinates used throughout identification, per parameter:
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, NamedTuple
+from collections.abc import Callable
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -122,7 +123,7 @@ class Parameter:
 
     @property
     def paths(self) -> tuple:
-        return (self.path,) + tuple(self.link)
+        return (self.path, *tuple(self.link))
 
     @property
     def natural_bounds(self):
@@ -232,8 +233,7 @@ def parameterise(parameters, rotor) -> Parameterisation:
     """A `Parameterisation` of `parameters` on `rotor` (initial: given, else the model's)."""
     parameters = tuple(parameters)
     initial = tuple(
-        float(p.initial) if p.initial is not None else float(np.asarray(get_value(rotor, p.path)))
-        for p in parameters
+        float(p.initial) if p.initial is not None else float(np.asarray(get_value(rotor, p.path))) for p in parameters
     )
     return Parameterisation(parameters=parameters, initial=initial)
 

@@ -34,7 +34,7 @@ import jax
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 
-from ..analyses._response import CIRCLE_TOLERANCE, find_peaks, node_index, unbalance_force, unbalance_response
+from ..analyses._response import CIRCLE_TOLERANCE, node_index, unbalance_force, unbalance_response
 from ..assembly import assemble
 
 #: speeds on the locating grid, per search window
@@ -167,7 +167,7 @@ def peak_speed(rotor, spec: PeakSpec, measured_hz):
         step = jnp.clip(step, -2.0 * h, 2.0 * h)
         return w + step, step
 
-    w, last = jax.lax.fori_loop(0, NEWTON_STEPS, body, (w0, jnp.asarray(jnp.inf)))
+    w, _last = jax.lax.fori_loop(0, NEWTON_STEPS, body, (w0, jnp.asarray(jnp.inf)))
     w = jax.lax.stop_gradient(w)
     step, maximum, _, _ = _newton_step(rotor, spec, w)
     w_star = w + step

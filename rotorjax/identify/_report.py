@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._measurements import AMPLITUDE, WHIRL_NAMES, describe_pairing
+from ._measurements import AMPLITUDE, describe_pairing
 
 PLOT_FILES = ("campbell_before_after.png", "convergence.png", "posterior.png")
 
@@ -53,9 +53,7 @@ def to_json(result) -> dict:
             entry["unit"] = "m"
         meas.append(entry)
     unc = result.uncertainty
-    corr = {
-        a: {b: _num(unc.correlation[i, j]) for j, b in enumerate(paths)} for i, a in enumerate(paths)
-    }
+    corr = {a: {b: _num(unc.correlation[i, j]) for j, b in enumerate(paths)} for i, a in enumerate(paths)}
     return {
         "converged": bool(result.converged),
         "message": result.message,
@@ -88,10 +86,10 @@ def text(result) -> str:
     par = prob.parameterisation
     unc = result.uncertainty
     L = []
-    L.append(f"Identification: {st.title or st.source} (model: {st.model}, solver: {prob.rotor_at(result.z).structure})")
     L.append(
-        f"{'CONVERGED' if result.converged else 'NOT CONVERGED'}: {result.message}"
+        f"Identification: {st.title or st.source} (model: {st.model}, solver: {prob.rotor_at(result.z).structure})"
     )
+    L.append(f"{'CONVERGED' if result.converged else 'NOT CONVERGED'}: {result.message}")
     L.append(
         f"loss (chi-square) {result.loss:.6g} for {prob.n_data} measurements; {result.iterations} iterations "
         f"(best of {len(result.start_losses)} starts: start {result.best_start}; "
@@ -115,7 +113,9 @@ def text(result) -> str:
                 describe_pairing(m, int(result.position[i]), result.whirl[i]),
             ]
         )
-    L.append(_table(["name", "kind", "measured [Hz]", "start [Hz]", "fitted [Hz]", "residual [Hz]", "paired with"], rows))
+    L.append(
+        _table(["name", "kind", "measured [Hz]", "start [Hz]", "fitted [Hz]", "residual [Hz]", "paired with"], rows)
+    )
     if result.repaired:
         L.append("Refits: " + "; ".join(result.repaired))
     L.append("")
@@ -140,8 +140,13 @@ def text(result) -> str:
     L.append("")
     sv = ", ".join(f"{s:.3g}" for s in unc.singular_values)
     cond = "infinite" if not math.isfinite(unc.condition_number) else f"{unc.condition_number:.3g}"
-    L.append(f"Identifiability: singular values of the weighted sensitivity (per ln-unit / bound width): {sv}; condition number {cond}")
-    weak = [k for k, s in enumerate(unc.singular_values) if s < 1.0 or s <= 1e-10 * max(unc.singular_values.max(), 1e-300)]
+    L.append(
+        "Identifiability: singular values of the weighted sensitivity "
+        f"(per ln-unit / bound width): {sv}; condition number {cond}"
+    )
+    weak = [
+        k for k, s in enumerate(unc.singular_values) if s < 1.0 or s <= 1e-10 * max(unc.singular_values.max(), 1e-300)
+    ]
     for k in weak:
         v = unc.directions[:, k]
         comp = " ".join(f"{v[i]:+.2f} {par.paths[i]}" for i in np.argsort(-np.abs(v)) if abs(v[i]) >= 0.1)
@@ -158,7 +163,11 @@ def text(result) -> str:
             for j in range(i + 1, P)
             if np.isfinite(unc.correlation[i, j])
         ]
-        strong = [f"{par.paths[i]} ~ {par.paths[j]}: {unc.correlation[i, j]:+.3f}" for c, i, j in sorted(pairs, reverse=True) if c >= 0.5]
+        strong = [
+            f"{par.paths[i]} ~ {par.paths[j]}: {unc.correlation[i, j]:+.3f}"
+            for c, i, j in sorted(pairs, reverse=True)
+            if c >= 0.5
+        ]
         if strong:
             L.append("Strong correlations: " + "; ".join(strong))
     if result.binding:
@@ -204,7 +213,11 @@ def plots(result, directory, *, max_rpm=None, count=6):
     prob = result.problem
     par = prob.parameterisation
     ms = [m for m in prob.measurements if m.kind != AMPLITUDE]  # speeds and frequencies only
-    top = max([m.rpm for m in ms if m.kind == "natural_frequency"] + [60.0 * m.hz / 1.0 for m in ms if m.kind != "natural_frequency"] + [100.0])
+    top = max(
+        [m.rpm for m in ms if m.kind == "natural_frequency"]
+        + [60.0 * m.hz / 1.0 for m in ms if m.kind != "natural_frequency"]
+        + [100.0]
+    )
     max_rpm = max_rpm or 1.25 * top
     rpm = np.linspace(0.0, max_rpm, 121)
     out = plot_files(directory)
@@ -222,8 +235,15 @@ def plots(result, directory, *, max_rpm=None, count=6):
                 x = m.rpm
             else:
                 x = 60.0 * m.hz
-            ax.errorbar([x], [m.hz if m.kind == "natural_frequency" else m.order * m.hz], yerr=[2 * m.sigma_hz],
-                        fmt="s", color="k", ms=6, capsize=3)
+            ax.errorbar(
+                [x],
+                [m.hz if m.kind == "natural_frequency" else m.order * m.hz],
+                yerr=[2 * m.sigma_hz],
+                fmt="s",
+                color="k",
+                ms=6,
+                capsize=3,
+            )
         ax.plot([], [], "s", color="k", label="measured (2 sigma)")
         ax.legend(loc="upper left", fontsize=8)
     top_hz = max(fmax, max(m.hz for m in ms)) * 1.1
@@ -238,9 +258,16 @@ def plots(result, directory, *, max_rpm=None, count=6):
     h = np.asarray(result.history)
     it = np.arange(h.shape[0])
     for j in range(h.shape[1]):
-        ax.semilogy(it, np.maximum(h[:, j], 1e-30), "-", lw=2.2 if j == result.best_start else 0.9,
-                    color="tab:blue" if j == result.best_start else "0.6",
-                    label="best start" if j == result.best_start else ("other starts" if j == (1 if result.best_start == 0 else 0) else None))
+        ax.semilogy(
+            it,
+            np.maximum(h[:, j], 1e-30),
+            "-",
+            lw=2.2 if j == result.best_start else 0.9,
+            color="tab:blue" if j == result.best_start else "0.6",
+            label="best start"
+            if j == result.best_start
+            else ("other starts" if j == (1 if result.best_start == 0 else 0) else None),
+        )
     ax.set_xlabel("iteration")
     ax.set_ylabel("loss (chi-square)")
     ax.grid(alpha=0.3, which="both")
@@ -254,7 +281,7 @@ def plots(result, directory, *, max_rpm=None, count=6):
     fig, ax = plt.subplots(figsize=(8, 0.6 * P + 1.8), dpi=100)
     for i, p in enumerate(par.parameters):
         zlo, zhi = p.natural_bounds
-        norm = lambda v: (v - zlo) / (zhi - zlo)
+        norm = lambda v, zlo=zlo, zhi=zhi: (v - zlo) / (zhi - zlo)
         s = result.uncertainty.std[i]
         zf = result.z[i]
         y = P - 1 - i

@@ -94,12 +94,16 @@ class Problem:
                 m = self.measurements[self.layout.peak_index[0]]
                 raise PairingError(
                     f"measurement {m.name!r}: the model has no damping (every bearing cxx, cyy, cxy, cyx is 0), "
-                    f"so its unbalance response peaks are infinite; give the bearings damping or use kind = \"critical_speed\""
+                    "so its unbalance response peaks are infinite; give "
+                    'the bearings damping or use kind = "critical_speed"'
                 )
         return pair(self.spectra_u(jnp.asarray(u, dtype=float)), self.measurements, self.layout)
 
     def data(self, pairing, hz=None):
-        return {"hz": jnp.asarray(self.measured if hz is None else hz), "pairing": jax.tree_util.tree_map(jnp.asarray, pairing)}
+        return {
+            "hz": jnp.asarray(self.measured if hz is None else hz),
+            "pairing": jax.tree_util.tree_map(jnp.asarray, pairing),
+        }
 
 
 def make_problem(rotor, parameterisation, measurements) -> Problem:
@@ -155,7 +159,9 @@ class Identification:
 
 def _whirl_of(problem: Problem, z, position):
     """Whirl code (+1/-1/0) of each paired mode at z."""
-    sp = jax.tree_util.tree_map(np.asarray, jax.jit(lambda zz: spectra(problem.rotor_at(zz), problem.layout))(jnp.asarray(z)))
+    sp = jax.tree_util.tree_map(
+        np.asarray, jax.jit(lambda zz: spectra(problem.rotor_at(zz), problem.layout))(jnp.asarray(z))
+    )
     lay = problem.layout
     out = [0] * problem.n_data
     for j, i in enumerate(lay.freq_index):
@@ -247,7 +253,10 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
     previous = None
     for _round in range(3):
         stacked = jax.tree_util.tree_map(lambda *a: np.stack(a), *pairings)
-        batch = {"hz": jnp.broadcast_to(jnp.asarray(problem.measured), (len(pairings), problem.n_data)), "pairing": jax.tree_util.tree_map(jnp.asarray, stacked)}
+        batch = {
+            "hz": jnp.broadcast_to(jnp.asarray(problem.measured), (len(pairings), problem.n_data)),
+            "pairing": jax.tree_util.tree_map(jnp.asarray, stacked),
+        }
         res = fit(problem.residuals_u, jnp.asarray(u_starts), batch, problem.n_data, options)
         losses = np.asarray(res.loss)
         conv = np.isin(np.asarray(res.reason), CONVERGED_REASONS)
@@ -270,7 +279,8 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
         J_best = np.asarray(problem.jacobian_z(z_best, problem.data(pairing)))
         g_best = 2.0 * J_best.T @ r_old
         trapped = [
-            i for i, b in enumerate(param.at_bound(np.asarray(z_best)))
+            i
+            for i, b in enumerate(param.at_bound(np.asarray(z_best)))
             if (b == "lower" and g_best[i] < 0) or (b == "upper" and g_best[i] > 0)
         ]
         same = np.allclose(hz_old, hz_new, rtol=1e-9, atol=0.0)
@@ -322,7 +332,20 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
     iterations = int(np.asarray(res.iterations)[best])
     hist = np.asarray(res.history)[: int(np.max(np.asarray(res.iterations))) + 1]
     converged = optimiser_ok and reached
-    message = _message(study, problem, converged, optimiser_ok, reached, reason_code, iterations, hz, measured, within, binding, helpers)
+    message = _message(
+        study,
+        problem,
+        converged,
+        optimiser_ok,
+        reached,
+        reason_code,
+        iterations,
+        hz,
+        measured,
+        within,
+        binding,
+        helpers,
+    )
     return Identification(
         study=study,
         problem=problem,
@@ -374,9 +397,11 @@ def _message(study, problem, converged, optimiser_ok, reached, code, iters, hz, 
     ]
     parts = [head, "missed: " + "; ".join(missed)]
     if binding:
-        parts.append("bounds binding: " + ", ".join(f"{p} at its {b} bound (the fit wants it {w})" for p, b, w in binding))
+        parts.append(
+            "bounds binding: " + ", ".join(f"{p} at its {b} bound (the fit wants it {w})" for p, b, w in binding)
+        )
     if helpers:
-        path, g, factor = helpers[0]
+        path, g, _factor = helpers[0]
         parts.append(
             f"the model value that would help most: {path} "
             f"(dloss/dln = {g:.3g}; {'increase' if g < 0 else 'decrease'} it)"

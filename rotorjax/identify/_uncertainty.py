@@ -55,7 +55,7 @@ class Uncertainty(NamedTuple):
 
 
 def _svd_padded(A, P):
-    U, s, Vt = np.linalg.svd(A, full_matrices=True)
+    _U, s, Vt = np.linalg.svd(A, full_matrices=True)
     s = np.concatenate([s, np.zeros(P - len(s))]) if len(s) < P else s
     return s, Vt.T
 

@@ -24,7 +24,8 @@ _TOP_KEYS = ("name", "beam", "material", "shaft", "disk", "bearing")
 _MATERIAL_KEYS = ("E", "rho", "nu", "G")
 _SHAFT_KEYS = ("length", "od", "id", "material", "elements")
 _DISK_KEYS = ("name", "at", "mass", "Id", "Ip")
-_BEARING_KEYS = ("name", "at") + BEARING_FIELDS
+_BEARING_KEYS = ("name", "at", *BEARING_FIELDS)
+
 
 def _check_keys(table, allowed, where):
     check_keys(table, allowed, where, ModelError)
@@ -159,7 +160,9 @@ def rotor_from_dict(data: dict, *, source: str = "model") -> Rotor:
         node = _node_at(None, table, where, positions)
         vals = {}
         for f in BEARING_FIELDS:
-            vals[f] = _number(table, f, where, required=False, default=0.0, nonnegative=f in ("kxx", "kyy", "cxx", "cyy"))
+            vals[f] = _number(
+                table, f, where, required=False, default=0.0, nonnegative=f in ("kxx", "kyy", "cxx", "cyy")
+            )
         bearings.append(Bearing(**vals, node=node, name=bname))
 
     _check_supported(bearings, positions, w)

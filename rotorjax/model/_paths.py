@@ -23,9 +23,7 @@ def _locate(rotor: Rotor, path: str):
     """Return (group, index-or-key, field) for a path, or raise ModelError."""
     parts = path.split(".") if isinstance(path, str) else []
     if len(parts) != 3 or parts[0] not in _FIELDS:
-        raise ModelError(
-            f"path: {path!r} is not of the form <material|shaft|disk|bearing>.<name or index>.<field>"
-        )
+        raise ModelError(f"path: {path!r} is not of the form <material|shaft|disk|bearing>.<name or index>.<field>")
     group, key, field = parts
     if field not in _FIELDS[group]:
         raise ModelError(f"path: {path!r}: unknown field {field!r}; {group} fields: {', '.join(_FIELDS[group])}")
@@ -132,8 +130,6 @@ def _structure_after(old: str, bearings, changed: dict) -> str:
             need = "general"
         if ("kxy" in fields) or ("kyx" in fields):
             need = max(need, "general" if b.kxy is not b.kyx else "hermitian", key=_ORDER.get)
-        if ("kxx" in fields) != ("kyy" in fields) or (
-            "kxx" in fields and fields["kxx"] is not fields["kyy"]
-        ):
+        if ("kxx" in fields) != ("kyy" in fields) or ("kxx" in fields and fields["kxx"] is not fields["kyy"]):
             need = max(need, "hermitian", key=_ORDER.get)
     return max(old, need, key=_ORDER.get)

@@ -138,9 +138,7 @@ class Rotor:
 
     def element_lengths(self):
         """Length of every element (m), shape (n_elements,)."""
-        return jnp.concatenate(
-            [jnp.full((s.elements,), 1.0) * (s.length / s.elements) for s in self.sections]
-        )
+        return jnp.concatenate([jnp.full((s.elements,), 1.0) * (s.length / s.elements) for s in self.sections])
 
     def node_positions(self):
         """Axial position of every node (m), shape (n_nodes,)."""
@@ -170,7 +168,7 @@ class Rotor:
     def bearing_names(self):
         return [b.name or str(i) for i, b in enumerate(self.bearings)]
 
-    def replace(self, **changes) -> "Rotor":
+    def replace(self, **changes) -> Rotor:
         return dataclasses.replace(self, **changes)
 
 
