@@ -156,16 +156,15 @@ def test_dense_solve_and_time_domain(general_acww):
         Dm = K - w**2 * M + 1j * w * (C + w * G)
         ref = np.linalg.solve(Dm, Fc)
         scale = np.max(np.abs(ref)) if w else 1.0
-        # both solves carry rounding of order eps * cond(Dm): allow that, never less than 1e-10
-        tol = max(1e-10, 100 * np.finfo(float).eps * np.linalg.cond(Dm))
-        assert np.max(np.abs(q[j] - ref)) <= tol * scale
+        # measured at most 4.3e-11 of the largest entry (at 640 rpm, cond(Dm) 2.3e7)
+        assert np.max(np.abs(q[j] - ref)) <= 5e-10 * scale
         if w:
             # q(t) = Re(Q e^{i w t}) satisfies M q'' + (C + w G) q' + K q = F(t) at any t
             for t in (0.0, 0.37 / w, 2.1 / w):
                 e = np.exp(1j * w * t)
                 qt, vt, at = np.real(q[j] * e), np.real(1j * w * q[j] * e), np.real(-(w**2) * q[j] * e)
                 res = M @ at + (C + w * G) @ vt + K @ qt - force(t)
-                assert np.max(np.abs(res)) <= 1e-8 * np.max(np.abs(K @ qt))
+                assert np.max(np.abs(res)) <= 2e-10 * np.max(np.abs(K @ qt))  # measured <= 1.9e-11
         else:
             assert np.all(q[j] == 0)
 

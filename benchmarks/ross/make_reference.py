@@ -314,7 +314,45 @@ CASES = {
         speeds_rpm=[0, 3000],
         critical=False,
     ),
+    "g_rayleigh_asymmetric_cross_coupled": dict(
+        description=(
+            "uniform solid shaft, Rayleigh beam, anisotropic bearings with kxy != kyx and cxy != cyx: "
+            "kxx=1.2e8, kyy=8e7, kxy=3e7, kyx=-1e7 N/m, cxx=1500, cyy=1000, cxy=400, cyx=-150 N s/m"
+        ),
+        sections=uniform_sections(),
+        element="rayleigh",
+        bearing=dict(kxx=1.2e8, kyy=8e7, kxy=3e7, kyx=-1e7, cxx=1500.0, cyy=1000.0, cxy=400.0, cyx=-150.0),
+        speeds_rpm=[0, 1800, 5000],
+        critical=False,
+    ),
 }
+
+CROSS_TERMS = ("kxy", "kyx", "cxy", "cyx")
+
+
+def bearing_matrices(rotor):
+    """ROSS's own bearing blocks on [x, y] (BearingElement.K / .C) and the same entries read back
+    from the assembled global Rotor.K / Rotor.C at the bearing node (shaft and disks do not
+    couple x with y): they pin which off-diagonal entry holds kxy (force in x per unit y)."""
+    nd = rotor.number_dof
+    out = []
+    for b in rotor.bearing_elements:
+        ix, iy = nd * b.n, nd * b.n + 1
+        Kg, Cg = rotor.K(0.0), rotor.C(0.0)
+        out.append(
+            dict(
+                node=int(b.n),
+                element_K_xy=np.asarray(b.K(0.0))[:2, :2].tolist(),
+                element_C_xy=np.asarray(b.C(0.0))[:2, :2].tolist(),
+                global_K_xy_yx=[float(Kg[ix, iy]), float(Kg[iy, ix])],
+                global_C_xy_yx=[float(Cg[ix, iy]), float(Cg[iy, ix])],
+            )
+        )
+    return dict(
+        convention="M q'' + (C + speed G) q' + K q = 0 on q = [x, y, ...]: K[x, y] = kxy is the force in -x per unit y",
+        bearings=out,
+    )
+
 
 N_MODES = 12  # modes kept from run_modal (includes the torsional and axial ones)
 N_LATERAL = 8  # lowest lateral modes listed separately
@@ -388,6 +426,8 @@ def main():
             ),
             modal=[modal_entry(rotor, rpm, N_MODES, N_LATERAL) for rpm in case["speeds_rpm"]],
         )
+        if any(case["bearing"].get(k, 0.0) for k in CROSS_TERMS):
+            out["ross_bearing_matrices"] = bearing_matrices(rotor)
         try:
             out["critical_speeds_ross"] = ross_critical_speeds(rotor, 8)
         except Exception as exc:  # e.g. secant iteration failing on a damped mode
