@@ -14,6 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+import scipy.linalg as sl
 
 import rotorjax as rj
 import rotorjax.identify as rid
@@ -312,8 +313,12 @@ link = ["bearing.lower.kyy", "bearing.upper.kxx", "bearing.upper.kyy"]
     assert "bearing.lower.kxx at its upper bound" in doc["message"]
     assert doc["parameters"]["bearing.lower.kxx"]["at_bound"] is True
     assert doc["parameters"]["bearing.lower.kxx"]["value"] == pytest.approx(1e10, rel=1e-3)
-    # the rigid-bearing limit of the first mode: 10.69 Hz (see the model exploration)
-    assert doc["measurements"][0]["predicted_hz"] == pytest.approx(10.68, abs=0.02)
+    # the prediction is the first mode at the bound, from an independent dense solve
+    # (scipy.linalg.eigh of the assembled K, M at rest with all four stiffnesses 1e10 N/m)
+    stiff = {f"bearing.{b}.{f}": 1e10 for b in ("upper", "lower") for f in ("kxx", "kyy")}
+    s = rj.assemble(rj.replace_values(rj.examples.acww1000(), stiff))
+    f1 = float(np.sqrt(sl.eigh(np.asarray(s.K), np.asarray(s.M), eigvals_only=True)[0]) / (2 * np.pi))
+    assert doc["measurements"][0]["predicted_hz"] == pytest.approx(f1, rel=4e-10)  # measured 3.8e-11
     assert "would help most" in doc["message"]
 
 
@@ -394,9 +399,16 @@ def test_loss_gradient_matches_finite_differences(truth_rotor):
 
     g = np.asarray(jax.jit(jax.grad(loss))(z0))
     f = jax.jit(loss)
-    h = 1e-4  # ln units: truncation ~1e-9, round-off ~1e-9 relative (checked at 1e-3 / 1e-5)
-    fd = np.array([(float(f(z0.at[i].add(h))) - float(f(z0.at[i].add(-h)))) / (2 * h) for i in range(4)])
-    assert np.max(np.abs(g - fd)) <= 1e-6 * np.max(np.abs(g)), (g, fd)
+    # 4-point central differences, h = 3e-3 ln units (2 points at h = 1e-4 are only good to
+    # 3e-7): measured agreement <= 4.9e-9 relative, entry by entry
+    h = 3e-3
+
+    def central(i):
+        e = lambda d: float(f(z0.at[i].add(d)))
+        return (-e(2 * h) + 8 * e(h) - 8 * e(-h) + e(-2 * h)) / (12 * h)
+
+    fd = np.array([central(i) for i in range(4)])
+    np.testing.assert_allclose(g, fd, rtol=5e-8, atol=0)
     assert np.all(np.abs(g) > 1e-3)  # every parameter acts on this loss
 
 

@@ -97,7 +97,7 @@ def test_peak_matches_dense_numpy_solve(rotor, of):
 def test_peak_derivatives_match_central_differences(rotor):
     """d(peak hz)/d(ln value) and d(peak amplitude)/d(ln value) for kxx, kyy (both bearings
     each), the damping and the separator Id: jax.grad and jax.jacfwd agree with central
-    differences to 1e-6 relative."""
+    differences to 1e-6 relative, entry by entry."""
     _ms, lay, hz0, amp0, _ = peaks_of(rotor, amplitudes=True)
     assert len(lay.peak_specs) == 2 and lay.peak_group == (0, 1, 0, 1)  # one solve per peak
     paths = [
@@ -119,13 +119,18 @@ def test_peak_derivatives_match_central_differences(rotor):
     np.testing.assert_allclose(g0, J[0], rtol=1e-10, atol=0)
     f = jax.jit(peaks)
     np.testing.assert_allclose(np.asarray(f(t0)), np.concatenate([hz0, amp0]), rtol=1e-12)
-    h = 1e-4  # ln units; truncation ~1e-9 relative
-    fd = np.stack(
-        [(np.asarray(f(t0.at[i].add(h))) - np.asarray(f(t0.at[i].add(-h)))) / (2 * h) for i in range(len(paths))],
-        axis=1,
-    )
-    for row_j, row_fd in zip(J, fd):
-        assert np.max(np.abs(row_j - row_fd)) <= 1e-6 * np.max(np.abs(row_j)), (row_j, row_fd)
+    # 4-point central differences, h = 3e-3 ln units: truncation ~1e-11 relative; the round-off
+    # of the refined peak (~1e-12 Hz) over h leaves the smallest entry, d(peak 1)/d ln c =
+    # 4.2e-5 Hz, at 8.4e-8 relative (at h = 1e-4 with 2 points it was 2.9e-6). Every entry is
+    # checked on its own: measured <= 8.4e-8 relative.
+    h = 3e-3
+
+    def central(i):
+        e = lambda d: np.asarray(f(t0.at[i].add(d)))
+        return (-e(2 * h) + 8 * e(h) - 8 * e(-h) + e(-2 * h)) / (12 * h)
+
+    fd = np.stack([central(i) for i in range(len(paths))], axis=1)
+    np.testing.assert_allclose(J, fd, rtol=1e-6, atol=0)
     assert np.all(np.abs(J[:2, :2]) > 1e-3)  # both stiffnesses move the peaks
     assert np.all(J[:2, 2] != 0.0)  # damping moves them too (not a piecewise-constant grid index)
     # the amplitudes: d ln a / d ln c is about -1 (a damping-controlled resonance)
