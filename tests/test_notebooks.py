@@ -11,13 +11,19 @@ ROTORJAX_NOTEBOOK_FIGURES.
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 
 import pytest
 
-nbformat = pytest.importorskip("nbformat")
-nbclient = pytest.importorskip("nbclient")
-pytest.importorskip("ipykernel")
+# the notebook runners are test dependencies (pip install -e ".[test]"): missing, the
+# notebooks would go untested, so this module fails at collection instead of skipping
+try:
+    nbformat = importlib.import_module("nbformat")
+    nbclient = importlib.import_module("nbclient")
+    importlib.import_module("ipykernel")
+except ImportError as exc:  # pragma: no cover - only without the test extras
+    pytest.fail(f"notebook tests need the test extras (pip install -e '.[test]'): {exc}", pytrace=False)
 
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 CELL_TIMEOUT_S = 300
