@@ -223,35 +223,53 @@ def test_noiseless_recovery_through_cli_and_json(tmp_path, synthetic):
     assert main(["identify", str(cfg), "--json", str(out), "--quiet"]) == 2
 
 
-def test_noisy_recovery_coverage(truth_rotor, synthetic):
-    """200 noisy data sets (fixed seed), fitted in one batched compiled call: the Laplace 95 %
-    intervals contain the truth 90-99 % of the time for every parameter."""
-    n_sets = 200
+COVERAGE_SETS = 200
+
+
+@pytest.fixture(scope="module")
+def coverage_batch(truth_rotor, synthetic):
+    """COVERAGE_SETS noisy copies (fixed seed, sigma SIGMA_HZ) of the synthetic frequencies."""
     param = rid.parameterise(parameters(), truth_rotor)
     prob = rid.make_problem(truth_rotor, param, synthetic)
     pairing, _ = prob.pair_at(param.init(list(TRUTH.values())))
     clean = prob.measured
-    noise = np.random.default_rng(20240611).normal(0.0, SIGMA_HZ, size=(n_sets, len(clean)))
+    noise = np.random.default_rng(20240611).normal(0.0, SIGMA_HZ, size=(COVERAGE_SETS, len(clean)))
     data = prob.data(pairing)
     batch = {
         "hz": jnp.asarray(clean + noise),
-        "pairing": jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (n_sets, *a.shape)), data["pairing"]),
+        "pairing": jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (COVERAGE_SETS, *a.shape)), data["pairing"]),
     }
-    # every data set starts at the truth: the coverage is a property of the optimum and of
-    # its Laplace covariance (recovery from far away is tested above)
-    u0 = jnp.broadcast_to(param.init(list(TRUTH.values())), (n_sets, param.size))
+    return param, prob, batch
+
+
+@pytest.mark.parametrize("start", ["truth", "away"])
+def test_noisy_recovery_coverage(coverage_batch, start):
+    """200 noisy data sets, fitted in one batched compiled call, started at the truth or away
+    from it (kxx, kyy x 3, Id x 1.2, Ip / 1.2: the starts of the recovery tests). For every
+    parameter the spread of the fitted values over the sets matches the reported (Laplace)
+    standard deviation within 15 % (the sampling error of an SD from 200 sets is 5 %; a
+    sqrt(2) error in the covariance would be 41 %), and the 95 % intervals contain the truth
+    90-99 % of the time."""
+    param, prob, batch = coverage_batch
+    u_truth = param.init(list(TRUTH.values()))
+    u_start = u_truth if start == "truth" else param.init()
+    assert start == "truth" or float(jnp.max(jnp.abs(u_start - u_truth))) > 0.1
+    u0 = jnp.broadcast_to(u_start, (COVERAGE_SETS, param.size))
     res = rid.fit(prob.residuals_u, u0, batch, prob.n_data, rid.FitOptions(quiet=True))
     assert bool(np.all(np.asarray(res.converged)))
     z = jax.vmap(param.natural_from_u)(res.u)
     J = np.asarray(jax.jit(lambda zz, bb: rid.batch_map(jax.jacfwd(prob.residuals_z), zz, bb))(z, batch))
     std = np.array([rid.analyse(Ji, prob.n_data, param.column_scales).std for Ji in J])
     z_true = np.log(np.array(list(TRUTH.values())))
-    inside = np.abs(np.asarray(z) - z_true[None, :]) <= 1.96 * std
-    coverage = inside.mean(axis=0)
+    err = np.asarray(z) - z_true[None, :]
+    sd_ratio = err.std(axis=0, ddof=1) / np.sqrt(np.mean(std**2, axis=0))
+    coverage = np.mean(np.abs(err) <= 1.96 * std, axis=0)
+    print(start, "SD ratio", sd_ratio, "coverage", coverage, "chi2 mean", float(np.mean(res.loss)))
+    assert np.all(np.abs(sd_ratio - 1.0) <= 0.15), sd_ratio
     assert np.all(coverage >= 0.90) and np.all(coverage <= 0.99), coverage
-    # the chi-square of the fits has mean ~ (measurements - parameters) = 4
+    # the chi-square of the fits has mean (measurements - parameters) = 4, SE 0.2 over 200 sets
     chi2 = np.asarray(res.loss)
-    assert 3.0 < chi2.mean() < 5.0
+    assert 3.4 < chi2.mean() < 4.6, chi2.mean()
 
 
 def test_under_determined_is_flagged(truth_rotor):

@@ -106,18 +106,25 @@ def nearest_rel(f, ref):
     return float(np.max(np.min(np.abs(f[:, None] - ref[None, :]), axis=1) / f))
 
 
-def check_honest(estimate, true, tol, floor=0.0):
-    """The estimate admits no more than `tol` and is within 100x of the error it estimates, or,
-    when it is pessimistic, no more than `floor`: the noise of the comparison basis's own
-    solve (the general first-order path reaches ~1e-10 relative on the 24-element model, so a
-    (12, 12) basis 4e-12 from the full model may be estimated at 7e-10 against (24, 24))."""
+def check_honest(estimate, true, tol, floor=0.0, factor=4.0):
+    """The estimate admits no more than `tol` and is within `factor` of the error it estimates
+    (measured: within 2.2x on every Campbell diagram and set of modes here), or, when it is
+    pessimistic, no more than `floor`: the noise of the comparison basis's own solve (the
+    general first-order path reaches ~1e-10 relative on the 24-element model, so a (12, 12)
+    basis 1e-10 from the full model is estimated at 9.6e-10 against (24, 24))."""
     assert true <= tol, (true, tol)
     assert estimate <= tol, (estimate, tol)
-    assert true / 100 <= estimate <= max(100 * true, floor), (estimate, true)
+    assert true / factor <= estimate <= max(factor * true, floor), (estimate, true)
 
 
 # ============================================================================ against full
 TOLERANCES = (1e-6, 1e-9)
+#: the general path's own noise (~1e-10 at 24 elements) leaves no basis certified at 1e-9
+#: (the full model is used there); 1e-8 reduces, to (12, 12). At 96 elements the full general
+#: solver is only good to 5e-9: there the general path is checked at 1e-6 only
+GENERAL_TOLERANCES = (1e-6, 1e-8)
+#: noise floor of the general path's estimate (its (24, 24) comparison basis, measured 9.6e-10)
+GENERAL_ESTIMATE_FLOOR = 2e-9
 
 
 @pytest.mark.parametrize(
@@ -125,23 +132,21 @@ TOLERANCES = (1e-6, 1e-9)
 )
 def test_reduced_campbell_agrees_with_full_model(elements, support):
     """Campbell, "auto" (the ACWW model, 100 DOFs, is reduced), at the default tolerance 1e-6
-    and at 1e-9: whirl labels identical, frequencies within the tolerance of the full model,
-    the estimate honest (measured true errors 3e-12 .. 1e-10, estimates within 4x of them).
-    The full general solver at 96 elements is only accurate to 5e-9: at 1e-9 the reduced
-    general model (1.2e-10 from the reference) is judged by the reference at its speeds."""
+    and at 1e-9 (general path: 1e-8), always reduced: whirl labels identical, frequencies within
+    the tolerance of the full model, the estimate honest (measured true errors 3e-12 .. 1e-10,
+    estimates within 2.2x of them; the general path's at 1e-8, 9.6e-10 for a true 9.9e-11, is
+    its comparison basis's noise). The full general solver at 96 elements is only accurate to
+    5e-9: below that the reduced general model is judged by the reference at its speeds."""
     r, rpm = model(elements, support), grid(elements)
     fc = full_campbell(elements, support)
     if elements == 96:  # the floor the full model itself reaches (RPM_96[1] = 3000 rpm)
         err_full = nearest_rel(fc.frequency_hz[1], reference(96, support, 3000.0)[:20])
         assert err_full <= FULL_ACCURACY[96] and (support == "general" or err_full < 1e-9), err_full
     floor = FULL_ACCURACY[elements] if support == "general" else 0.0
-    for tol in TOLERANCES:
+    tols = TOLERANCES if support != "general" else GENERAL_TOLERANCES if elements == 24 else GENERAL_TOLERANCES[:1]
+    for tol in tols:
         c = rj.campbell(r, rpm, count=6, tolerance=tol)
-        if support == "general" and tol < 1e-8 and c.method == "full":
-            # the general solver's own noise (~1e-10 at 24 el., 5e-9 at 96) is within the
-            # safety margin of a 1e-9 estimate: no basis is certified, the full model is used
-            np.testing.assert_array_equal(c.frequency_hz, fc.frequency_hz)
-            continue
+        # every path really reduces (the general path at 1e-9 would fall back to the full model)
         assert c.method.startswith("reduced(m=") and c.solver == fc.solver == support, c.method
         np.testing.assert_array_equal(c.whirl, fc.whirl)
         np.testing.assert_array_equal(c.branch_whirl, fc.branch_whirl)
@@ -152,7 +157,7 @@ def test_reduced_campbell_agrees_with_full_model(elements, support):
                 nearest_rel(c.frequency_hz[i], reference(elements, support, rpm[i])[:20]) for i in range(len(rpm))
             )
         print(elements, support, tol, c.method, float(c.error_estimate), true)
-        check_honest(float(c.error_estimate), true, tol)
+        check_honest(float(c.error_estimate), true, tol, floor=GENERAL_ESTIMATE_FLOOR if support == "general" else 0.0)
 
 
 @pytest.mark.parametrize("elements, support", [(24, "isotropic"), (96, "hermitian")])
@@ -168,7 +173,8 @@ def test_reduced_critical_speeds_agree_with_full_model(elements, support):
         assert k.method.startswith("reduced(m=") and k.solver == fk.solver, k.method
         np.testing.assert_array_equal(k.whirl[:6], fk.whirl[:6])
         print(elements, support, tol, k.method, float(k.error_estimate), rel(k.rpm[:6], fk.rpm[:6]))
-        check_honest(float(k.error_estimate), rel(k.rpm[:6], fk.rpm[:6]), tol)
+        # at 96 elements the full model's own error (~3e-10) is most of "true": 5.5x measured
+        check_honest(float(k.error_estimate), rel(k.rpm[:6], fk.rpm[:6]), tol, factor=8.0 if elements == 96 else 4.0)
 
 
 @pytest.mark.parametrize("support", ["general"])  # isotropic: test_error_decreases_with_basis_size
