@@ -15,8 +15,18 @@ BLAS runs single-threaded unless --blas-threads says otherwise.
 
 Prints one JSON line: timings (s) of `import ross`, the model build, a first
 run_modal (includes numba JIT warm-up), rotor.run_campbell(speed_range, frequencies=F) over K speeds in
-0..--max-rpm, and rotor.run_critical_speed(), plus the first Campbell
+0..--max-rpm, and (unless --no-critical) rotor.run_critical_speed(), plus the first Campbell
 frequencies at the last speed for cross-checking.
+
+With --serve it is instead a worker for benchmarks/campbell_vs_ross.py, which interleaves the
+two codes' timings in one run: it reads one JSON request per line on stdin and answers one JSON
+line on stdout, e.g.
+    {"op": "campbell", "elements": 24, "dof": 4, "speeds": 50, "frequencies": 6}
+    {"op": "critical", "elements": 24, "dof": 6}
+dof 6 is ROSS's own model (lateral, axial and torsional DOFs), dof 4 the same model through
+ross.utils.convert_6dof_to_4dof (lateral only). Each model is built (and run_modal warmed up,
+numba's JIT) once, untimed; the answer carries the wall and CPU time of the one call and its
+damped frequencies (Hz) with ROSS's whirl values (nan: not a lateral mode).
 """
 
 import argparse
@@ -87,7 +97,45 @@ def build(n_elements, element="rayleigh"):
     return rs.Rotor(shaft, disks, bearings)
 
 
+def serve():
+    from ross.utils import convert_6dof_to_4dof
+
+    rotors = {}
+
+    def rotor_of(n, dof):
+        if (n, dof) not in rotors:
+            r = build(n)
+            if dof == 4:
+                r = convert_6dof_to_4dof(r)
+            r.run_modal(0.0, num_modes=16)  # numba JIT and caches: not part of the timed calls
+            rotors[n, dof] = r
+        return rotors[n, dof]
+
+    print(json.dumps(dict(ready=True, import_s=IMPORT_S, ross_version=rs.__version__)), flush=True)
+    for line in sys.stdin:
+        req = json.loads(line)
+        r = rotor_of(req["elements"], req["dof"])
+        if req["op"] == "campbell":
+            speeds = np.linspace(0.0, req.get("max_rpm", 10000.0), req["speeds"]) * RPM
+            t, c = time.perf_counter(), time.process_time()
+            camp = r.run_campbell(speeds, frequencies=req["frequencies"])
+            out = dict(s=time.perf_counter() - t, cpu_s=time.process_time() - c)
+            out["wd_hz"] = (np.asarray(camp.wd) * HZ).tolist()
+            out["whirl"] = [[None if np.isnan(w) else float(w) for w in row] for row in np.asarray(camp.whirl_values)]
+        elif req["op"] == "critical":
+            t, c = time.perf_counter(), time.process_time()
+            cs = r.run_critical_speed()
+            out = dict(s=time.perf_counter() - t, cpu_s=time.process_time() - c)
+            out["wd_rpm"] = [float(v) for v in cs.wd("rpm")]
+        else:
+            raise SystemExit(f"unknown op {req['op']!r}")
+        out["loadavg_1min"] = os.getloadavg()[0]
+        print(json.dumps(out), flush=True)
+
+
 def main():
+    if "--serve" in sys.argv:
+        return serve()
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--elements", type=int, default=24, help="shaft elements N (multiple of 8)")
     ap.add_argument("--speeds", type=int, default=20, help="number of speeds K in 0..max-rpm")
@@ -95,6 +143,12 @@ def main():
     ap.add_argument("--max-rpm", type=float, default=10000.0)
     ap.add_argument("--element", choices=("rayleigh", "timoshenko"), default="rayleigh")
     ap.add_argument("--no-critical", action="store_true", help="skip run_critical_speed")
+    ap.add_argument(
+        "--campbell-only",
+        action="store_true",
+        help="import, build and run_campbell only (no warm-up run_modal, no check, no critical speeds): "
+        "the work of a `rotorjax campbell` process",
+    )
     ap.add_argument(
         "--blas-threads",
         default="1",
@@ -107,6 +161,11 @@ def main():
     build_s = time.perf_counter() - t
 
     speeds = np.linspace(0.0, args.max_rpm, args.speeds) * RPM
+    if args.campbell_only:
+        t = time.perf_counter()
+        rotor.run_campbell(speeds, frequencies=args.frequencies)
+        print(json.dumps(dict(import_s=IMPORT_S, build_s=build_s, campbell_s=time.perf_counter() - t)))
+        return
 
     # First modal analysis of the process: pays numba's JIT compilation of
     # ROSS's orbit/whirl routines, so the Campbell timing below is steady state.
