@@ -56,7 +56,7 @@ def in_process(config):
     res = rid.identify(study, quiet=True)
     first = time.perf_counter() - t
     prob = res.problem
-    u0 = jnp.asarray(rid.starting_points(prob.parameterisation, study.starts, study.seed))
+    u0 = jnp.asarray(rid.starting_points(prob.parameterisation, study.starts, seed=study.seed))
     B = u0.shape[0]
     pairing = prob.data(res.pairing)["pairing"]
     batch = {
@@ -64,9 +64,9 @@ def in_process(config):
         "pairing": jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (B, *a.shape)), pairing),
     }
     opts = dataclasses.replace(study.options, quiet=True)
-    jax.block_until_ready(rid.fit(prob.residuals_u, u0, batch, prob.n_data, opts))  # compiles
+    jax.block_until_ready(rid.fit(prob.residuals_u, u0, batch, prob.n_data, options=opts))  # compiles
     t = time.perf_counter()
-    r = jax.block_until_ready(rid.fit(prob.residuals_u, u0, batch, prob.n_data, opts))
+    r = jax.block_until_ready(rid.fit(prob.residuals_u, u0, batch, prob.n_data, options=opts))
     loop = time.perf_counter() - t
     return res, first, loop, int(max(r.iterations)), B
 

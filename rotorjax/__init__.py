@@ -1,4 +1,16 @@
-"""rotorjax: differentiable rotordynamics in JAX."""
+"""rotorjax: differentiable rotordynamics in JAX.
+
+Beam-element rotors (4 DOF per node), rigid disks and linear bearings described in TOML
+(`load_model`) or in Python; their modes, Campbell diagrams, critical speeds and unbalance
+response in compiled, vmapped calls; derivatives of any of them with respect to any model
+value (`replace_values`, `jax.grad`); batched studies; identification of model values from
+measurements (`rotorjax.identify`). Units: SI inside, rpm and Hz at the edges.
+
+>>> import rotorjax as rj
+>>> rotor = rj.examples.acww1000()
+>>> [round(float(f), 2) for f in rj.modes(rotor, 1800.0, count=2).frequency_hz]
+[6.07, 13.91]
+"""
 
 import os as _os
 import sys as _sys
@@ -24,7 +36,11 @@ _jax.config.update("jax_enable_x64", True)
 
 from . import examples  # noqa: E402
 from ._errors import AnalysisError, ModelError, RotorjaxError  # noqa: E402
-from .analyses import (  # noqa: E402  # noqa: E402
+from .analyses import (  # noqa: E402
+    WHIRL_LABELS,
+    BatchCampbell,
+    BatchCriticalSpeeds,
+    BatchModes,
     Campbell,
     CriticalSpeeds,
     Modes,
@@ -61,7 +77,11 @@ from .model import (  # noqa: E402
 __version__ = "0.1.0"
 
 __all__ = [
+    "WHIRL_LABELS",
     "AnalysisError",
+    "BatchCampbell",
+    "BatchCriticalSpeeds",
+    "BatchModes",
     "Bearing",
     "Campbell",
     "CriticalSpeeds",

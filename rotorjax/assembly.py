@@ -123,8 +123,9 @@ def node_dofs(rotor: Rotor, q):
     return a[..., 0::2], b[..., 0::2], -b[..., 1::2], a[..., 1::2]
 
 
-def gravity_load(rotor: Rotor, g: float = STANDARD_GRAVITY, direction: str = "-y"):
-    """Consistent lateral weight load vector (N, N m), eq. (2.13) of the paper plus disk weights.
+def gravity_load(rotor: Rotor, *, g: float = STANDARD_GRAVITY, direction: str = "-y") -> jax.Array:
+    """Consistent lateral weight load vector (N, N m): eq. (2.13) of Zachwieja,
+    "Numerical analysis of vertical rotor dynamics of ACWW 1000 centrifuge", plus the disk weights.
 
     Arguments:
         g: gravitational acceleration (m/s^2).
@@ -145,10 +146,10 @@ def gravity_load(rotor: Rotor, g: float = STANDARD_GRAVITY, direction: str = "-y
     return jnp.concatenate([plane, zero]) if direction[1] == "x" else jnp.concatenate([zero, plane])
 
 
-def static_deflection(rotor: Rotor, g: float = STANDARD_GRAVITY, direction: str = "-y"):
+def static_deflection(rotor: Rotor, *, g: float = STANDARD_GRAVITY, direction: str = "-y") -> jax.Array:
     """Static deflection under gravity, K q = F (m, rad); returns q of shape (N,).
 
     The full bearing stiffness (cross-coupling included) carries the load.
     """
     K = assemble(rotor).K
-    return jnp.linalg.solve(K, gravity_load(rotor, g, direction))
+    return jnp.linalg.solve(K, gravity_load(rotor, g=g, direction=direction))

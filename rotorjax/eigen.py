@@ -1,4 +1,4 @@
-"""Eigen-solvers of the gyroscopic system, fastest first (see shared design notes).
+"""Eigen-solvers of the gyroscopic system, fastest first (the formulations: docs/formulation.md).
 
 * ``isotropic``: kxx = kyy, no cross-coupling, no damping. In complex coordinates
   r = (ux + i uy, ry - i rx) one plane suffices: (Kp - w^2 Mp + w Omega Gp) R = 0. With
@@ -28,10 +28,10 @@ import jax.scipy.linalg as jsl
 from ._errors import AnalysisError
 from ._pytree import pytree_dataclass, static
 from .assembly import assemble, isotropic_plane_system
-from .model import Rotor
+from .model import STRUCTURES, Rotor
 
-SOLVERS = ("isotropic", "hermitian", "general")
-_ORDER = {"isotropic": 0, "hermitian": 1, "general": 2}
+SOLVERS = STRUCTURES
+_ORDER = {s: i for i, s in enumerate(STRUCTURES)}
 
 
 # ---------------------------------------------------------------------------------------

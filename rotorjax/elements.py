@@ -3,7 +3,8 @@
 A shaft element is written in ONE bending plane, the x-z plane, with nodal degrees of freedom
 `[u_1, t_1, u_2, t_2]` (displacement and bending slope; `t = du/dz` for a Rayleigh beam).
 The shaft is axisymmetric, so the y-z plane carries identical matrices in the coordinates
-`[uy, -rx]` (see `rotorjax.assembly`). From the energies of the paper (eqs. 2.8, 2.9, 2.12),
+`[uy, -rx]` (see `rotorjax.assembly`). From the energies of Zachwieja,
+"Numerical analysis of vertical rotor dynamics of ACWW 1000 centrifuge" (eqs. 2.8, 2.9, 2.12),
 extended by shear for Timoshenko,
 
     T = 1/2 rho A int(u'^2) + 1/2 rho I int(t'^2) + rho (2 I) Omega int(gyroscopic coupling)

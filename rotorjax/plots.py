@@ -7,16 +7,31 @@ save the figure there and close it; without one they return it open.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
+from .analyses import WHIRL_LABELS, Campbell, CriticalSpeeds, Modes, Peaks, Sensitivity, UnbalanceResponse
 from .assembly import node_dofs
+from .model import Rotor
 
+#: colour of each whirl code (labels: `rotorjax.analyses.WHIRL_LABELS`)
 WHIRL_COLOURS = {1: "tab:blue", -1: "tab:red", 0: "tab:gray"}
-WHIRL_LABELS = {1: "forward", -1: "backward", 0: "planar"}
 
 
-def plot_campbell(campbell, critical=None, path=None, *, title="", ax=None, order=1.0):
+def plot_campbell(
+    campbell: Campbell,
+    critical: CriticalSpeeds | None = None,
+    path: str | None = None,
+    *,
+    title: str = "",
+    ax: Axes | None = None,
+    order: float = 1.0,
+) -> Figure:
     """Campbell diagram: branches coloured by whirl, the `order`X line, critical speeds marked.
 
     Arguments:
@@ -85,8 +100,10 @@ def _orbit_shape(rotor, shape):
     return ux * rot / scale, uy * rot / scale
 
 
-def plot_mode_shapes(rotor, modes, path=None, *, max_modes=6, stations=13, phases=4):
-    """Mode shapes in the style of the paper's Fig. 9: one row per mode, with a 3D orbit view
+def plot_mode_shapes(
+    rotor: Rotor, modes: Modes, path: str | None = None, *, max_modes: int = 6, stations: int = 13, phases: int = 4
+) -> Figure:
+    """Mode shapes in the style of Fig. 9 of the ACWW 1000 paper: one row per mode, with a 3D orbit view
     and the x-z and y-z projections of the deflected shaft.
 
     The 3D view draws the undeflected axis, the deflected shaft line at theta = 0 and, at up
@@ -98,6 +115,9 @@ def plot_mode_shapes(rotor, modes, path=None, *, max_modes=6, stations=13, phase
     envelope (dashed).
     Shapes are scaled so that the largest orbit's major semi-axis is 1. Colours: forward
     blue, backward red, none (at rest or planar) grey.
+
+    The paper: Zachwieja, "Numerical analysis of vertical rotor dynamics of ACWW 1000
+    centrifuge", where the embedded `rotorjax.examples.acww1000` model comes from.
 
     Arguments:
         rotor: the model the modes belong to.
@@ -206,7 +226,16 @@ def plot_mode_shapes(rotor, modes, path=None, *, max_modes=6, stations=13, phase
     return fig
 
 
-def plot_response(response, at, path=None, *, critical=None, kind="displacement", title="", peaks=None):
+def plot_response(
+    response: UnbalanceResponse,
+    at: float,
+    path: str | None = None,
+    *,
+    critical: CriticalSpeeds | None = None,
+    kind: str = "displacement",
+    title: str = "",
+    peaks: Peaks | None = None,
+) -> Figure:
     """Run-up curve at the node at `at` (m): amplitudes and phases against speed.
 
     Top: zero-to-peak amplitude of x and y and the orbit's major semi-axis (um, mm/s or
@@ -228,12 +257,12 @@ def plot_response(response, at, path=None, *, critical=None, kind="displacement"
     """
     unit, scale = {"displacement": ("um", 1e6), "velocity": ("mm/s", 1e3), "acceleration": ("m/s^2", 1.0)}[kind]
     rpm = np.asarray(response.rpm)
-    ax_ = np.asarray(response.amplitude(at, "x", kind)) * scale
-    ay_ = np.asarray(response.amplitude(at, "y", kind)) * scale
-    major = np.asarray(response.orbit(at, kind).major) * scale
+    ax_ = np.asarray(response.amplitude(at, "x", kind=kind)) * scale
+    ay_ = np.asarray(response.amplitude(at, "y", kind=kind)) * scale
+    major = np.asarray(response.orbit(at, kind=kind).major) * scale
 
     def phase(direction, amp):  # undefined where the amplitude is zero (at rest)
-        p = np.radians(np.asarray(response.phase_deg(at, direction, kind)))
+        p = np.radians(np.asarray(response.phase_deg(at, direction, kind=kind)))
         ok = amp > 0
         out = np.full_like(p, np.nan)
         out[ok] = np.unwrap(p[ok])
@@ -286,7 +315,16 @@ def plot_response(response, at, path=None, *, critical=None, kind="displacement"
     return fig
 
 
-def plot_orbit(response, at, rpm, path=None, *, kind="displacement", title="", ax=None):
+def plot_orbit(
+    response: UnbalanceResponse,
+    at: float,
+    rpm: float | Sequence[float],
+    path: str | None = None,
+    *,
+    kind: str = "displacement",
+    title: str = "",
+    ax: Axes | None = None,
+) -> Figure:
     """Orbits of the node at `at` (m) at the grid speeds nearest to each of `rpm`.
 
     Each orbit is drawn over one revolution with a dot at t = 0 and an arrow in the sense
@@ -298,8 +336,8 @@ def plot_orbit(response, at, rpm, path=None, *, kind="displacement", title="", a
     unit, scale = {"displacement": ("um", 1e6), "velocity": ("mm/s", 1e3), "acceleration": ("m/s^2", 1.0)}[kind]
     grid = np.asarray(response.rpm)
     picks = [int(np.argmin(np.abs(grid - r))) for r in np.atleast_1d(rpm)]
-    x, y = (np.asarray(a) * scale for a in response.orbit_points(at, 145, kind))
-    orb = response.orbit(at, kind)
+    x, y = (np.asarray(a) * scale for a in response.orbit_points(at, 145, kind=kind))
+    orb = response.orbit(at, kind=kind)
     if ax is None:
         fig, ax = plt.subplots(figsize=(6.2, 6.2), dpi=110)
     else:
@@ -329,14 +367,14 @@ def plot_orbit(response, at, rpm, path=None, *, kind="displacement", title="", a
     return fig
 
 
-def plot_tornado(sensitivity, path=None, *, top=8, title=""):
+def plot_tornado(sensitivity: Sensitivity, path: str | None = None, *, top: int = 8, title: str = "") -> Figure:
     """Tornado plot per mode: the `top` largest normalised sensitivities d ln f / d ln p."""
     f = np.asarray(sensitivity.frequency_hz)
     n = len(f)
     cols = min(3, n)
     rows = int(np.ceil(n / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 0.34 * top * rows + 1.4 * rows), dpi=110, squeeze=False)
-    names = {1: "F", -1: "B", 0: ""}
+    names = {code: label[0].upper() if code else "" for code, label in WHIRL_LABELS.items()}
     for i in range(rows * cols):
         ax = axes[i // cols, i % cols]
         if i >= n:
@@ -359,7 +397,9 @@ def plot_tornado(sensitivity, path=None, *, top=8, title=""):
     return fig
 
 
-def plot_montecarlo(frequency_hz, critical_rpm, max_rpm, path=None, *, title=""):
+def plot_montecarlo(
+    frequency_hz: Any, critical_rpm: Any, max_rpm: float, path: str | None = None, *, title: str = ""
+) -> Figure:
     """Histograms of Monte Carlo frequencies (per mode) and critical speeds below `max_rpm`."""
     f = np.asarray(frequency_hz)
     c = np.asarray(critical_rpm)
@@ -383,3 +423,14 @@ def plot_montecarlo(frequency_hz, critical_rpm, max_rpm, path=None, *, title="")
         fig.savefig(path)
         plt.close(fig)
     return fig
+
+
+__all__ = [
+    "WHIRL_COLOURS",
+    "plot_campbell",
+    "plot_mode_shapes",
+    "plot_montecarlo",
+    "plot_orbit",
+    "plot_response",
+    "plot_tornado",
+]

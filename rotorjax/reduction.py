@@ -47,9 +47,9 @@ DEFAULT_TOLERANCE = 1e-6
 def _rest_modes(K, M):
     """All undamped modes of (K, M), M-normalised, lowest first: Phi (n, n).
 
-    Solved in the inverse form (L_K^-1 M L_K^-T, eigenvalues 1 / w^2) as in the paper's
-    eq. (2.27): the lowest modes are then the best-conditioned ones even on fine meshes, where
-    cond(K) makes the direct form lose the low end.
+    Solved in the inverse form (L_K^-1 M L_K^-T, eigenvalues 1 / w^2) as in eq. (2.27) of
+    Zachwieja, "Numerical analysis of vertical rotor dynamics of ACWW 1000 centrifuge": the lowest modes are then the
+    best-conditioned ones even on fine meshes, where cond(K) makes the direct form lose the low end.
     """
     Ks = 0.5 * (K + K.T)
     LK = jnp.linalg.cholesky(Ks)

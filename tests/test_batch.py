@@ -70,10 +70,10 @@ def batched(acww, samples):
 def test_batch_modes_equal_per_sample(per_sample, batched):
     _, modes, _ = per_sample
     f = np.stack([np.asarray(m.frequency_hz) for m in modes])
-    assert batched["frequency_hz"].shape == (B, 6)
-    print("modes", row_close(batched["frequency_hz"], f))
-    np.testing.assert_array_equal(batched["whirl"], np.stack([np.asarray(m.whirl) for m in modes]))
-    np.testing.assert_array_equal(batched["damping_ratio"], 0.0)  # isotropic, undamped
+    assert batched.frequency_hz.shape == (B, 6)
+    print("modes", row_close(batched.frequency_hz, f))
+    np.testing.assert_array_equal(batched.whirl, np.stack([np.asarray(m.whirl) for m in modes]))
+    np.testing.assert_array_equal(batched.damping_ratio, 0.0)  # isotropic, undamped
     assert np.ptp(f[:, 0]) > 0.02 * f[:, 0].mean()  # the variants really differ (5 %)
 
 
@@ -82,10 +82,10 @@ def test_batch_critical_speeds_equal_per_sample(acww, samples, per_sample):
     out = rj.batch_critical_speeds(acww, samples)
     rpm = np.stack([np.asarray(c.rpm) for c in crit])
     whirl = np.stack([np.asarray(c.whirl) for c in crit])
-    np.testing.assert_array_equal(np.isinf(out["rpm"]), np.isinf(rpm))  # same inf padding
+    np.testing.assert_array_equal(np.isinf(out.rpm), np.isinf(rpm))  # same inf padding
     # the 6 lowest (500 .. 23000 rpm); higher ones carry eps (w / w_1)^2 noise of the inverse form
-    print("critical", row_close(out["rpm"][:, :6], rpm[:, :6]))
-    np.testing.assert_array_equal(out["whirl"][:, :6], whirl[:, :6])
+    print("critical", row_close(out.rpm[:, :6], rpm[:, :6]))
+    np.testing.assert_array_equal(out.whirl[:, :6], whirl[:, :6])
     assert np.ptp(rpm[:, 0]) > 0.02 * rpm[:, 0].mean()
 
 
@@ -96,12 +96,12 @@ def test_batch_campbell_equal_per_sample(acww, samples, per_sample):
     assert nominal.method == "reduced(m=5,q=3)"
     ref = [rj.campbell(r, CAMPBELL_RPM, count=6, reduction=(5, 3)) for r in rs]
     f = np.stack([np.asarray(c.frequency_hz) for c in ref])
-    assert out["frequency_hz"].shape == (B, 7, 6)
-    print("campbell", row_close(out["frequency_hz"], f))
-    np.testing.assert_array_equal(out["whirl"], np.stack([np.asarray(c.whirl) for c in ref]))
+    assert out.frequency_hz.shape == (B, 7, 6)
+    print("campbell", row_close(out.frequency_hz, f))
+    np.testing.assert_array_equal(out.whirl, np.stack([np.asarray(c.whirl) for c in ref]))
     # each variant rebuilt its own basis: within the reduction's accuracy of the full models
     full = np.stack([np.asarray(rj.campbell(r, CAMPBELL_RPM, count=6, reduction="full").frequency_hz) for r in rs])
-    np.testing.assert_allclose(out["frequency_hz"], full, rtol=1e-6)  # the default tolerance
+    np.testing.assert_allclose(out.frequency_hz, full, rtol=1e-6)  # the default tolerance
 
 
 def test_kxx_alone_uses_the_hermitian_solver(acww):
@@ -114,18 +114,18 @@ def test_kxx_alone_uses_the_hermitian_solver(acww):
         rj.modes(rj.replace_values(acww, {"bearing.lower.kxx": float(x)}), RPM, count=6, solver="hermitian") for x in k
     ]
     f = np.stack([np.asarray(m.frequency_hz) for m in ref])
-    print("kxx alone", row_close(out["frequency_hz"], f))
-    np.testing.assert_array_equal(out["whirl"], np.stack([np.asarray(m.whirl) for m in ref]))
+    print("kxx alone", row_close(out.frequency_hz, f))
+    np.testing.assert_array_equal(out.whirl, np.stack([np.asarray(m.whirl) for m in ref]))
     # not the isotropic answer: sample 0 (kxx = 0.5 kyy) solved as if kyy = kxx differs
     iso = rj.modes(rj.replace_values(acww, {"bearing.lower.kxx": k[0], "bearing.lower.kyy": k[0]}), RPM, count=6)
-    assert np.max(np.abs(out["frequency_hz"][0] / np.asarray(iso.frequency_hz) - 1)) > 1e-2
+    assert np.max(np.abs(out.frequency_hz[0] / np.asarray(iso.frequency_hz) - 1)) > 1e-2
 
 
 @pytest.mark.parametrize("chunk_size", [5, 16])  # 5: 4 chunks, the last padded; 16: one
 def test_chunking_gives_identical_results(acww, samples, batched, chunk_size):
     out = rj.batch_modes(acww, samples, rpm=RPM, count=6, chunk_size=chunk_size)
-    for key in batched:
-        np.testing.assert_array_equal(out[key], batched[key])
+    for key in ("frequency_hz", "whirl", "damping_ratio"):
+        np.testing.assert_array_equal(getattr(out, key), getattr(batched, key))
 
 
 def test_progress_bar(acww, samples, capsys):
@@ -208,17 +208,18 @@ SHARDED = textwrap.dedent(
     B = 10  # not a multiple of 4: the last chunk is padded
     samples = {"bearing.lower.kxx,bearing.lower.kyy": 1e8 * (1 + 0.3 * rng.uniform(-1, 1, B)),
                "disk.separator.Id": 19.95 * (1 + 0.2 * rng.uniform(-1, 1, B))}
+    KEYS = ("frequency_hz", "whirl", "damping_ratio")
     sharded = rj.batch_modes(r, samples, rpm=1800.0, count=6)
     sharded_layouts = list(layouts)
     one = rj.batch_modes(r, samples, rpm=1800.0, count=6, devices=[devices[0]])
     chunked = rj.batch_modes(r, samples, rpm=1800.0, count=6, chunk_size=3)
     out = {
         "layouts": sharded_layouts,
-        "max_diff": max(float(np.max(np.abs(sharded[k] - one[k]))) for k in sharded),
-        "bitwise": all(np.array_equal(sharded[k], one[k]) for k in sharded),
-        "chunked_bitwise": all(np.array_equal(sharded[k], chunked[k]) for k in sharded),
-        "scale": float(np.max(np.abs(one["frequency_hz"]))),
-        "shape": list(sharded["frequency_hz"].shape),
+        "max_diff": max(float(np.max(np.abs(getattr(sharded, k) - getattr(one, k)))) for k in KEYS),
+        "bitwise": all(np.array_equal(getattr(sharded, k), getattr(one, k)) for k in KEYS),
+        "chunked_bitwise": all(np.array_equal(getattr(sharded, k), getattr(chunked, k)) for k in KEYS),
+        "scale": float(np.max(np.abs(one.frequency_hz))),
+        "shape": list(sharded.frequency_hz.shape),
     }
     print("RESULT " + json.dumps(out))
     """

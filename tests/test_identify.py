@@ -239,10 +239,10 @@ def test_noisy_recovery_coverage(truth_rotor, synthetic):
     # every data set starts at the truth: the coverage is a property of the optimum and of
     # its Laplace covariance (recovery from far away is tested above)
     u0 = jnp.broadcast_to(param.init(list(TRUTH.values())), (n_sets, param.size))
-    res = rid.fit(prob.residuals_u, u0, batch, prob.n_data, rid.FitOptions(quiet=True))
+    res = rid.fit(prob.residuals_u, u0, batch, prob.n_data, options=rid.FitOptions(quiet=True))
     assert bool(np.all(np.asarray(res.converged)))
     z = jax.vmap(param.natural_from_u)(res.u)
-    J = np.asarray(jax.jit(lambda zz, bb: rid.batch_map(jax.jacfwd(prob.residuals_z), zz, bb))(z, batch))
+    J = np.asarray(jax.jit(lambda zz, bb: jax.vmap(jax.jacfwd(prob.residuals_z))(zz, bb))(z, batch))
     std = np.array([rid.analyse(Ji, prob.n_data, param.column_scales).std for Ji in J])
     z_true = np.log(np.array(list(TRUTH.values())))
     inside = np.abs(np.asarray(z) - z_true[None, :]) <= 1.96 * std

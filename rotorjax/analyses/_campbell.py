@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from functools import partial
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -12,8 +13,8 @@ from .._errors import AnalysisError
 from .._pytree import pytree_dataclass, static
 from ..eigen import choose_solver, prepare, solve
 from ..model import Rotor
-from ..reduction import basis_name, reduced_pair
-from ._common import check_count, check_speeds, rpm_to_rad_s, whirl_names
+from ..reduction import DEFAULT_TOLERANCE, basis_name, reduced_pair
+from ._common import ArrayLike, check_count, check_speeds, rpm_to_rad_s, whirl_labels
 from ._reduce import plan_rungs
 
 
@@ -24,7 +25,7 @@ class Campbell:
     Fields:
         rpm: speeds (rpm), shape (S,).
         frequency_hz: damped natural frequency of each branch (Hz), shape (S, B).
-        whirl: +1 forward / -1 backward / 0 planar, shape (S, B); at 0 rpm, where whirl has no
+        whirl: +1 forward / -1 backward / 0 none, shape (S, B); at 0 rpm, where whirl has no
             direction, each point carries its branch's label.
         damping_ratio: shape (S, B).
         branch_whirl: the label of each branch (its most common one), shape (B,).
@@ -44,8 +45,9 @@ class Campbell:
     solver: str = static()
     method: str = static(default="full")
 
-    def whirl_labels(self):
-        return whirl_names(self.whirl)
+    def whirl_labels(self) -> list:
+        """'forward' / 'backward' / 'none' per speed and branch, nested lists (S, B)."""
+        return whirl_labels(self.whirl)
 
 
 def _assign(mac, k: int):
@@ -63,7 +65,7 @@ def _assign(mac, k: int):
     return out
 
 
-def track(states, values, k: int):
+def track(states: jax.Array, values: Any, k: int) -> Any:
     """Track `k` branches through a sequence of eigensolutions by the modal assurance criterion.
 
     Arguments:
@@ -162,11 +164,12 @@ def _campbell(rotor, rpm, count, solver, m, estimate):
 
 def campbell(
     rotor: Rotor,
-    rpm,
+    rpm: ArrayLike,
+    *,
     count: int = 6,
     solver: str | None = None,
-    reduction="auto",
-    tolerance: float = 1e-6,
+    reduction: str | int | tuple[int, int] = "auto",
+    tolerance: float = DEFAULT_TOLERANCE,
 ) -> Campbell:
     """Campbell diagram of `rotor` over the speed grid `rpm` (one compiled call).
 
@@ -190,6 +193,16 @@ def campbell(
 
     Returns:
         A `Campbell`.
+
+    Example (the ACWW 1000 rotor from rest to 3000 rpm: the first pair splits into a falling
+    backward and a rising forward branch)::
+
+        >>> import numpy as np, rotorjax as rj
+        >>> c = rj.campbell(rj.examples.acww1000(), np.linspace(0.0, 3000.0, 31), count=2)
+        >>> np.round(np.asarray(c.frequency_hz)[[0, 18, 30]], 2).tolist()
+        [[9.81, 9.81], [6.07, 13.91], [4.53, 15.82]]
+        >>> c.whirl_labels()[18], c.method
+        (['backward', 'forward'], 'reduced(m=3,q=1)')
     """
     rpm = jnp.asarray(rpm, dtype=float)
     if rpm.ndim != 1 or rpm.shape[0] < 1:

@@ -6,13 +6,14 @@ from functools import partial
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from .._errors import AnalysisError
 from .._pytree import pytree_dataclass, static
 from ..eigen import choose_solver, critical
 from ..model import Rotor
-from ..reduction import basis_name, reduced_critical
-from ._common import is_concrete, rad_s_to_rpm, whirl_names
+from ..reduction import DEFAULT_TOLERANCE, basis_name, reduced_critical
+from ._common import ArrayLike, is_concrete, rad_s_to_rpm, whirl_labels
 from ._reduce import plan_reduction
 
 #: `critical_speeds` reduces automatically only from this many DOFs
@@ -33,8 +34,10 @@ class CriticalSpeeds:
         order: excitation order n (whirl frequency = n x spin).
         error_estimate: estimated max relative error of the lowest critical speeds against
             the full model (0 for the full model).
-        solver: "isotropic" (exact), or "hermitian"; "undamped" is added where the model
-            has damping or cross-coupling, which these undamped critical speeds ignore.
+        solver: the eigen-solver path used: "isotropic" or "hermitian" (the critical-speed
+            pencils are undamped; a "general" model is solved on the hermitian path).
+        undamped: True where the model has damping or cross-coupled stiffness, which these
+            critical speeds ignore (its symmetric, undamped part is solved).
         method: "full" or "reduced(m=...)" or "reduced(m=...,q=...)" (`rotorjax.reduction.basis_spec`).
     """
 
@@ -44,19 +47,18 @@ class CriticalSpeeds:
     order: jax.Array
     error_estimate: jax.Array
     solver: str = static()
+    undamped: bool = static(default=False)
     method: str = static(default="full")
 
     @property
-    def hz(self):
+    def hz(self) -> jax.Array:
         """Critical speeds as rotation frequency (Hz)."""
         return self.rpm / 60.0
 
-    def listed(self):
+    def listed(self) -> list[tuple[float, str]]:
         """[(rpm, 'forward'|'backward'), ...] of the valid critical speeds (concrete only)."""
-        import numpy as np
-
         v = np.asarray(self.valid)
-        return [(float(r), whirl_names(w)) for r, w, ok in zip(np.asarray(self.rpm), np.asarray(self.whirl), v) if ok]
+        return list(zip(np.asarray(self.rpm)[v].tolist(), whirl_labels(np.asarray(self.whirl)[v])))
 
 
 @partial(jax.jit, static_argnames=("solver", "m"))
@@ -70,18 +72,20 @@ def _critical(rotor, order, max_rpm, solver, m, error_estimate, Phi):
         valid=jnp.isfinite(rpm) & (rpm <= max_rpm),
         order=jnp.asarray(order, dtype=float),
         error_estimate=jnp.asarray(error_estimate, dtype=float),
-        solver=solver if solver != "general" else "hermitian (undamped, symmetric stiffness)",
+        solver=path,
+        undamped=solver == "general",
         method="full" if m is None else basis_name(m),
     )
 
 
 def critical_speeds(
     rotor: Rotor,
-    order=1.0,
-    max_rpm=jnp.inf,
+    *,
+    order: ArrayLike = 1.0,
+    max_rpm: ArrayLike = jnp.inf,
     solver: str | None = None,
-    reduction="auto",
-    tolerance: float = 1e-6,
+    reduction: str | int | tuple[int, int] = "auto",
+    tolerance: float = DEFAULT_TOLERANCE,
 ) -> CriticalSpeeds:
     """Critical speeds where a whirl frequency equals `order` x spin, up to `max_rpm`.
 
@@ -98,6 +102,13 @@ def critical_speeds(
 
     Returns:
         A `CriticalSpeeds`.
+
+    Example (the ACWW 1000 rotor's 1X critical speeds up to 10000 rpm)::
+
+        >>> import rotorjax as rj
+        >>> cs = rj.critical_speeds(rj.examples.acww1000(), max_rpm=10000.0)
+        >>> [(round(r, 1), w) for r, w in cs.listed()]
+        [(514.9, 'backward'), (689.3, 'forward'), ...]
     """
     if is_concrete(order) and not float(order) > 0:
         raise AnalysisError(f"order: must be > 0, got {order!r}")

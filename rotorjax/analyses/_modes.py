@@ -10,8 +10,8 @@ import jax.numpy as jnp
 from .._pytree import pytree_dataclass, static
 from ..eigen import choose_solver, solve
 from ..model import Rotor
-from ..reduction import basis_name
-from ._common import check_count, check_speeds, rpm_to_rad_s, whirl_names
+from ..reduction import DEFAULT_TOLERANCE, basis_name
+from ._common import ArrayLike, check_count, check_speeds, rpm_to_rad_s, whirl_labels
 from ._reduce import plan_reduction, reduced_or_full_factors
 
 #: `modes` reduces automatically only from this many DOFs (one speed: the full solve is cheap)
@@ -47,14 +47,14 @@ class Modes:
     method: str = static(default="full")
 
     @property
-    def log_decrement(self):
+    def log_decrement(self) -> jax.Array:
         """Logarithmic decrement 2 pi zeta / sqrt(1 - zeta^2) of each mode."""
         z = self.damping_ratio
         return 2 * jnp.pi * z / jnp.sqrt(1 - z**2)
 
-    def whirl_labels(self):
-        """'forward' / 'backward' / 'none' for each mode."""
-        return whirl_names(self.whirl)
+    def whirl_labels(self) -> list:
+        """'forward' / 'backward' / 'none' for each mode (`rotorjax.analyses.WHIRL_LABELS`)."""
+        return whirl_labels(self.whirl)
 
 
 @partial(jax.jit, static_argnames=("count", "solver", "m"))
@@ -76,11 +76,12 @@ def _modes(rotor, rpm, count, solver, m, error_estimate, Phi):
 
 def modes(
     rotor: Rotor,
-    rpm=0.0,
+    rpm: ArrayLike = 0.0,
+    *,
     count: int = 6,
     solver: str | None = None,
-    reduction="auto",
-    tolerance: float = 1e-6,
+    reduction: str | int | tuple[int, int] = "auto",
+    tolerance: float = DEFAULT_TOLERANCE,
 ) -> Modes:
     """Lowest `count` lateral modes of `rotor` spinning at `rpm`.
 
@@ -97,6 +98,13 @@ def modes(
 
     Returns:
         A `Modes`.
+
+    Example (the embedded ACWW 1000 centrifuge rotor, at its running speed)::
+
+        >>> import rotorjax as rj
+        >>> m = rj.modes(rj.examples.acww1000(), 1800.0, count=4)
+        >>> [round(float(f), 2) for f in m.frequency_hz], m.whirl_labels(), m.solver
+        ([6.07, 13.91, 32.17, 61.25], ['backward', 'forward', 'backward', 'forward'], 'isotropic')
     """
     check_speeds("rpm", rpm)
     count = check_count(count, rotor.n_dof)

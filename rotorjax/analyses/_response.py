@@ -20,7 +20,9 @@ measured like the unbalance phase (the response lags the unbalance by phase - ph
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import partial
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -31,7 +33,7 @@ from .._pytree import pytree_dataclass
 from .._validate import node_on_shaft
 from ..assembly import assemble
 from ..model import Rotor
-from ._common import is_concrete, rpm_to_rad_s
+from ._common import ArrayLike, is_concrete, rpm_to_rad_s
 
 #: relative size below which one circular component of an orbit is roundoff (set to zero)
 CIRCLE_TOLERANCE = 1e-8
@@ -69,7 +71,7 @@ class Unbalance:
     phase_deg: float = 0.0
 
 
-def _as_unbalances(unbalance) -> list:
+def _as_unbalances(unbalance: Any) -> list:
     if isinstance(unbalance, Unbalance):
         return [unbalance]
     if isinstance(unbalance, (tuple, list)) and unbalance and not isinstance(unbalance[0], (Unbalance, tuple, list)):
@@ -93,7 +95,7 @@ def _as_unbalances(unbalance) -> list:
     return out
 
 
-def node_index(positions, at, name: str = "at"):
+def node_index(positions: ArrayLike, at: ArrayLike, name: str = "at") -> Any:
     """Index of the node at axial position `at` (m) (nearest node; traced-safe).
 
     When `positions` and `at` are concrete, raises AnalysisError unless `at` is on a node
@@ -118,7 +120,7 @@ class Orbit:
         major, minor: semi-axes (m, or m/s, m/s^2 for a velocity/acceleration orbit), >= 0.
         inclination_deg: angle of the major axis from +x towards +y, in (-90, 90] (0 for a
             circle).
-        whirl: +1 forward (turning with the spin), -1 backward, 0 planar or at rest.
+        whirl: +1 forward (turning with the spin), -1 backward, 0 none (planar, or at rest).
         forward, backward: radii of the forward and backward circular components
             (major = forward + backward, minor = |forward - backward|); a component below
             `CIRCLE_TOLERANCE` (1e-8) of the other is set to 0 (roundoff of a circular orbit).
@@ -137,7 +139,7 @@ class Orbit:
 
 
 @jax.jit
-def orbit_of(X, Y) -> Orbit:
+def orbit_of(X: ArrayLike, Y: ArrayLike) -> Orbit:
     """The orbit x + i y = Re(X e^{i theta}) + i Re(Y e^{i theta}) of complex amplitudes X, Y.
 
     Written as F e^{i theta} + B e^{-i theta} with F = (X + iY) / 2 and B = conj(X - iY) / 2;
@@ -179,13 +181,13 @@ class Peaks:
     index: jax.Array
     valid: jax.Array
 
-    def listed(self):
+    def listed(self) -> list[tuple[float, float]]:
         """[(rpm, amplitude), ...] of the valid peaks (concrete only)."""
         v = np.asarray(self.valid)
         return [(float(r), float(a)) for r, a, ok in zip(np.asarray(self.rpm), np.asarray(self.amplitude), v) if ok]
 
 
-def find_peaks(rpm, amplitude, count: int | None = None, min_relative: float = 0.0) -> Peaks:
+def find_peaks(rpm: ArrayLike, amplitude: ArrayLike, *, count: int | None = None, min_relative: float = 0.0) -> Peaks:
     """Local maxima of `amplitude` over the grid `rpm`, refined by parabolic interpolation.
 
     A peak is an interior sample higher than its left neighbour and not lower than its right
@@ -201,6 +203,13 @@ def find_peaks(rpm, amplitude, count: int | None = None, min_relative: float = 0
 
     Returns:
         A `Peaks` (valid peaks first, in ascending speed).
+
+    Example::
+
+        >>> import numpy as np, rotorjax as rj
+        >>> x = np.linspace(0.0, 4.0, 41)
+        >>> rj.find_peaks(x, np.exp(-((x - 1.23) ** 2) / 0.1), count=2).listed()
+        [(1.229..., 0.998...)]
     """
     rpm = jnp.asarray(rpm, dtype=float)
     a = jnp.asarray(amplitude)
@@ -270,11 +279,11 @@ class UnbalanceResponse:
     unbalance_phase_deg: jax.Array
 
     @property
-    def omega(self):
+    def omega(self) -> jax.Array:
         """Speeds (rad/s), shape (S,)."""
         return rpm_to_rad_s(self.rpm)
 
-    def node(self, at):
+    def node(self, at: ArrayLike) -> Any:
         """Index of the node at axial position `at` (m)."""
         return node_index(self.positions, at)
 
@@ -284,7 +293,7 @@ class UnbalanceResponse:
         w = self.omega
         return {"displacement": jnp.ones_like(w), "velocity": 1j * w, "acceleration": -(w**2)}[kind]
 
-    def node_amplitudes(self, at, kind: str = "displacement"):
+    def node_amplitudes(self, at: ArrayLike, *, kind: str = "displacement") -> tuple:
         """Complex (ux, uy, rx, ry) at the node at `at`, each (S,) (m, rad; per second for
         velocity, per second squared for acceleration)."""
         i = self.node(at)
@@ -293,56 +302,62 @@ class UnbalanceResponse:
         q = self.q
         return (f * q[:, 2 * i], f * q[:, n1 + 2 * i], -f * q[:, n1 + 2 * i + 1], f * q[:, 2 * i + 1])
 
-    def displacement(self, at):
+    def displacement(self, at: ArrayLike) -> tuple:
         """Complex displacement amplitudes (X, Y) at `at` (m), each (S,)."""
         ux, uy, _, _ = self.node_amplitudes(at)
         return ux, uy
 
-    def velocity(self, at):
+    def velocity(self, at: ArrayLike) -> tuple:
         """Complex velocity amplitudes (i Omega X, i Omega Y) at `at` (m/s), each (S,)."""
-        ux, uy, _, _ = self.node_amplitudes(at, "velocity")
+        ux, uy, _, _ = self.node_amplitudes(at, kind="velocity")
         return ux, uy
 
     def _component(self, at, direction, kind):
         if direction not in DIRECTIONS:
             raise AnalysisError(f"direction: must be one of {', '.join(DIRECTIONS)}, got {direction!r}")
-        ux, uy, _, _ = self.node_amplitudes(at, kind)
+        ux, uy, _, _ = self.node_amplitudes(at, kind=kind)
         return ux if direction == "x" else uy
 
-    def amplitude(self, at, direction: str = "x", kind: str = "displacement"):
+    def amplitude(self, at: ArrayLike, direction: str = "x", *, kind: str = "displacement") -> jax.Array:
         """Zero-to-peak amplitude |X| (or |Y|) at `at` over the grid, (S,): m, m/s or m/s^2."""
         return _abs(self._component(at, direction, kind))
 
-    def phase_deg(self, at, direction: str = "x", kind: str = "displacement"):
+    def phase_deg(self, at: ArrayLike, direction: str = "x", *, kind: str = "displacement") -> jax.Array:
         """Phase phi (degrees, in (-180, 180]) with x(t) = |X| cos(Omega t + phi), (S,)."""
         return jnp.degrees(_angle(self._component(at, direction, kind)))
 
-    def orbit(self, at, kind: str = "displacement") -> Orbit:
+    def orbit(self, at: ArrayLike, *, kind: str = "displacement") -> Orbit:
         """The orbit ellipse of the node at `at` at every speed of the grid (an `Orbit`)."""
-        ux, uy, _, _ = self.node_amplitudes(at, kind)
+        ux, uy, _, _ = self.node_amplitudes(at, kind=kind)
         return orbit_of(ux, uy)
 
-    def orbit_points(self, at, points: int = 73, kind: str = "displacement"):
+    def orbit_points(self, at: ArrayLike, points: int = 73, *, kind: str = "displacement") -> tuple:
         """(x, y) of the node at `at` over one revolution, each (S, points): t = 0 first."""
-        ux, uy, _, _ = self.node_amplitudes(at, kind)
+        ux, uy, _, _ = self.node_amplitudes(at, kind=kind)
         e = jnp.exp(1j * jnp.linspace(0.0, 2 * jnp.pi, points))
         return jnp.real(ux[:, None] * e), jnp.real(uy[:, None] * e)
 
     def peaks(
-        self, at, of: str = "major", kind: str = "displacement", count: int | None = None, min_relative: float = 0.0
+        self,
+        at: ArrayLike,
+        *,
+        of: str = "major",
+        kind: str = "displacement",
+        count: int | None = None,
+        min_relative: float = 0.0,
     ) -> Peaks:
         """Peaks of the run-up curve at `at`: of the orbit's major semi-axis (`of="major"`)
         or of the x or y amplitude; see `find_peaks`."""
         if of == "major":
-            curve = self.orbit(at, kind).major
+            curve = self.orbit(at, kind=kind).major
         elif of in DIRECTIONS:
-            curve = self.amplitude(at, of, kind)
+            curve = self.amplitude(at, of, kind=kind)
         else:
             raise AnalysisError(f"of: must be one of major, x, y, got {of!r}")
         return find_peaks(self.rpm, curve, count=count, min_relative=min_relative)
 
 
-def unbalance_force(rotor: Rotor, at, kg_m, phase_deg):
+def unbalance_force(rotor: Rotor, at: ArrayLike, kg_m: ArrayLike, phase_deg: ArrayLike) -> jax.Array:
     """Complex unbalance force pattern U (per Omega^2: N s^2 = kg m) in the global ordering.
 
     Arguments:
@@ -382,7 +397,11 @@ def _response(rotor, at, kg_m, phase_deg, rpm):
     )
 
 
-def unbalance_response(rotor: Rotor, unbalance, rpm) -> UnbalanceResponse:
+def unbalance_response(
+    rotor: Rotor,
+    unbalance: Unbalance | tuple | Sequence[Unbalance | tuple],
+    rpm: ArrayLike,
+) -> UnbalanceResponse:
     """Steady-state synchronous response of `rotor` to one or more unbalances over `rpm`.
 
     Solves (K - Omega^2 M + i Omega (C + Omega G)) Q = Omega^2 U at every speed in one
@@ -397,6 +416,16 @@ def unbalance_response(rotor: Rotor, unbalance, rpm) -> UnbalanceResponse:
 
     Returns:
         An `UnbalanceResponse`.
+
+    Example (1 g m of unbalance on the ACWW 1000 separator, run up to 1000 rpm: the undamped
+    orbit of the separator node peaks at the forward 1X critical speed, 689 rpm; a rotating
+    unbalance force does not excite the backward one at 515 rpm)::
+
+        >>> import numpy as np, rotorjax as rj
+        >>> rotor = rj.examples.acww1000()
+        >>> r = rj.unbalance_response(rotor, rj.Unbalance(at=1.2, kg_m=1e-3), np.linspace(0.0, 1000.0, 201))
+        >>> [round(rpm, -1) for rpm, _ in r.peaks(1.2).listed()]
+        [690.0]
     """
     items = _as_unbalances(unbalance)
     rpm = jnp.atleast_1d(jnp.asarray(rpm, dtype=float))

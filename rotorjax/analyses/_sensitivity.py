@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import partial
 
 import jax
@@ -10,9 +11,8 @@ import numpy as np
 
 from .._pytree import pytree_dataclass, static
 from ..eigen import choose_solver, critical, prepare, solve
-from ..model import Rotor, get_value, replace_values, value_paths
-from ..model._paths import check_path
-from ._common import check_count, check_speeds, rad_s_to_rpm, rpm_to_rad_s
+from ..model import Rotor, check_path, get_value, replace_values, value_paths
+from ._common import ArrayLike, check_count, check_speeds, rad_s_to_rpm, rpm_to_rad_s
 
 
 @pytree_dataclass
@@ -22,7 +22,7 @@ class Sensitivity:
     Fields:
         values: the model values, shape (P,), in the order of `paths`.
         frequency_hz: the modes' damped natural frequencies at `rpm` (Hz), shape (count,).
-        whirl: their whirl (+1/-1/0).
+        whirl: their whirl (+1 forward, -1 backward, 0 none).
         derivative: d f / d p (Hz per SI unit of p), shape (count, P).
         normalised: d ln f / d ln p = (p / f) df/dp, shape (count, P); 0 where p = 0
             (there only `derivative` is meaningful).
@@ -49,7 +49,9 @@ class Sensitivity:
     paths: tuple = static()
     solver: str = static()
 
-    def ranked(self, mode: int, *, critical_speed: bool = False, top: int | None = None):
+    def ranked(
+        self, mode: int, *, critical_speed: bool = False, top: int | None = None
+    ) -> list[tuple[str, float | None, float]]:
         """[(path, normalised, derivative), ...] for one mode (0-based), largest |normalised| first
         (values that are 0 follow, ranked by |derivative|)."""
         norm = np.asarray(self.critical_normalised if critical_speed else self.normalised)[mode]
@@ -105,10 +107,11 @@ def _sensitivity(rotor, x, rpm, max_rpm, paths, count, solver):
 
 def sensitivity(
     rotor: Rotor,
-    rpm=0.0,
+    rpm: ArrayLike = 0.0,
+    *,
     count: int = 6,
-    paths=None,
-    max_rpm=10000.0,
+    paths: Sequence[str] | None = None,
+    max_rpm: ArrayLike = 10000.0,
     solver: str | None = None,
 ) -> Sensitivity:
     """Sensitivities of the lowest `count` modes at `rpm` and of the 1X critical speeds below
@@ -125,6 +128,13 @@ def sensitivity(
 
     Returns:
         A `Sensitivity`.
+
+    Example (which values move the ACWW 1000 rotor's first mode at rest the most)::
+
+        >>> import rotorjax as rj
+        >>> s = rj.sensitivity(rj.examples.acww1000(), count=1)
+        >>> [(p, round(n, 3)) for p, n, _ in s.ranked(0, top=3)]
+        [('shaft.0.od', ...), ...]
     """
     check_speeds("rpm", rpm)
     count = check_count(count, rotor.n_dof)

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 
 from .. import analyses
-from ..model import load_model
+from ..analyses import WHIRL_LABELS, whirl_labels
+from ..model import STRUCTURES, load_model
 from ._io import (
     add_force,
     add_model,
@@ -19,12 +22,12 @@ from ._io import (
 )
 
 
-def register(sub):
+def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("modes", help="natural frequencies, whirl and damping at one speed")
     add_model(p)
     p.add_argument("--rpm", type=finite_float("rpm", nonnegative=True), default=0.0, help="spin speed (rpm), default 0")
     p.add_argument("--count", type=positive_int, default=6, help="number of modes (default 6)")
-    p.add_argument("--solver", choices=("isotropic", "hermitian", "general"), help="force a solver path")
+    p.add_argument("--solver", choices=STRUCTURES, help="force a solver path")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--plot", metavar="FILE.png", help="plot the mode shapes")
     add_force(p)
@@ -34,7 +37,7 @@ def register(sub):
     add_model(p)
     p.add_argument("--rpm", type=speed_grid, required=True, metavar="START:STOP:NUM", help="speed grid (rpm)")
     p.add_argument("--count", type=positive_int, default=6, help="number of branches (default 6)")
-    p.add_argument("--solver", choices=("isotropic", "hermitian", "general"), help="force a solver path")
+    p.add_argument("--solver", choices=STRUCTURES, help="force a solver path")
     p.add_argument("--json", metavar="FILE", help="write the diagram as JSON ('-' for stdout)")
     p.add_argument("--plot", metavar="FILE.png", help="plot the diagram")
     add_force(p)
@@ -66,7 +69,7 @@ def _method_text(result) -> str:
     return f"{result.method}, estimated error {float(result.error_estimate):.1e}"
 
 
-def run_modes(args):
+def run_modes(args: argparse.Namespace) -> int:
     check_writable(args.plot, args.force, "--plot")
     rotor = load_model(args.model)
     m = analyses.modes(rotor, args.rpm, count=min(args.count, rotor.n_dof), solver=args.solver)
@@ -101,26 +104,28 @@ def run_modes(args):
     return 0
 
 
-def run_campbell(args):
+def run_campbell(args: argparse.Namespace) -> int:
     check_writable(args.json, args.force, "--json")
     check_writable(args.plot, args.force, "--plot")
     rotor = load_model(args.model)
     c = analyses.campbell(rotor, args.rpm, count=min(args.count, rotor.n_dof), solver=args.solver)
     f = np.asarray(c.frequency_hz)
+    whirl = np.asarray(c.whirl)
     if args.json:
+        # arrays go to the serializer as they are: one vectorised write, no per-speed Python objects
         write_json(
             {
-                "rpm": [float(r) for r in args.rpm],
+                "rpm": np.asarray(args.rpm, dtype=float),
                 "solver": c.solver,
                 **_method(c),
-                "frequency_hz": f.tolist(),
-                "whirl": c.whirl_labels(),
+                "frequency_hz": f,
+                "whirl": whirl_labels(whirl),
             },
             args.json,
         )
     if not args.json or args.json != "-":
-        labels = c.whirl_labels()
         idx = sorted(set(np.linspace(0, len(args.rpm) - 1, min(len(args.rpm), 11)).round().astype(int)))
+        labels = dict(zip(idx, whirl_labels(whirl[idx])))
         out(
             f"{rotor.name or args.model}: Campbell diagram, {len(args.rpm)} "
             f"speeds (solver: {c.solver}, {_method_text(c)})"
@@ -131,24 +136,25 @@ def run_campbell(args):
             for i in idx
         ]
         out(table(heads, rows))
-        out("(F forward, B backward, N planar)")
+        out("(" + ", ".join(f"{name[0].upper()} {name}" for name in WHIRL_LABELS.values()) + ")")
     if args.plot:
         from ..plots import plot_campbell
 
-        crit = analyses.critical_speeds(rotor, 1.0, max_rpm=float(args.rpm[-1]))
+        crit = analyses.critical_speeds(rotor, max_rpm=float(args.rpm[-1]))
         plot_campbell(c, crit, args.plot, title=rotor.name or args.model)
     return 0
 
 
-def run_critical(args):
+def run_critical(args: argparse.Namespace) -> int:
     rotor = load_model(args.model)
-    c = analyses.critical_speeds(rotor, args.order, max_rpm=args.max_rpm)
+    c = analyses.critical_speeds(rotor, order=args.order, max_rpm=args.max_rpm)
     listed = c.listed()
     if args.json:
         write_json(
             {
                 "order": args.order,
                 "solver": c.solver,
+                "undamped": c.undamped,
                 **_method(c),
                 "critical_speeds": [{"rpm": r, "whirl": w} for r, w in listed],
             },
@@ -159,6 +165,8 @@ def run_critical(args):
             f"{rotor.name or args.model}: critical speeds for {args.order:g}X excitation "
             f"up to {args.max_rpm:g} rpm (solver: {c.solver}, {_method_text(c)})"
         )
+        if c.undamped:
+            out("(undamped critical speeds: the bearings' damping and cross-coupled stiffness are ignored)")
         out(
             table(
                 ["#", "rpm", "Hz", "whirl"],

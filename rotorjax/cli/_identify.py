@@ -30,8 +30,7 @@ def register(sub):
 
 
 def run_identify(args):
-    from ..identify import identify, load_study
-    from ..identify._report import plot_files, plots, text, to_json
+    from ..identify import identify, load_study, plot_files, plots, text, to_json
 
     check_writable(args.json, args.force, "--json")
     if args.plot:

@@ -8,8 +8,7 @@ import math
 import numpy as np
 
 from .. import analyses
-from ..analyses._common import whirl_names
-from ..analyses._response import Unbalance, node_index
+from ..analyses import Unbalance, node_index, whirl_labels
 from ..model import load_model
 from ._io import add_force, add_model, check_writable, finite_float, out, speed_grid, table, write_json
 
@@ -32,7 +31,7 @@ def unbalance_spec(text: str) -> Unbalance:
     return Unbalance(at=vals[0], kg_m=vals[1], phase_deg=vals[2] if len(vals) == 3 else 0.0)
 
 
-def register(sub):
+def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("response", help="unbalance response (run-up curve, phase, orbit) at a probe")
     add_model(p)
     p.add_argument(
@@ -56,7 +55,7 @@ def register(sub):
     p.set_defaults(func=run_response)
 
 
-def run_response(args):
+def run_response(args: argparse.Namespace) -> int:
     check_writable(args.plot, args.force, "--plot")
     rotor = load_model(args.model)
     positions = rotor.node_positions()
@@ -66,11 +65,11 @@ def run_response(args):
     rpm = args.rpm
     r = analyses.unbalance_response(rotor, args.unbalance, rpm)
     amp = {d: np.asarray(r.amplitude(args.probe, d)) for d in ("x", "y")}
-    vel = {d: np.asarray(r.amplitude(args.probe, d, "velocity")) for d in ("x", "y")}
+    vel = {d: np.asarray(r.amplitude(args.probe, d, kind="velocity")) for d in ("x", "y")}
     ph = {d: np.asarray(r.phase_deg(args.probe, d)) for d in ("x", "y")}
     orb = r.orbit(args.probe)
     major, minor = np.asarray(orb.major), np.asarray(orb.minor)
-    whirl = whirl_names(orb.whirl)
+    whirl = whirl_labels(orb.whirl)
     peaks = r.peaks(args.probe).listed()
     if args.json:
         write_json(
@@ -124,6 +123,6 @@ def run_response(args):
     if args.plot:
         from ..plots import plot_response
 
-        crit = analyses.critical_speeds(rotor, 1.0, max_rpm=float(rpm[-1])) if rpm[-1] > 0 else None
+        crit = analyses.critical_speeds(rotor, max_rpm=float(rpm[-1])) if rpm[-1] > 0 else None
         plot_response(r, args.probe, args.plot, critical=crit, title=rotor.name or args.model)
     return 0

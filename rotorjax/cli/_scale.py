@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import time
 
 import jax
@@ -9,18 +10,18 @@ import numpy as np
 
 from .. import analyses
 from .._errors import RotorjaxError
-from ..model import get_value, load_model
-from ..model._paths import check_path
+from ..analyses import WHIRL_LABELS
+from ..model import check_path, get_value, load_model
 from ._io import add_force, add_model, check_writable, finite_float, out, positive_int, table, write_json
 
 _POSITIVE_FIELDS = ("E", "rho", "length", "od", "mass", "kxx", "kyy", "cxx", "cyy")
 
 
 class SampleError(RotorjaxError):
-    pass
+    """A bad --vary specification or samples outside the physical range."""
 
 
-def register(sub):
+def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sensitivity", help="normalised sensitivities d ln f / d ln p of modes and critical speeds")
     add_model(p)
     p.add_argument("--rpm", type=finite_float("rpm", nonnegative=True), default=0.0, help="speed of the modes (rpm)")
@@ -60,12 +61,12 @@ def register(sub):
 
 
 # --------------------------------------------------------------------------------------
-def run_sensitivity(args):
+def run_sensitivity(args: argparse.Namespace) -> int:
     check_writable(args.plot, args.force, "--plot")
     rotor = load_model(args.model)
     s = analyses.sensitivity(rotor, args.rpm, count=min(args.count, rotor.n_dof), max_rpm=args.max_rpm)
     f = np.asarray(s.frequency_hz)
-    wh = [analyses._common.WHIRL_NAMES[int(w)] for w in np.asarray(s.whirl)]
+    wh = [WHIRL_LABELS[int(w)] for w in np.asarray(s.whirl)]
     vals = dict(zip(s.paths, np.asarray(s.values).tolist()))
     crit_idx = [i for i, ok in enumerate(np.asarray(s.critical_valid)) if ok]
 
@@ -86,7 +87,7 @@ def run_sensitivity(args):
                 "critical_speeds": [
                     {
                         "rpm": float(s.critical_rpm[i]),
-                        "whirl": analyses._common.WHIRL_NAMES[int(s.critical_whirl[i])],
+                        "whirl": WHIRL_LABELS[int(s.critical_whirl[i])],
                         "sensitivities": rows(i, True),
                     }
                     for i in crit_idx
@@ -113,10 +114,7 @@ def run_sensitivity(args):
                 )
             )
         for i in crit_idx:
-            out(
-                f"\ncritical speed {float(s.critical_rpm[i]):.2f} rpm "
-                f"{analyses._common.WHIRL_NAMES[int(s.critical_whirl[i])]}"
-            )
+            out(f"\ncritical speed {float(s.critical_rpm[i]):.2f} rpm {WHIRL_LABELS[int(s.critical_whirl[i])]}")
             out(
                 table(
                     ["path", "value", "d ln n/d ln p", "dn/dp [rpm/unit]"],
@@ -139,7 +137,7 @@ def run_sensitivity(args):
 
 
 # --------------------------------------------------------------------------------------
-def parse_distribution(spec: str, nominal: float, where: str):
+def parse_distribution(spec: str, nominal: float, where: str) -> tuple:
     """(sampler(key, n) -> array, description) for a DIST string."""
     parts = spec.split(":")
     kind = parts[0]
@@ -237,7 +235,7 @@ def _stats(x):
     }
 
 
-def run_montecarlo(args):
+def run_montecarlo(args: argparse.Namespace) -> int:
     check_writable(args.plot, args.force, "--plot")
     rotor = load_model(args.model)
     samples, described = _samples(rotor, args.vary, args.samples, args.seed)
@@ -246,9 +244,9 @@ def run_montecarlo(args):
     m = analyses.batch_modes(rotor, samples, rpm=args.rpm, count=count, chunk_size=args.chunk, progress=None)
     c = analyses.batch_critical_speeds(rotor, samples, chunk_size=args.chunk, progress=None)
     elapsed = time.time() - t0
-    f, w = m["frequency_hz"], m["whirl"]
-    crit, cw = c["rpm"], c["whirl"]
-    names = analyses._common.WHIRL_NAMES
+    f, w = m.frequency_hz, m.whirl
+    crit, cw = c.rpm, c.whirl
+    names = WHIRL_LABELS
     modes = []
     for i in range(count):
         vals, counts = np.unique(w[:, i], return_counts=True)

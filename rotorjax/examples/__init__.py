@@ -11,9 +11,20 @@ EXAMPLES = {p.stem: p for p in sorted(_HERE.glob("*.toml"))}
 
 
 def acww1000():
-    """The ACWW 1000 sugar-centrifuge rotor (coupling and separator of the paper's Table 1).
+    """The ACWW 1000 sugar-centrifuge rotor of Zachwieja,
+    "Numerical analysis of vertical rotor dynamics of ACWW 1000 centrifuge":
+    a uniform 70 mm shaft 1.2 m long, the coupling and the hung separator of the paper's Table 1
+    ("substitute model"), two isotropic bearings.
 
-    See `rotorjax/examples/acww1000.toml` for every assumption the paper does not settle.
+    See `rotorjax/examples/acww1000.toml` for every assumption the paper does not settle, and
+    docs/paper-reproduction.md for how the model compares with the paper.
+
+    Example::
+
+        >>> import rotorjax as rj
+        >>> rotor = rj.examples.acww1000()
+        >>> rotor.name, rotor.n_elements, rotor.n_dof, rotor.structure
+        ('ACWW 1000 centrifuge rotor', 24, 100, 'isotropic')
     """
     from ..model import load_model
 

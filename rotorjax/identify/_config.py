@@ -14,9 +14,8 @@ from pathlib import Path
 
 from .._errors import RotorjaxError
 from .._validate import check_keys, number
-from ..analyses._response import node_index
-from ..model import check_path, get_value, load_model
-from ..model._rotor import Rotor
+from ..analyses import node_index
+from ..model import Rotor, check_path, get_value, load_model
 from ._fit import OPTIMIZERS, FitOptions
 from ._measurements import KINDS, WHIRLS, Measurement, peak_amplitude
 from ._parameters import SCALES, Parameter

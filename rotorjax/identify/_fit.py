@@ -20,8 +20,9 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+from collections.abc import Callable
 from functools import partial
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -29,30 +30,6 @@ import numpy as np
 import optax
 
 OPTIMIZERS = ("levenberg-marquardt", "lbfgs")
-
-
-def _lapack_batches_deadlock() -> bool:
-    """True for jaxlib 0.10.x on CPU: its batched LAPACK kernels split a batch over the
-    intra-op thread pool and block waiting for the pieces (`jax::ParallelBatchMap`), so two
-    independent batched decompositions running at once can occupy every pool thread and
-    wait forever (observed here on 2 cores: a vmapped multi-start fit hung in batched
-    trsm/potrf). The parallel path is compiled out of open-source jaxlib from 0.11.1."""
-    try:
-        import jaxlib
-
-        major, minor = (int(x) for x in jaxlib.__version__.split(".")[:2])
-    except Exception:  # pragma: no cover - unknown version string
-        return True
-    return (major, minor) == (0, 10) and jax.default_backend() == "cpu"
-
-
-def batch_map(f, *xs):
-    """`jax.vmap(f)(*xs)`, or the same computed with `jax.lax.map` (one element at a time,
-    still inside one compiled call) where batched LAPACK calls can deadlock (see
-    `_lapack_batches_deadlock`)."""
-    if not _lapack_batches_deadlock():
-        return jax.vmap(f)(*xs)
-    return jax.lax.map(lambda args: f(*args), xs)
 
 
 #: reason codes of `FitResult.reason`
@@ -202,7 +179,9 @@ def _loss_fn(residual_fn):
 
 
 @partial(jax.jit, static_argnames=("residual_fn", "n_data", "options"))
-def fit(residual_fn, u0, data, n_data: int, options: FitOptions = FitOptions()) -> FitResult:
+def fit(
+    residual_fn: Callable, u0: jax.Array, data: Any, n_data: int, *, options: FitOptions = FitOptions()
+) -> FitResult:
     """Minimise sum(residual_fn(u, data)^2) from every start in one compiled loop.
 
     Arguments:
@@ -243,7 +222,7 @@ def fit(residual_fn, u0, data, n_data: int, options: FitOptions = FitOptions()) 
         r = fn(u_new)
         return u_new, state, r, r @ r < value, jnp.max(jnp.abs(grad))
 
-    states, r0 = batch_map(one_init, u0, data)
+    states, r0 = jax.vmap(one_init)(u0, data)
     loss0 = jnp.sum(r0**2, axis=1)
     history = jnp.full((options.max_iterations + 1, B), jnp.nan).at[0].set(loss0)
     carry0 = (
@@ -263,7 +242,7 @@ def fit(residual_fn, u0, data, n_data: int, options: FitOptions = FitOptions()) 
 
     def body(c):
         it, u, st, r, loss, reason, iters, hist = c
-        u_new, st_new, r_new, accepted, gnorm = batch_map(one_step, u, st, data)
+        u_new, st_new, r_new, accepted, gnorm = jax.vmap(one_step)(u, st, data)
         loss_new = jnp.sum(r_new**2, axis=1)
         running = reason == 0
         du = jnp.max(jnp.abs(u_new - u), axis=1)
@@ -313,7 +292,7 @@ def fit(residual_fn, u0, data, n_data: int, options: FitOptions = FitOptions()) 
     return FitResult(u=u, loss=loss, residuals=r, iterations=iters, reason=reason, history=hist)
 
 
-def starting_points(parameterisation, starts: int, seed: int = 0) -> np.ndarray:
+def starting_points(parameterisation: Any, starts: int, *, seed: int = 0) -> np.ndarray:
     """Start 0 at the initial values; the others spread uniformly (in natural coordinates)
     over the middle 90 % of the bounds, from a fixed seed. Shape (starts, P)."""
     u0 = np.asarray(parameterisation.init())[None, :]
@@ -332,7 +311,6 @@ __all__ = [
     "FitOptions",
     "FitResult",
     "LevenbergMarquardtState",
-    "batch_map",
     "fit",
     "levenberg_marquardt",
     "starting_points",

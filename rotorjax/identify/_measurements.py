@@ -38,9 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._errors import AnalysisError, RotorjaxError
-from ..analyses import critical_speeds, modes
-from ..analyses._response import node_index
-from ._fit import batch_map
+from ..analyses import WHIRL_LABELS, critical_speeds, modes, node_index
 from ._peaks import DEFAULT_WINDOW, OFS, PeakSpec, peak_speed
 
 KINDS = ("natural_frequency", "critical_speed", "response_peak")
@@ -50,7 +48,6 @@ PEAK_KINDS = ("response_peak", AMPLITUDE)
 #: relative frequency difference below which two modes are one degenerate pair
 DEGENERATE = 1e-7
 WHIRLS = {"forward": 1, "backward": -1}
-WHIRL_NAMES = {1: "forward", -1: "backward", 0: "none"}
 
 
 class PairingError(RotorjaxError):
@@ -293,18 +290,16 @@ def mode_count(measurements, n_dof: int) -> int:
 def spectra(rotor, lay: Layout):
     """All predicted modes at the distinct speeds (frequency Hz, whirl, shape) and critical
     speeds (Hz of rotation, whirl) at the distinct orders, each kind in one batched call
-    (`batch_map`: vmap, or lax.map where batched LAPACK can deadlock); the response peaks
+    (`jax.vmap`); the response peaks
     (Hz of rotation, amplitude, position in the window, whirl), one `peak_speed` per distinct
     peak."""
     out = {}
     if lay.speeds:
         # the full model: exact values for the fit (the models are small)
-        m = batch_map(
-            lambda r: modes(rotor, r, count=lay.count, reduction="full"), jnp.asarray(lay.speeds, dtype=float)
-        )
+        m = jax.vmap(lambda r: modes(rotor, r, count=lay.count, reduction="full"))(jnp.asarray(lay.speeds, dtype=float))
         out["freq"] = (m.frequency_hz, m.whirl, m.shape)
     if lay.orders:
-        c = batch_map(lambda n: critical_speeds(rotor, n, reduction="full"), jnp.asarray(lay.orders, dtype=float))
+        c = jax.vmap(lambda n: critical_speeds(rotor, order=n, reduction="full"))(jnp.asarray(lay.orders, dtype=float))
         out["crit"] = (c.rpm / 60.0, c.whirl)
     if lay.peak_specs:
         pk = [peak_speed(rotor, spec, spec.near_hz) for spec in lay.peak_specs]
@@ -517,7 +512,7 @@ def pair(sp, measurements, lay: Layout) -> tuple:
 
 def describe_pairing(measurement: Measurement, position: int, whirl_code: int | None = None) -> str:
     """'mode 3 (forward) at 1800 rpm' / 'critical speed 2 (backward), 1X' for reports."""
-    w = f" ({WHIRL_NAMES[int(whirl_code)]})" if whirl_code is not None else ""
+    w = f" ({WHIRL_LABELS[int(whirl_code)]})" if whirl_code is not None else ""
     if measurement.kind == "natural_frequency":
         return f"mode {position + 1}{w} at {measurement.rpm:g} rpm"
     if measurement.kind in PEAK_KINDS:

@@ -34,7 +34,7 @@ import jax
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 
-from ..analyses._response import CIRCLE_TOLERANCE, node_index, unbalance_force, unbalance_response
+from ..analyses import CIRCLE_TOLERANCE, node_index, unbalance_force, unbalance_response
 from ..assembly import assemble
 
 #: speeds on the locating grid, per search window

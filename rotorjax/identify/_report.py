@@ -19,7 +19,7 @@ def _num(x):
 
 
 def to_json(result) -> dict:
-    """The `--json` document (keys exactly as in the CLI contract of issue 3).
+    """The `--json` document of `rotorjax identify` (keys as in docs/identification.md).
 
     `std` is the first-order standard deviation in the parameter's units (x * std(ln x)
     for log-scale parameters) and `null` where the data and priors cannot determine it;
@@ -227,7 +227,7 @@ def plots(result, directory, *, max_rpm=None, count=6):
     for ax, z, title in ((axes[0], z0, "before (starting model)"), (axes[1], result.z, "after (fitted model)")):
         rotor = prob.rotor_at(jnp.asarray(z))
         c = campbell(rotor, rpm, count=count)
-        cs = critical_speeds(rotor, 1.0, max_rpm=max_rpm)
+        cs = critical_speeds(rotor, max_rpm=max_rpm)
         plot_campbell(c, cs, ax=ax, title=title)
         fmax = max(fmax, float(np.nanmax(np.asarray(c.frequency_hz))))
         for m in ms:

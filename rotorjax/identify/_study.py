@@ -238,7 +238,7 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
     param = parameterise(study.parameters, rotor)
     options = dataclasses.replace(options or study.options, quiet=quiet)
     problem = make_problem(rotor, param, study.measurements)
-    u_starts = starting_points(param, study.starts, study.seed)
+    u_starts = starting_points(param, study.starts, seed=study.seed)
     u_init = np.asarray(param.init())
     start_pairing, _ = problem.pair_at(u_init)
     # every start pairs the measurements on its own starting model (start 0: the config's
@@ -257,7 +257,7 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
             "hz": jnp.broadcast_to(jnp.asarray(problem.measured), (len(pairings), problem.n_data)),
             "pairing": jax.tree_util.tree_map(jnp.asarray, stacked),
         }
-        res = fit(problem.residuals_u, jnp.asarray(u_starts), batch, problem.n_data, options)
+        res = fit(problem.residuals_u, jnp.asarray(u_starts), batch, problem.n_data, options=options)
         losses = np.asarray(res.loss)
         conv = np.isin(np.asarray(res.reason), CONVERGED_REASONS)
         best = int(np.argmin(np.where(np.isfinite(losses), losses, np.inf)))

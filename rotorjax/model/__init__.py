@@ -2,10 +2,11 @@
 
 from ._build import load_model, rotor_from_dict
 from ._paths import check_path, get_value, replace_values, value_paths
-from ._rotor import BEARING_FIELDS, Bearing, Disk, Material, Rotor, Section
+from ._rotor import BEARING_FIELDS, STRUCTURES, Bearing, Disk, Material, Rotor, Section
 
 __all__ = [
     "BEARING_FIELDS",
+    "STRUCTURES",
     "Bearing",
     "Disk",
     "Material",

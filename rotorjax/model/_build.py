@@ -50,7 +50,7 @@ def _name(table, where, seen, kind):
     return name
 
 
-def _node_at(z, table, where, positions):
+def _node_at(table, where, positions):
     return node_on_shaft(positions, _number(table, "at", where), f"{where}.at", ModelError)
 
 
@@ -138,7 +138,7 @@ def rotor_from_dict(data: dict, *, source: str = "model") -> Rotor:
         where = f"{w}.disk[{i}]"
         _check_keys(table, _DISK_KEYS, where)
         dname = _name(table, where, seen, "disk")
-        node = _node_at(None, table, where, positions)
+        node = _node_at(table, where, positions)
         disks.append(
             Disk(
                 mass=_number(table, "mass", where, positive=True),
@@ -157,7 +157,7 @@ def rotor_from_dict(data: dict, *, source: str = "model") -> Rotor:
         where = f"{w}.bearing[{i}]"
         _check_keys(table, _BEARING_KEYS, where)
         bname = _name(table, where, seen, "bearing")
-        node = _node_at(None, table, where, positions)
+        node = _node_at(table, where, positions)
         vals = {}
         for f in BEARING_FIELDS:
             vals[f] = _number(

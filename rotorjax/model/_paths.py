@@ -4,12 +4,14 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
+from typing import Any
 
 import jax
 import numpy as np
 
 from .._errors import ModelError
-from ._rotor import BEARING_FIELDS, Rotor, support_structure
+from ._rotor import BEARING_FIELDS, STRUCTURES, Rotor, support_structure
 
 _FIELDS = {
     "material": ("E", "rho", "nu"),
@@ -69,7 +71,7 @@ def _is_concrete(x) -> bool:
     return not isinstance(x, jax.core.Tracer)
 
 
-def replace_values(rotor: Rotor, values: dict, structure: str | None = None) -> Rotor:
+def replace_values(rotor: Rotor, values: Mapping[str, Any], *, structure: str | None = None) -> Rotor:
     """A new rotor with the values at the given paths replaced (pure; works under jit/vmap/grad).
 
     The solver `structure` is re-derived when all bearing values are concrete. When traced
@@ -114,7 +116,7 @@ def replace_values(rotor: Rotor, values: dict, structure: str | None = None) -> 
     )
 
 
-_ORDER = {"isotropic": 0, "hermitian": 1, "general": 2}
+_ORDER = {s: i for i, s in enumerate(STRUCTURES)}
 
 
 def _structure_after(old: str, bearings, changed: dict) -> str:

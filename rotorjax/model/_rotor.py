@@ -22,6 +22,7 @@ import numpy as np
 from .._pytree import pytree_dataclass, static
 
 BEAM_THEORIES = ("rayleigh", "timoshenko")
+#: the solver structures a model can have, most specific (fastest) first
 STRUCTURES = ("isotropic", "hermitian", "general")
 BEARING_FIELDS = ("kxx", "kyy", "kxy", "kyx", "cxx", "cyy", "cxy", "cyx")
 
