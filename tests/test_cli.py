@@ -1,4 +1,4 @@
-"""The CLI contract of issue 2 section 4 (JSON keys, types, order, counts), exit code 2 with one
+"""The CLI contract (JSON keys, types, order, counts), exit code 2 with one
 stderr line for every bad input, and output files never overwritten without --force."""
 
 import json
@@ -110,8 +110,11 @@ def test_critical_json(capsys):
     assert code == 0 and err == ""
     doc = json.loads(out)
     assert (
-        {"order", "critical_speeds"} <= set(doc) <= {"order", "critical_speeds", "solver", "method", "error_estimate"}
+        {"order", "critical_speeds"}
+        <= set(doc)
+        <= {"order", "critical_speeds", "solver", "undamped", "method", "error_estimate"}
     )
+    assert doc["solver"] == "isotropic" and doc["undamped"] is False
     assert doc["order"] == 1.0
     cs = doc["critical_speeds"]
     assert all(set(c) == {"rpm", "whirl"} and is_float(c["rpm"]) and c["whirl"] in {"forward", "backward"} for c in cs)

@@ -149,6 +149,8 @@ def test_critical_speeds_are_crossings_of_the_dense_reference(rotors, case):
     rotor = rotors[case]
     max_rpm = 30000.0
     c = rj.critical_speeds(rotor, max_rpm=max_rpm)
+    # the pencils are undamped: a damped model is solved on the hermitian path, and says so
+    assert (c.solver, c.undamped) == (("isotropic", False) if case == "isotropic" else ("hermitian", case == "damped"))
     got = c.listed()
     # completeness: the 1X line crosses every branch once, so the number of reference
     # frequencies below the line at max_rpm counts the critical speeds below it

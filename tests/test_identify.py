@@ -1,4 +1,4 @@
-"""Identification (issue 3): synthetic recovery with and without noise, identifiability,
+"""Identification: synthetic recovery with and without noise, identifiability,
 unreachable targets, config errors and loss gradients.
 
 Small models (the ACWW geometry with 8 elements) and few speeds keep this file fast; each

@@ -1,4 +1,4 @@
-"""Run-up peaks as measurements (issue 5): kind = "response_peak" against a dense numpy
+"""Run-up peaks as measurements: kind = "response_peak" against a dense numpy
 solve, its derivatives against central differences, a synthetic fit through the CLI, the
 one-line errors, and one-to-one pairing on degenerate pairs.
 

@@ -1,4 +1,4 @@
-"""The notebooks in notebooks/ run top to bottom and produce their figures (issue 5).
+"""The notebooks in notebooks/ run top to bottom and produce their figures.
 
 Each notebook is executed in a fresh "python3" kernel with nbclient (cwd = notebooks/,
 MPLBACKEND=Agg), on an in-memory copy: nothing executed is written back. The notebooks

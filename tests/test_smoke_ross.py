@@ -1,4 +1,4 @@
-"""ROSS 3.1.0 agreement on the ACWW trial geometry (numbers given in issue 2, obtained with
+"""ROSS 3.1.0 agreement on the ACWW trial geometry (numbers obtained with
 ROSS's run_modal / run_critical_speed on the same model: 24 elements, bearings 1e8 N/m at
 0.15 m and 0.45 m, E 2.1e11, rho 7850, nu 0.3)."""
 

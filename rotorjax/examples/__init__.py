@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from ..model import Rotor
 
 _HERE = Path(__file__).parent
 
@@ -10,7 +14,7 @@ _HERE = Path(__file__).parent
 EXAMPLES = {p.stem: p for p in sorted(_HERE.glob("*.toml"))}
 
 
-def acww1000():
+def acww1000() -> Rotor:
     """The ACWW 1000 sugar-centrifuge rotor of Zachwieja,
     "Numerical analysis of vertical rotor dynamics of ACWW 1000 centrifuge":
     a uniform 70 mm shaft 1.2 m long, the coupling and the hung separator of the paper's Table 1

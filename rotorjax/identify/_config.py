@@ -370,7 +370,7 @@ def study_from_dict(data: dict, *, source: str = "config", base: Path | None = N
     )
 
 
-def load_study(path) -> Study:
+def load_study(path: str | Path) -> Study:
     """Load and validate an identification config (TOML file)."""
     p = Path(path)
     if not p.is_file():

@@ -32,6 +32,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -39,6 +41,7 @@ import numpy as np
 
 from .._errors import AnalysisError, RotorjaxError
 from ..analyses import WHIRL_LABELS, critical_speeds, modes, node_index
+from ..model import Rotor
 from ._peaks import DEFAULT_WINDOW, OFS, PeakSpec, peak_speed
 
 KINDS = ("natural_frequency", "critical_speed", "response_peak")
@@ -110,17 +113,36 @@ class Measurement:
         return f"natural frequency at {self.rpm:g} rpm{w}{m}"
 
 
-def natural_frequency(hz, sigma_hz, *, rpm=0.0, whirl=None, mode=None, name="") -> Measurement:
+def natural_frequency(
+    hz: float,
+    sigma_hz: float,
+    *,
+    rpm: float = 0.0,
+    whirl: str | None = None,
+    mode: int | None = None,
+    name: str = "",
+) -> Measurement:
     """A measured natural frequency (Hz) at `rpm`, with std `sigma_hz`."""
     return Measurement("natural_frequency", float(hz), float(sigma_hz), name, rpm=float(rpm), whirl=whirl, mode=mode)
 
 
-def critical_speed(hz, sigma_hz, *, order=1.0, whirl=None, name="") -> Measurement:
+def critical_speed(
+    hz: float, sigma_hz: float, *, order: float = 1.0, whirl: str | None = None, name: str = ""
+) -> Measurement:
     """A measured critical speed as rotation frequency (Hz = rpm / 60), with std `sigma_hz`."""
     return Measurement("critical_speed", float(hz), float(sigma_hz), name, order=float(order), whirl=whirl)
 
 
-def response_peak(hz, sigma_hz, *, unbalance, probe, of="major", window_hz=None, name="") -> Measurement:
+def response_peak(
+    hz: float,
+    sigma_hz: float,
+    *,
+    unbalance: Any,
+    probe: float,
+    of: str = "major",
+    window_hz: Sequence[float] | None = None,
+    name: str = "",
+) -> Measurement:
     """A measured run-up peak: the rotation frequency (Hz = rpm / 60) of a peak of the
     steady-state unbalance response at the node at `probe` (m), with std `sigma_hz`.
 
@@ -175,7 +197,9 @@ def response_peak(hz, sigma_hz, *, unbalance, probe, of="major", window_hz=None,
     )
 
 
-def peak_amplitude(peak: Measurement, amplitude, sigma_amplitude, *, name=None) -> Measurement:
+def peak_amplitude(
+    peak: Measurement, amplitude: float, sigma_amplitude: float, *, name: str | None = None
+) -> Measurement:
     """The measured value of the run-up curve at the response peak `peak` (from
     `response_peak`): `amplitude` (m, zero-to-peak; of the orbit's major semi-axis, or of x or
     y, as `peak.of`) with std `sigma_amplitude` (m). Sees the damping and the unbalance where
@@ -202,7 +226,7 @@ def peak_amplitude(peak: Measurement, amplitude, sigma_amplitude, *, name=None) 
     )
 
 
-def check_measurements(measurements, rotor) -> None:
+def check_measurements(measurements: Sequence[Measurement], rotor: Rotor) -> None:
     """Model-dependent checks (a probe or unbalance off the shaft or between nodes).
 
     Raises:
@@ -253,7 +277,7 @@ class Layout:
     peak_amplitude: tuple = ()
 
 
-def layout(measurements, n_dof: int) -> Layout:
+def layout(measurements: Sequence[Measurement], n_dof: int) -> Layout:
     """The `Layout` of `measurements` for a model with `n_dof` degrees of freedom."""
     ms = tuple(measurements)
     freq_i = tuple(i for i, m in enumerate(ms) if m.kind == "natural_frequency")
@@ -287,7 +311,7 @@ def mode_count(measurements, n_dof: int) -> int:
     return int(min(n_dof, max(8, 2 * len(freq) + 6, top + 4)))
 
 
-def spectra(rotor, lay: Layout):
+def spectra(rotor: Rotor, lay: Layout) -> dict:
     """All predicted modes at the distinct speeds (frequency Hz, whirl, shape) and critical
     speeds (Hz of rotation, whirl) at the distinct orders, each kind in one batched call
     (`jax.vmap`); the response peaks
@@ -314,7 +338,7 @@ def _mac(reference, shapes):
     return num / den
 
 
-def predict(rotor, lay: Layout, pairing: dict):
+def predict(rotor: Rotor, lay: Layout, pairing: dict) -> jax.Array:
     """Predicted values (Hz) of the paired modes, and their 0-based positions.
 
     Arguments:
@@ -401,7 +425,7 @@ def _degenerate_groups(f):
     return labels
 
 
-def pair(sp, measurements, lay: Layout) -> tuple:
+def pair(sp: dict, measurements: Sequence[Measurement], lay: Layout) -> tuple:
     """Pair every measurement with a predicted mode, given the starting model's spectra.
 
     Arguments:

@@ -19,14 +19,14 @@ Coordinates used throughout identification, per parameter:
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..model import get_value, replace_values
+from ..model import Rotor, get_value, replace_values
 
 SCALES = ("log", "linear")
 
@@ -59,7 +59,7 @@ def exp_transform() -> Transform:
     return Transform(jnp.exp, jnp.log)
 
 
-def interval(lower, upper) -> Transform:
+def interval(lower: float, upper: float) -> Transform:
     """u in R -> lower + (upper - lower) * sigmoid(u): strictly inside (lower, upper)."""
     lower = jnp.asarray(lower, dtype=float)
     width = jnp.asarray(upper, dtype=float) - lower
@@ -229,7 +229,7 @@ class Parameterisation:
         return ["lower" if ti < fraction else "upper" if ti > 1 - fraction else None for ti in t]
 
 
-def parameterise(parameters, rotor) -> Parameterisation:
+def parameterise(parameters: Sequence[Parameter], rotor: Rotor) -> Parameterisation:
     """A `Parameterisation` of `parameters` on `rotor` (initial: given, else the model's)."""
     parameters = tuple(parameters)
     initial = tuple(

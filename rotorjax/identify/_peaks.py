@@ -36,6 +36,7 @@ import jax.scipy.linalg as jsl
 
 from ..analyses import CIRCLE_TOLERANCE, node_index, unbalance_force, unbalance_response
 from ..assembly import assemble
+from ..model import Rotor
 
 #: speeds on the locating grid, per search window
 GRID_POINTS = 241
@@ -132,7 +133,7 @@ def _newton_step(rotor, spec, omega):
     return jnp.where(ok, -h1 / jnp.where(ok, h2, 1.0), 0.0), ok, p, xy
 
 
-def peak_speed(rotor, spec: PeakSpec, measured_hz):
+def peak_speed(rotor: Rotor, spec: PeakSpec, measured_hz: float) -> tuple:
     """The response peak nearest `measured_hz` in `spec.window_hz` (see the module docstring).
 
     Arguments:

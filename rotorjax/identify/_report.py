@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ._measurements import AMPLITUDE, describe_pairing
+
+if TYPE_CHECKING:
+    from ._study import Identification
 
 PLOT_FILES = ("campbell_before_after.png", "convergence.png", "posterior.png")
 
@@ -18,7 +22,7 @@ def _num(x):
     return x if math.isfinite(x) else None
 
 
-def to_json(result) -> dict:
+def to_json(result: Identification) -> dict:
     """The `--json` document of `rotorjax identify` (keys as in docs/identification.md).
 
     `std` is the first-order standard deviation in the parameter's units (x * std(ln x)
@@ -79,7 +83,7 @@ def _interval(p, x, s):
     return f"[{x - 1.96 * s:.4g}, {x + 1.96 * s:.4g}]"
 
 
-def text(result) -> str:
+def text(result: Identification) -> str:
     """A readable report."""
     st = result.study
     prob = result.problem
@@ -190,11 +194,11 @@ def _table(headers, rows):
     return "\n".join([line(cells[0]), "  ".join("-" * w for w in widths)] + [line(r) for r in cells[1:]])
 
 
-def plot_files(directory) -> list:
+def plot_files(directory: str | Path) -> list[Path]:
     return [Path(directory) / name for name in PLOT_FILES]
 
 
-def plots(result, directory, *, max_rpm=None, count=6):
+def plots(result: Identification, directory: str | Path, *, max_rpm: float | None = None, count: int = 6) -> list[str]:
     """Write the three figures into `directory`; returns their paths.
 
     * campbell_before_after.png: Campbell diagrams of the starting and the fitted model with

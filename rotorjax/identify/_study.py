@@ -6,14 +6,27 @@ from __future__ import annotations
 import dataclasses
 import functools
 import time
+from collections.abc import Sequence
+from typing import Any
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..model import get_value, replace_values, value_paths
+from ..model import Rotor, get_value, replace_values, value_paths
+from ._config import Study
 from ._fit import CONVERGED_REASONS, REASONS, FitOptions, fit, starting_points
-from ._measurements import Layout, PairingError, check_measurements, describe_pairing, layout, pair, predict, spectra
+from ._measurements import (
+    Layout,
+    Measurement,
+    PairingError,
+    check_measurements,
+    describe_pairing,
+    layout,
+    pair,
+    predict,
+    spectra,
+)
 from ._parameters import Parameterisation, parameterise
 from ._uncertainty import Uncertainty, analyse
 
@@ -106,7 +119,7 @@ class Problem:
         }
 
 
-def make_problem(rotor, parameterisation, measurements) -> Problem:
+def make_problem(rotor: Rotor, parameterisation: Parameterisation, measurements: Sequence[Measurement]) -> Problem:
     """The `Problem` of fitting `parameterisation` on `rotor` to `measurements`."""
     measurements = tuple(measurements)
     check_measurements(measurements, rotor)
@@ -177,7 +190,7 @@ def _whirl_of(problem: Problem, z, position):
     return out
 
 
-def sensitivity_to_others(problem: Problem, z, data, r):
+def sensitivity_to_others(problem: Problem, z: jax.Array, data: Any, r: jax.Array) -> list:
     """Loss gradient w.r.t. ln x of every non-fitted, non-zero model value at z.
 
     Returns [(path, dloss/dln x, factor)], largest |gradient| first; `factor` is the
@@ -215,7 +228,7 @@ def sensitivity_to_others(problem: Problem, z, data, r):
     return out
 
 
-def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -> Identification:
+def identify(study: Study, *, quiet: bool = False, options: FitOptions | None = None) -> Identification:
     """Run a study (`rotorjax.identify.load_study(...)`): the fit, uncertainty, diagnosis.
 
     Multi-start: all starts run in one vmapped, compiled loop; the best (lowest loss) wins.

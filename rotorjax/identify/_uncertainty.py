@@ -16,11 +16,14 @@
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+
+ArrayLike = Any  # a number, a numpy or JAX array
 
 #: singular values below rtol * largest are treated as zero (invisible directions)
 RTOL = 1e-10
@@ -60,7 +63,7 @@ def _svd_padded(A, P):
     return s, Vt.T
 
 
-def covariance_from_jacobian(J, column_scales):
+def covariance_from_jacobian(J: ArrayLike, column_scales: ArrayLike) -> tuple:
     """(covariance, std) in natural coordinates from a weighted Jacobian J (R, P)."""
     J = np.asarray(J, dtype=float)
     P = J.shape[1]
@@ -76,7 +79,7 @@ def covariance_from_jacobian(J, column_scales):
     return C, np.sqrt(var)
 
 
-def analyse(J, n_data: int, column_scales) -> Uncertainty:
+def analyse(J: ArrayLike, n_data: int, column_scales: ArrayLike) -> Uncertainty:
     """Covariance (all rows) and identifiability (data rows only) from a Jacobian.
 
     Arguments:
@@ -103,7 +106,7 @@ def analyse(J, n_data: int, column_scales) -> Uncertainty:
     return Uncertainty(C, std, corr, s, V, cond, poor, J)
 
 
-def jacobian(residual_z, z):
+def jacobian(residual_z: Callable, z: ArrayLike) -> np.ndarray:
     """d residual_z / dz at z (forward mode, one pass per parameter)."""
     return np.asarray(jax.jacfwd(residual_z)(jnp.asarray(z, dtype=float)))
 

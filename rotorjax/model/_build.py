@@ -189,7 +189,7 @@ def _check_supported(bearings, positions, where):
             )
 
 
-def load_model(source) -> Rotor:
+def load_model(source: str | Path) -> Rotor:
     """Load a rotor from a TOML file path or the name of an embedded example (`"acww1000"`).
 
     Raises:

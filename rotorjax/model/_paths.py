@@ -49,7 +49,7 @@ def check_path(rotor: Rotor, path: str) -> str:
     return path
 
 
-def get_value(rotor: Rotor, path: str):
+def get_value(rotor: Rotor, path: str) -> Any:
     """The value at `path` (a leaf of the rotor pytree)."""
     group, key, field = _locate(rotor, path)
     if group == "material":

@@ -1,0 +1,114 @@
+"""Marginal cost per speed of `rotorjax campbell`: the whole process against the compiled call.
+
+For two grid sizes (default 10,000 and 100,000 speeds, 0-10000 rpm, ACWW model, 6 branches) it
+times, in the same run and interleaved:
+
+* the whole process `python -m rotorjax.cli campbell acww1000 --rpm 0:10000:S --json FILE`
+  (interpreter start to exit, compilation cache warm: a throwaway run of each size first);
+* the in-process call `rotorjax.campbell(rotor, rpm)` after compilation.
+
+Marginal cost per speed = (t(S2) - t(S1)) / (S2 - S1): fixed costs (start-up, model loading,
+compilation or cache loading) cancel. The CLI's own share is the process marginal cost minus
+the in-process one, as a fraction of the in-process one. Times are the best of `--repeat`
+runs; the machine's load average is recorded before and after.
+
+    PYTHONPATH=$PWD python benchmarks/cli_overhead.py [--sizes 10000 100000] [--repeat 5]
+
+Writes `benchmarks/results/cli_overhead.json`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def process_time(size: int, out: Path, env: dict) -> float:
+    cmd = [sys.executable, "-m", "rotorjax.cli", "campbell", "acww1000", "--rpm", f"0:10000:{size}"]
+    cmd += ["--json", str(out), "--force"]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL, cwd=ROOT)
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs=2, default=[10_000, 100_000])
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "cli_overhead.json"))
+    args = ap.parse_args()
+
+    import jax
+
+    import rotorjax as rj
+
+    rotor = rj.examples.acww1000()
+    sizes = args.sizes
+    grids = {s: np.linspace(0.0, 10000.0, s) for s in sizes}
+    load_before = os.getloadavg()
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, ROTORJAX_CACHE_DIR=str(Path(tmp) / "cache"))
+        env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+        out = Path(tmp) / "c.json"
+        for s in sizes:  # warm the compilation cache and the in-process compilation
+            process_time(s, out, env)
+            jax.block_until_ready(rj.campbell(rotor, grids[s]).frequency_hz)
+        proc = {s: [] for s in sizes}
+        inproc = {s: [] for s in sizes}
+        for _ in range(args.repeat):  # interleaved, so a change of load hits both alike
+            for s in sizes:
+                proc[s].append(process_time(s, out, env))
+                t0 = time.perf_counter()
+                c = rj.campbell(rotor, grids[s])
+                jax.block_until_ready(c.frequency_hz)
+                inproc[s].append(time.perf_counter() - t0)
+        json_bytes = out.stat().st_size
+    load_after = os.getloadavg()
+
+    s1, s2 = sizes
+    best_p = {s: min(v) for s, v in proc.items()}
+    best_i = {s: min(v) for s, v in inproc.items()}
+    marginal_p = (best_p[s2] - best_p[s1]) / (s2 - s1)
+    marginal_i = (best_i[s2] - best_i[s1]) / (s2 - s1)
+    result = {
+        "what": "rotorjax campbell acww1000 --rpm 0:10000:S --json FILE (6 branches), whole process vs in-process",
+        "sizes": sizes,
+        "repeat": args.repeat,
+        "process_s": {str(s): v for s, v in proc.items()},
+        "in_process_s": {str(s): v for s, v in inproc.items()},
+        "process_best_s": {str(s): v for s, v in best_p.items()},
+        "in_process_best_s": {str(s): v for s, v in best_i.items()},
+        "process_marginal_us_per_speed": marginal_p * 1e6,
+        "in_process_marginal_us_per_speed": marginal_i * 1e6,
+        "cli_share_of_solver": (marginal_p - marginal_i) / marginal_i,
+        "json_bytes_at_largest": json_bytes,
+        "method": c.method,
+        "load_average_before": load_before,
+        "load_average_after": load_after,
+        "machine": f"{platform.system()} {platform.machine()}, {os.cpu_count()} CPUs",
+        "python": platform.python_version(),
+        "jax": jax.__version__,
+        "date_utc": time.strftime("%Y-%m-%d %H:%M", time.gmtime()),
+    }
+    Path(args.out).write_text(json.dumps(result, indent=2) + "\n")
+    print(
+        f"marginal per speed: process {result['process_marginal_us_per_speed']:.2f} us, "
+        f"in-process {result['in_process_marginal_us_per_speed']:.2f} us, "
+        f"CLI share {100 * result['cli_share_of_solver']:+.1f} % "
+        f"(load {load_before[0]:.2f} -> {load_after[0]:.2f})"
+    )
+
+
+if __name__ == "__main__":
+    main()
