@@ -5,7 +5,9 @@ times, in the same run and interleaved:
 
 * the whole process `python -m rotorjax.cli campbell acww1000 --rpm 0:10000:S --json FILE`
   (interpreter start to exit, compilation cache warm: a throwaway run of each size first);
-* the in-process call `rotorjax.campbell(rotor, rpm)` after compilation.
+* the in-process call `rotorjax.campbell(rotor, rpm)` after compilation;
+* the CLI's own work on that result in-process: building the JSON document and writing it
+  (`rotorjax.cli._core.campbell_document` and `write_json`), when this checkout has them.
 
 Marginal cost per speed = (t(S2) - t(S1)) / (S2 - S1): fixed costs (start-up, model loading,
 compilation or cache loading) cancel. The CLI's own share is the process marginal cost minus
@@ -38,8 +40,11 @@ def process_time(size: int, out: Path, env: dict) -> float:
     cmd = [sys.executable, "-m", "rotorjax.cli", "campbell", "acww1000", "--rpm", f"0:10000:{size}"]
     cmd += ["--json", str(out), "--force"]
     t0 = time.perf_counter()
-    subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL, cwd=ROOT)
-    return time.perf_counter() - t0
+    proc = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    elapsed = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr[-2000:]}")
+    return elapsed
 
 
 def main() -> None:
@@ -64,8 +69,14 @@ def main() -> None:
         for s in sizes:  # warm the compilation cache and the in-process compilation
             process_time(s, out, env)
             jax.block_until_ready(rj.campbell(rotor, grids[s]).frequency_hz)
+        try:
+            from rotorjax.cli._core import campbell_document
+            from rotorjax.cli._io import write_json
+        except ImportError:  # an older checkout (a baseline run)
+            campbell_document = None
         proc = {s: [] for s in sizes}
         inproc = {s: [] for s in sizes}
+        own = {s: [] for s in sizes}
         for _ in range(args.repeat):  # interleaved, so a change of load hits both alike
             for s in sizes:
                 proc[s].append(process_time(s, out, env))
@@ -73,6 +84,10 @@ def main() -> None:
                 c = rj.campbell(rotor, grids[s])
                 jax.block_until_ready(c.frequency_hz)
                 inproc[s].append(time.perf_counter() - t0)
+                if campbell_document is not None:
+                    t0 = time.perf_counter()
+                    write_json(campbell_document(c), str(Path(tmp) / "own.json"))
+                    own[s].append(time.perf_counter() - t0)
         json_bytes = out.stat().st_size
     load_after = os.getloadavg()
 
@@ -92,6 +107,9 @@ def main() -> None:
         "process_marginal_us_per_speed": marginal_p * 1e6,
         "in_process_marginal_us_per_speed": marginal_i * 1e6,
         "cli_share_of_solver": (marginal_p - marginal_i) / marginal_i,
+        "own_work_s": {str(s): v for s, v in own.items()},
+        "own_work_marginal_us_per_speed": ((min(own[s2]) - min(own[s1])) / (s2 - s1) * 1e6 if own[s1] else None),
+        "own_work_share_of_solver": ((min(own[s2]) - min(own[s1])) / (s2 - s1) / marginal_i if own[s1] else None),
         "json_bytes_at_largest": json_bytes,
         "method": c.method,
         "load_average_before": load_before,
@@ -105,7 +123,8 @@ def main() -> None:
     print(
         f"marginal per speed: process {result['process_marginal_us_per_speed']:.2f} us, "
         f"in-process {result['in_process_marginal_us_per_speed']:.2f} us, "
-        f"CLI share {100 * result['cli_share_of_solver']:+.1f} % "
+        f"CLI share {100 * result['cli_share_of_solver']:+.1f} %, "
+        f"CLI's own work in-process {result['own_work_marginal_us_per_speed'] or float('nan'):.2f} us "
         f"(load {load_before[0]:.2f} -> {load_after[0]:.2f})"
     )
 

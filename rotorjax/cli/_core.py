@@ -104,6 +104,18 @@ def run_modes(args: argparse.Namespace) -> int:
     return 0
 
 
+def campbell_document(c: analyses.Campbell) -> dict:
+    """The `--json` document of `rotorjax campbell`: arrays go to the serializer as they are
+    (one vectorised write, no Python object per speed but the whirl labels)."""
+    return {
+        "rpm": np.asarray(c.rpm, dtype=float),
+        "solver": c.solver,
+        **_method(c),
+        "frequency_hz": np.asarray(c.frequency_hz),
+        "whirl": whirl_labels(np.asarray(c.whirl)),
+    }
+
+
 def run_campbell(args: argparse.Namespace) -> int:
     check_writable(args.json, args.force, "--json")
     check_writable(args.plot, args.force, "--plot")
@@ -112,17 +124,7 @@ def run_campbell(args: argparse.Namespace) -> int:
     f = np.asarray(c.frequency_hz)
     whirl = np.asarray(c.whirl)
     if args.json:
-        # arrays go to the serializer as they are: one vectorised write, no per-speed Python objects
-        write_json(
-            {
-                "rpm": np.asarray(args.rpm, dtype=float),
-                "solver": c.solver,
-                **_method(c),
-                "frequency_hz": f,
-                "whirl": whirl_labels(whirl),
-            },
-            args.json,
-        )
+        write_json(campbell_document(c), args.json)
     if not args.json or args.json != "-":
         idx = sorted(set(np.linspace(0, len(args.rpm) - 1, min(len(args.rpm), 11)).round().astype(int)))
         labels = dict(zip(idx, whirl_labels(whirl[idx])))

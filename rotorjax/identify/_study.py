@@ -245,6 +245,21 @@ def identify(study: Study, *, quiet: bool = False, options: FitOptions | None = 
 
     Returns:
         An `Identification`.
+
+    Example (recover the lower bearing's stiffness of the ACWW 1000 rotor from its first
+    natural frequency at rest, 9.805 Hz at 1e8 N/m, starting from 3e7 N/m)::
+
+        >>> import rotorjax.identify as rid
+        >>> study = rid.study_from_dict({
+        ...     "model": "acww1000",
+        ...     "fit": {"starts": 1},
+        ...     "measurement": [{"kind": "natural_frequency", "hz": 9.805155, "sigma_hz": 0.01, "mode": 1}],
+        ...     "parameter": [{"path": "bearing.lower.kxx", "link": ["bearing.lower.kyy"],
+        ...                    "lower": 1e6, "upper": 1e10, "initial": 3e7}],
+        ... })
+        >>> result = rid.identify(study, quiet=True)
+        >>> result.converged, f"{result.values[0]:.4g}"
+        (True, '1e+08')
     """
     t0 = time.perf_counter()
     rotor = study.rotor

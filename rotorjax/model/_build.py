@@ -192,8 +192,21 @@ def _check_supported(bearings, positions, where):
 def load_model(source: str | Path) -> Rotor:
     """Load a rotor from a TOML file path or the name of an embedded example (`"acww1000"`).
 
+    The file format is described in the README ("Model file format"); SI units.
+
     Raises:
         ModelError: when the file is missing, is not TOML, or describes an invalid model.
+
+    Example::
+
+        >>> import rotorjax as rj
+        >>> rotor = rj.load_model("acww1000")
+        >>> rotor.n_nodes, rotor.disk_names(), rotor.bearing_names()
+        (25, ('coupling', 'separator'), ('upper', 'lower'))
+        >>> rj.load_model("no_such_rotor.toml")
+        Traceback (most recent call last):
+        ...
+        rotorjax._errors.ModelError: model: no such file or embedded example: 'no_such_rotor.toml' (examples: acww1000)
     """
     from ..examples import EXAMPLES  # local import: examples depend on this module
 

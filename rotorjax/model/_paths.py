@@ -87,6 +87,16 @@ def replace_values(rotor: Rotor, values: Mapping[str, Any], *, structure: str | 
         structure: force the solver structure instead (the caller vouches for it; e.g.
             sensitivities of an isotropic model, where derivatives with respect to kxx alone
             are those of the circular whirl modes).
+
+    Example (a stiffer lower bearing: isotropic when kxx and kyy change together)::
+
+        >>> import rotorjax as rj
+        >>> rotor = rj.examples.acww1000()
+        >>> stiff = rj.replace_values(rotor, {"bearing.lower.kxx": 2e8, "bearing.lower.kyy": 2e8})
+        >>> rj.get_value(stiff, "bearing.lower.kxx"), stiff.structure
+        (200000000.0, 'isotropic')
+        >>> rj.replace_values(rotor, {"bearing.lower.kxx": 2e8}).structure
+        'hermitian'
     """
     materials = dict(rotor.materials)
     sections = list(rotor.sections)
