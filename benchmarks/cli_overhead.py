@@ -14,7 +14,10 @@ compilation or cache loading) cancel. The CLI's own share is the process margina
 the in-process one, as a fraction of the in-process one. Times are the best of `--repeat`
 runs; the machine's load average is recorded before and after.
 
-    PYTHONPATH=$PWD python benchmarks/cli_overhead.py [--sizes 10000 100000] [--repeat 5]
+    PYTHONPATH=$PWD python benchmarks/cli_overhead.py [--sizes 10000 100000] [--repeat 5] [--baseline DIR]
+
+With `--baseline DIR` the whole process of another checkout is timed in the same loop (the
+change's before/after under the same load).
 
 Writes `benchmarks/results/cli_overhead.json`.
 """
@@ -36,11 +39,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def process_time(size: int, out: Path, env: dict) -> float:
+def process_time(size: int, out: Path, env: dict, root: Path = ROOT) -> float:
     cmd = [sys.executable, "-m", "rotorjax.cli", "campbell", "acww1000", "--rpm", f"0:10000:{size}"]
     cmd += ["--json", str(out), "--force"]
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    proc = subprocess.run(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=root)
     elapsed = time.perf_counter() - t0
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr[-2000:]}")
@@ -52,6 +55,12 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs=2, default=[10_000, 100_000])
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "cli_overhead.json"))
+    ap.add_argument(
+        "--baseline",
+        metavar="DIR",
+        help="another checkout (e.g. `git archive f2568bb | tar -x -C DIR`) whose whole process is timed "
+        "in the same interleaved loop, against the same in-process cost",
+    )
     args = ap.parse_args()
 
     import jax
@@ -66,8 +75,14 @@ def main() -> None:
         env = dict(os.environ, ROTORJAX_CACHE_DIR=str(Path(tmp) / "cache"))
         env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
         out = Path(tmp) / "c.json"
+        base = Path(args.baseline).resolve() if args.baseline else None
+        if base is not None:
+            base_env = dict(env, ROTORJAX_CACHE_DIR=str(Path(tmp) / "base-cache"))
+            base_env["PYTHONPATH"] = str(base) + os.pathsep + os.environ.get("PYTHONPATH", "")
         for s in sizes:  # warm the compilation cache and the in-process compilation
             process_time(s, out, env)
+            if base is not None:
+                process_time(s, out, base_env, base)
             jax.block_until_ready(rj.campbell(rotor, grids[s]).frequency_hz)
         try:
             from rotorjax.cli._core import campbell_document
@@ -77,9 +92,12 @@ def main() -> None:
         proc = {s: [] for s in sizes}
         inproc = {s: [] for s in sizes}
         own = {s: [] for s in sizes}
+        base_proc = {s: [] for s in sizes}
         for _ in range(args.repeat):  # interleaved, so a change of load hits both alike
             for s in sizes:
                 proc[s].append(process_time(s, out, env))
+                if base is not None:
+                    base_proc[s].append(process_time(s, out, base_env, base))
                 t0 = time.perf_counter()
                 c = rj.campbell(rotor, grids[s])
                 jax.block_until_ready(c.frequency_hz)
@@ -108,6 +126,14 @@ def main() -> None:
         "in_process_marginal_us_per_speed": marginal_i * 1e6,
         "cli_share_of_solver": (marginal_p - marginal_i) / marginal_i,
         "own_work_s": {str(s): v for s, v in own.items()},
+        "baseline": str(base) if base is not None else None,
+        "baseline_process_s": {str(s): v for s, v in base_proc.items()},
+        "baseline_process_marginal_us_per_speed": (
+            (min(base_proc[s2]) - min(base_proc[s1])) / (s2 - s1) * 1e6 if base_proc[s1] else None
+        ),
+        "baseline_cli_share_of_solver": (
+            ((min(base_proc[s2]) - min(base_proc[s1])) / (s2 - s1) - marginal_i) / marginal_i if base_proc[s1] else None
+        ),
         "own_work_marginal_us_per_speed": ((min(own[s2]) - min(own[s1])) / (s2 - s1) * 1e6 if own[s1] else None),
         "own_work_share_of_solver": ((min(own[s2]) - min(own[s1])) / (s2 - s1) / marginal_i if own[s1] else None),
         "json_bytes_at_largest": json_bytes,
@@ -127,6 +153,11 @@ def main() -> None:
         f"CLI's own work in-process {result['own_work_marginal_us_per_speed'] or float('nan'):.2f} us "
         f"(load {load_before[0]:.2f} -> {load_after[0]:.2f})"
     )
+    if base is not None:
+        print(
+            f"baseline {base}: process {result['baseline_process_marginal_us_per_speed']:.2f} us, "
+            f"CLI share {100 * result['baseline_cli_share_of_solver']:+.1f} %"
+        )
 
 
 if __name__ == "__main__":

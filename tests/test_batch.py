@@ -13,6 +13,7 @@ import subprocess
 import sys
 import textwrap
 
+import jax
 import numpy as np
 import pytest
 
@@ -70,6 +71,9 @@ def batched(acww, samples):
 def test_batch_modes_equal_per_sample(per_sample, batched):
     _, modes, _ = per_sample
     f = np.stack([np.asarray(m.frequency_hz) for m in modes])
+    # a result pytree: the arrays are its leaves, the solver path its static metadata
+    assert isinstance(batched, rj.BatchModes) and batched.solver == "isotropic"
+    assert len(jax.tree_util.tree_leaves(batched)) == 4  # rpm, frequency_hz, whirl, damping_ratio
     assert batched.frequency_hz.shape == (B, 6)
     print("modes", row_close(batched.frequency_hz, f))
     np.testing.assert_array_equal(batched.whirl, np.stack([np.asarray(m.whirl) for m in modes]))

@@ -202,7 +202,7 @@ def load_model(source: str | Path) -> Rotor:
         >>> import rotorjax as rj
         >>> rotor = rj.load_model("acww1000")
         >>> rotor.n_nodes, rotor.disk_names(), rotor.bearing_names()
-        (25, ('coupling', 'separator'), ('upper', 'lower'))
+        (25, ['coupling', 'separator'], ['upper', 'lower'])
         >>> rj.load_model("no_such_rotor.toml")
         Traceback (most recent call last):
         ...
