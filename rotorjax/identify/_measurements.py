@@ -50,7 +50,8 @@ AMPLITUDE = "response_amplitude"
 PEAK_KINDS = ("response_peak", AMPLITUDE)
 #: relative frequency difference below which two modes are one degenerate pair
 DEGENERATE = 1e-7
-WHIRLS = {"forward": 1, "backward": -1}
+#: the whirl a measurement may name, and its code (the labels: `WHIRL_LABELS`)
+WHIRLS = {label: code for code, label in WHIRL_LABELS.items() if code}
 
 
 class PairingError(RotorjaxError):
