@@ -14,9 +14,15 @@
 Pencils are reduced to standard form with Cholesky factors L_K, L_M of K and M, once per model
 (`prepare`); every speed then costs one dense eigendecomposition.
 
-Derivatives: eigenvalues are differentiated by first-order perturbation theory
-(dw = v^H dA v), which stays finite for the degenerate pairs of an isotropic rotor at rest;
-eigenvectors (mode shapes, whirl labels, tracking) are treated as constants.
+Derivatives (`eigh_values_vectors`, `eig_values_vectors`): eigenvalues by first-order
+perturbation theory (dw = v^H dA v), which stays finite for the degenerate pairs of an isotropic
+rotor at rest; eigenvectors by the same theory, dv_j = sum_i v_i (v_i^H dA v_j) / (w_j - w_i)
+over the eigenvalues w_i outside v_j's degenerate cluster (|w_j - w_i| <= `DEGENERATE` x max |w|;
+inside a cluster only its subspace is defined, and the tangent keeps the basis of the cluster
+fixed). Eigenvectors feed values through the reduced bases of `rotorjax.reduction` (rest modes,
+their M- and K-orthonormalisation): with these tangents a reduced result's derivative is the
+exact derivative of the reduced value, so it agrees with a finite difference of the same call.
+Mode shapes are differentiable the same way; whirl labels and tracking are discrete.
 """
 
 from __future__ import annotations
@@ -36,9 +42,23 @@ _ORDER = {"isotropic": 0, "hermitian": 1, "general": 2}
 
 # ---------------------------------------------------------------------------------------
 # eigendecompositions with safe derivatives
+#: eigenvalues closer than this fraction of the largest |eigenvalue| form a degenerate cluster
+#: (their eigenvectors are not differentiable one by one; the tangent couples no two of them)
+DEGENERATE = 1e-10
+
+
+def _coupling(w):
+    """F_ij = 1 / (w_j - w_i) for eigenvalues of different clusters, 0 within one (and i = j)."""
+    gap = w[None, :] - w[:, None]
+    scale = jnp.max(jnp.abs(w))
+    apart = jnp.abs(gap) > DEGENERATE * jnp.where(scale > 0, scale, 1.0)
+    return jnp.where(apart, 1.0 / jnp.where(apart, gap, 1.0), 0.0)
+
+
 @jax.custom_jvp
 def eigh_values_vectors(A):
-    """`jnp.linalg.eigh` whose eigenvalue derivative is v^H dA v and vectors are constants."""
+    """`jnp.linalg.eigh` with first-order perturbation derivatives: dw = diag(V^H dA V),
+    dV = V (F o V^H dA V) with F from `_coupling` (degenerate clusters keep their basis)."""
     w, V = jnp.linalg.eigh(A)
     return w, V
 
@@ -47,13 +67,17 @@ def eigh_values_vectors(A):
 def _eigh_jvp(primals, tangents):
     (A,), (dA,) = primals, tangents
     w, V = eigh_values_vectors(A)
-    dw = jnp.real(jnp.einsum("ji,jk,ki->i", jnp.conj(V), dA, V))
-    return (w, V), (dw, jnp.zeros_like(V))
+    X = jnp.conj(V.T) @ (dA.astype(V.dtype) @ V)
+    dw = jnp.real(jnp.diagonal(X))
+    dV = V @ (_coupling(w).astype(V.dtype) * X)
+    return (w, V), (dw, dV)
 
 
 @jax.custom_jvp
 def eig_values_vectors(S):
-    """`jnp.linalg.eig` (CPU) whose eigenvalue derivative is diag(V^-1 dS V); vectors constant."""
+    """`jnp.linalg.eig` (CPU) with first-order perturbation derivatives: dlam = diag(X) and
+    dV = V (F o X) for X = V^-1 dS V (F from `_coupling`; the vectors' scale is left to the
+    caller's normalisation)."""
     lam, V = jnp.linalg.eig(S)
     return lam, V
 
@@ -62,8 +86,9 @@ def eig_values_vectors(S):
 def _eig_jvp(primals, tangents):
     (S,), (dS,) = primals, tangents
     lam, V = eig_values_vectors(S)
-    dlam = jnp.diagonal(jnp.linalg.solve(V, dS.astype(V.dtype) @ V))
-    return (lam, V), (dlam, jnp.zeros_like(V))
+    X = jnp.linalg.solve(V, dS.astype(V.dtype) @ V)
+    dV = V @ (_coupling(lam) * X)
+    return (lam, V), (jnp.diagonal(X), dV)
 
 
 # ---------------------------------------------------------------------------------------
