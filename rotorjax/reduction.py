@@ -16,6 +16,20 @@ the enriched basis 2m at a few check speeds (an a-posteriori estimate of the m-b
 2m-basis error is typically many orders smaller). `choose_size` grows m until the estimate is
 below the requested tolerance. A Campbell diagram estimates inside its own compiled program, on
 its tracked branches (`rotorjax.analyses._campbell._branch_error`).
+
+Derivatives: the basis itself is differentiated. `rotorjax.eigen.eigh_values_vectors` gives the
+rest modes their eigenvector tangents (first-order perturbation theory; a degenerate cluster
+keeps its basis, which differentiates its span correctly, and a Ritz value depends on the span
+only), and JAX differentiates the rest (the corrections, the M- and K-orthonormalisation, the
+projection). A reduced result's derivative is then the exact derivative of the reduced value:
+it agrees with a finite difference of the same call (tests/test_gradients.py) and differs from
+the full model's derivative about as much as the values differ. The alternatives were worse: a
+frozen basis is wrong to first order in the basis error (ACWW, (5, 3) at 7000 rpm: 1e-4
+relative), a refined-Ritz-vector derivative needs one full-size complex solve per mode and
+speed (every point of a differentiated Campbell diagram), and differentiating the full model
+gives up what the reduction saves. The price is paid only under differentiation (the values
+run the same code): one full-size eigenvector tangent per differentiated value, of the order of
+the cost of the full model's own eigenvalue derivative.
 """
 
 from __future__ import annotations
