@@ -1,4 +1,4 @@
-"""ROSS 3.1.0 agreement on the ACWW trial geometry (numbers given in issue 2, obtained with
+"""ROSS 3.1.0 agreement on the ACWW trial geometry (numbers obtained with
 ROSS's run_modal / run_critical_speed on the same model: 24 elements, bearings 1e8 N/m at
 0.15 m and 0.45 m, E 2.1e11, rho 7850, nu 0.3), printed to 7 significant digits: measured agreement
 9.7e-9 at rest, 7.6e-8 at 1800 rpm (the printed digits), 3.3e-8 Timoshenko, critical speeds 0.0023

@@ -14,9 +14,8 @@ from pathlib import Path
 
 from .._errors import RotorjaxError
 from .._validate import check_keys, number
-from ..analyses._response import node_index
-from ..model import check_path, get_value, load_model
-from ..model._rotor import Rotor
+from ..analyses import node_index
+from ..model import Rotor, check_path, get_value, load_model
 from ._fit import OPTIMIZERS, FitOptions
 from ._measurements import KINDS, WHIRLS, Measurement, peak_amplitude
 from ._parameters import SCALES, Parameter
@@ -371,7 +370,7 @@ def study_from_dict(data: dict, *, source: str = "config", base: Path | None = N
     )
 
 
-def load_study(path) -> Study:
+def load_study(path: str | Path) -> Study:
     """Load and validate an identification config (TOML file)."""
     p = Path(path)
     if not p.is_file():

@@ -6,14 +6,27 @@ from __future__ import annotations
 import dataclasses
 import functools
 import time
+from collections.abc import Sequence
+from typing import Any
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..model import get_value, replace_values, value_paths
+from ..model import Rotor, get_value, replace_values, value_paths
+from ._config import Study
 from ._fit import CONVERGED_REASONS, REASONS, FitOptions, fit, starting_points
-from ._measurements import Layout, PairingError, check_measurements, describe_pairing, layout, pair, predict, spectra
+from ._measurements import (
+    Layout,
+    Measurement,
+    PairingError,
+    check_measurements,
+    describe_pairing,
+    layout,
+    pair,
+    predict,
+    spectra,
+)
 from ._parameters import Parameterisation, parameterise
 from ._uncertainty import Uncertainty, analyse
 
@@ -106,7 +119,7 @@ class Problem:
         }
 
 
-def make_problem(rotor, parameterisation, measurements) -> Problem:
+def make_problem(rotor: Rotor, parameterisation: Parameterisation, measurements: Sequence[Measurement]) -> Problem:
     """The `Problem` of fitting `parameterisation` on `rotor` to `measurements`."""
     measurements = tuple(measurements)
     check_measurements(measurements, rotor)
@@ -177,7 +190,7 @@ def _whirl_of(problem: Problem, z, position):
     return out
 
 
-def sensitivity_to_others(problem: Problem, z, data, r):
+def sensitivity_to_others(problem: Problem, z: jax.Array, data: Any, r: jax.Array) -> list:
     """Loss gradient w.r.t. ln x of every non-fitted, non-zero model value at z.
 
     Returns [(path, dloss/dln x, factor)], largest |gradient| first; `factor` is the
@@ -215,7 +228,7 @@ def sensitivity_to_others(problem: Problem, z, data, r):
     return out
 
 
-def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -> Identification:
+def identify(study: Study, *, quiet: bool = False, options: FitOptions | None = None) -> Identification:
     """Run a study (`rotorjax.identify.load_study(...)`): the fit, uncertainty, diagnosis.
 
     Multi-start: all starts run in one vmapped, compiled loop; the best (lowest loss) wins.
@@ -232,13 +245,28 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
 
     Returns:
         An `Identification`.
+
+    Example (recover the lower bearing's stiffness of the ACWW 1000 rotor from its first
+    natural frequency at rest, 9.805 Hz at 1e8 N/m, starting from 3e7 N/m)::
+
+        >>> import rotorjax.identify as rid
+        >>> study = rid.study_from_dict({
+        ...     "model": "acww1000",
+        ...     "fit": {"starts": 1},
+        ...     "measurement": [{"kind": "natural_frequency", "hz": 9.805155, "sigma_hz": 0.01, "mode": 1}],
+        ...     "parameter": [{"path": "bearing.lower.kxx", "link": ["bearing.lower.kyy"],
+        ...                    "lower": 1e6, "upper": 1e10, "initial": 3e7}],
+        ... })
+        >>> result = rid.identify(study, quiet=True)
+        >>> result.converged, f"{result.values[0]:.4g}"
+        (True, '1e+08')
     """
     t0 = time.perf_counter()
     rotor = study.rotor
     param = parameterise(study.parameters, rotor)
     options = dataclasses.replace(options or study.options, quiet=quiet)
     problem = make_problem(rotor, param, study.measurements)
-    u_starts = starting_points(param, study.starts, study.seed)
+    u_starts = starting_points(param, study.starts, seed=study.seed)
     u_init = np.asarray(param.init())
     start_pairing, _ = problem.pair_at(u_init)
     # every start pairs the measurements on its own starting model (start 0: the config's
@@ -257,7 +285,7 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
             "hz": jnp.broadcast_to(jnp.asarray(problem.measured), (len(pairings), problem.n_data)),
             "pairing": jax.tree_util.tree_map(jnp.asarray, stacked),
         }
-        res = fit(problem.residuals_u, jnp.asarray(u_starts), batch, problem.n_data, options)
+        res = fit(problem.residuals_u, jnp.asarray(u_starts), batch, problem.n_data, options=options)
         losses = np.asarray(res.loss)
         conv = np.isin(np.asarray(res.reason), CONVERGED_REASONS)
         best = int(np.argmin(np.where(np.isfinite(losses), losses, np.inf)))

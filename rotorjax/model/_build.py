@@ -50,7 +50,7 @@ def _name(table, where, seen, kind):
     return name
 
 
-def _node_at(z, table, where, positions):
+def _node_at(table, where, positions):
     return node_on_shaft(positions, _number(table, "at", where), f"{where}.at", ModelError)
 
 
@@ -138,7 +138,7 @@ def rotor_from_dict(data: dict, *, source: str = "model") -> Rotor:
         where = f"{w}.disk[{i}]"
         _check_keys(table, _DISK_KEYS, where)
         dname = _name(table, where, seen, "disk")
-        node = _node_at(None, table, where, positions)
+        node = _node_at(table, where, positions)
         disks.append(
             Disk(
                 mass=_number(table, "mass", where, positive=True),
@@ -157,7 +157,7 @@ def rotor_from_dict(data: dict, *, source: str = "model") -> Rotor:
         where = f"{w}.bearing[{i}]"
         _check_keys(table, _BEARING_KEYS, where)
         bname = _name(table, where, seen, "bearing")
-        node = _node_at(None, table, where, positions)
+        node = _node_at(table, where, positions)
         vals = {}
         for f in BEARING_FIELDS:
             vals[f] = _number(
@@ -189,11 +189,24 @@ def _check_supported(bearings, positions, where):
             )
 
 
-def load_model(source) -> Rotor:
+def load_model(source: str | Path) -> Rotor:
     """Load a rotor from a TOML file path or the name of an embedded example (`"acww1000"`).
+
+    The file format is described in the README ("Model file format"); SI units.
 
     Raises:
         ModelError: when the file is missing, is not TOML, or describes an invalid model.
+
+    Example::
+
+        >>> import rotorjax as rj
+        >>> rotor = rj.load_model("acww1000")
+        >>> rotor.n_nodes, rotor.disk_names(), rotor.bearing_names()
+        (25, ['coupling', 'separator'], ['upper', 'lower'])
+        >>> rj.load_model("no_such_rotor.toml")
+        Traceback (most recent call last):
+        ...
+        rotorjax._errors.ModelError: model: no such file or embedded example: 'no_such_rotor.toml' (examples: acww1000)
     """
     from ..examples import EXAMPLES  # local import: examples depend on this module
 

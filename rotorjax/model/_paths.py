@@ -4,12 +4,14 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
+from typing import Any
 
 import jax
 import numpy as np
 
 from .._errors import ModelError
-from ._rotor import BEARING_FIELDS, Rotor, support_structure
+from ._rotor import BEARING_FIELDS, STRUCTURES, Rotor, support_structure
 
 _FIELDS = {
     "material": ("E", "rho", "nu"),
@@ -47,7 +49,7 @@ def check_path(rotor: Rotor, path: str) -> str:
     return path
 
 
-def get_value(rotor: Rotor, path: str):
+def get_value(rotor: Rotor, path: str) -> Any:
     """The value at `path` (a leaf of the rotor pytree)."""
     group, key, field = _locate(rotor, path)
     if group == "material":
@@ -69,7 +71,7 @@ def _is_concrete(x) -> bool:
     return not isinstance(x, jax.core.Tracer)
 
 
-def replace_values(rotor: Rotor, values: dict, structure: str | None = None) -> Rotor:
+def replace_values(rotor: Rotor, values: Mapping[str, Any], *, structure: str | None = None) -> Rotor:
     """A new rotor with the values at the given paths replaced (pure; works under jit/vmap/grad).
 
     The solver `structure` is re-derived when all bearing values are concrete. When traced
@@ -85,6 +87,16 @@ def replace_values(rotor: Rotor, values: dict, structure: str | None = None) -> 
         structure: force the solver structure instead (the caller vouches for it; e.g.
             sensitivities of an isotropic model, where derivatives with respect to kxx alone
             are those of the circular whirl modes).
+
+    Example (a stiffer lower bearing: isotropic when kxx and kyy change together)::
+
+        >>> import rotorjax as rj
+        >>> rotor = rj.examples.acww1000()
+        >>> stiff = rj.replace_values(rotor, {"bearing.lower.kxx": 2e8, "bearing.lower.kyy": 2e8})
+        >>> rj.get_value(stiff, "bearing.lower.kxx"), stiff.structure
+        (200000000.0, 'isotropic')
+        >>> rj.replace_values(rotor, {"bearing.lower.kxx": 2e8}).structure
+        'hermitian'
     """
     materials = dict(rotor.materials)
     sections = list(rotor.sections)
@@ -114,7 +126,7 @@ def replace_values(rotor: Rotor, values: dict, structure: str | None = None) -> 
     )
 
 
-_ORDER = {"isotropic": 0, "hermitian": 1, "general": 2}
+_ORDER = {s: i for i, s in enumerate(STRUCTURES)}
 
 
 def _structure_after(old: str, bearings, changed: dict) -> str:
