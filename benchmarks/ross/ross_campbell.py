@@ -111,10 +111,19 @@ def serve():
             rotors[n, dof] = r
         return rotors[n, dof]
 
+    def clear_caches(r):
+        """Rotor.run_modal (and _run_freq_response) are lru-cached per rotor (methodtools): a
+        repeated call at the same speeds would be a cache hit, not a solve."""
+        for name in ("run_modal", "_run_freq_response"):
+            f = getattr(r, name, None)
+            if hasattr(f, "cache_clear"):
+                f.cache_clear()
+
     print(json.dumps(dict(ready=True, import_s=IMPORT_S, ross_version=rs.__version__)), flush=True)
     for line in sys.stdin:
         req = json.loads(line)
         r = rotor_of(req["elements"], req["dof"])
+        clear_caches(r)
         if req["op"] == "campbell":
             speeds = np.linspace(0.0, req.get("max_rpm", 10000.0), req["speeds"]) * RPM
             t, c = time.perf_counter(), time.process_time()
