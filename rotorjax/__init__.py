@@ -48,6 +48,7 @@ from .assembly import assemble, gravity_load, static_deflection  # noqa: E402
 from .model import (  # noqa: E402
     Bearing,
     Disk,
+    Housing,
     Material,
     Rotor,
     Section,
@@ -66,6 +67,7 @@ __all__ = [
     "Campbell",
     "CriticalSpeeds",
     "Disk",
+    "Housing",
     "Material",
     "ModelError",
     "Modes",

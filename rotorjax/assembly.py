@@ -1,16 +1,18 @@
 """Global matrices of a rotor, assembled without Python loops over elements.
 
-Global DOF ordering (block by bending plane), n1 = 2 * n_nodes:
+Global DOF ordering (block by bending plane), n1 = `rotor.plane_size` = 2 * n_nodes + n_housings:
 
-    q = [ux_0, ry_0, ux_1, ry_1, ..., ux_n, ry_n,   uy_0, -rx_0, ..., uy_n, -rx_n]
-         '------------ plane a: x-z -------------'   '------- plane b: y-z -------'
+    q = [ux_0, ry_0, ..., ux_n, ry_n, hx_0, ..., hx_H,   uy_0, -rx_0, ..., uy_n, -rx_n, hy_0, ..., hy_H]
+         '----------------- plane a: x-z ---------------'   '------------------ plane b: y-z ---------------'
 
-In these coordinates both planes carry the same one-plane shaft and disk matrices (Mp, Kp, Gp),
-so the equations of motion
+(h: housing translations, after the shaft nodes in each plane). In these coordinates both planes
+carry the same one-plane shaft and disk matrices (Mp, Kp, Gp), so the equations of motion
 
     M q'' + (C + Omega G) q' + K q = F
 
-have M = diag(Mp, Mp), G = [[0, Gp], [-Gp, 0]] (skew) and K = diag(Kp, Kp) + bearings.
+have M = diag(Mp, Mp) + housing masses, G = [[0, Gp], [-Gp, 0]] (skew, zero on housing DOFs)
+and K = diag(Kp, Kp) + supports. The support elements (`rotorjax.model.Bearing`,
+`rotorjax.model.Housing`) give their own blocks at a speed; `assemble` only places them.
 Use `node_dofs` to read a global vector as per-node ux, uy, rx, ry.
 """
 
@@ -54,7 +56,15 @@ def plane_matrices(rotor: Rotor) -> PlaneMatrices:
     elem = jax.vmap(
         lambda L, od, i, E, rho, nu: beam_element(L, od, i, E, rho, nu, timoshenko=rotor.beam == "timoshenko")
     )
-    Me, Ke, Ge, fe = elem(p["length"], p["od"], p["id"], p["E"], p["rho"], p["nu"])
+    if rotor.is_tapered:
+        elem = jax.vmap(
+            lambda L, od, i, E, rho, nu, od2, i2: beam_element(
+                L, od, i, E, rho, nu, timoshenko=rotor.beam == "timoshenko", od_end=od2, id_end=i2
+            )
+        )
+        Me, Ke, Ge, fe = elem(p["length"], p["od"], p["id"], p["E"], p["rho"], p["nu"], p["od_end"], p["id_end"])
+    else:
+        Me, Ke, Ge, fe = elem(p["length"], p["od"], p["id"], p["E"], p["rho"], p["nu"])
     rho_A = p["rho"] * jnp.pi * (p["od"] ** 2 - p["id"] ** 2) / 4.0
 
     n1 = 2 * rotor.n_nodes
@@ -79,47 +89,77 @@ def plane_matrices(rotor: Rotor) -> PlaneMatrices:
     return PlaneMatrices(M=M, K=K, G=G, f=f)
 
 
-def _bearing_arrays(rotor: Rotor):
-    nodes = jnp.array([b.node for b in rotor.bearings])
-    vals = {
-        f: jnp.stack([jnp.asarray(getattr(b, f), dtype=float) for b in rotor.bearings])
-        for f in ("kxx", "kyy", "kxy", "kyx", "cxx", "cyy", "cxy", "cyx")
-    }
-    return nodes, vals
+def _pad(X, n):
+    """X (m, m) in the top-left corner of an (n, n) zero matrix."""
+    m = X.shape[0]
+    return X if m == n else jnp.zeros((n, n), X.dtype).at[:m, :m].set(X)
 
 
-def assemble(rotor: Rotor) -> System:
-    """Full system matrices M, C, G (per unit speed), K of `rotor` (jit-compatible)."""
+def _place(A, rotor: Rotor, blocks):
+    """A plus the support element blocks [(dofs, block)], one scatter per block size."""
+    by_size: dict[int, list] = {}
+    for dofs, block in blocks:
+        by_size.setdefault(len(dofs), []).append((dofs, block))
+    for items in by_size.values():
+        idx = jnp.asarray([d for d, _ in items])
+        vals = jnp.stack([b for _, b in items])
+        A = A.at[idx[:, :, None], idx[:, None, :]].add(vals)
+    return A
+
+
+def support_blocks(rotor: Rotor, rpm=None):
+    """[(dofs, stiffness, damping, mass)] of every support element at the speed `rpm` (rpm;
+    None: at rest)."""
+    return [(s.dofs(rotor), s.stiffness(rpm), s.damping(rpm), s.mass()) for s in rotor.supports]
+
+
+def assemble(rotor: Rotor, rpm=None) -> System:
+    """Full system matrices M, C, G (per unit speed), K of `rotor` with its support
+    coefficients at the speed `rpm` (rpm; None: at rest), jit-compatible."""
     pm = plane_matrices(rotor)
-    n1 = pm.M.shape[0]
-    Z = jnp.zeros_like(pm.M)
-    M = jnp.block([[pm.M, Z], [Z, pm.M]])
-    G = jnp.block([[Z, pm.G], [-pm.G, Z]])
-    K = jnp.block([[pm.K, Z], [Z, pm.K]])
+    n1 = rotor.plane_size
+    Mp, Kp, Gp = (_pad(x, n1) for x in (pm.M, pm.K, pm.G))
+    Z = jnp.zeros_like(Mp)
+    M = jnp.block([[Mp, Z], [Z, Mp]])
+    G = jnp.block([[Z, Gp], [-Gp, Z]])
+    K = jnp.block([[Kp, Z], [Z, Kp]])
     C = jnp.zeros_like(K)
-    nodes, v = _bearing_arrays(rotor)
-    ix, iy = 2 * nodes, n1 + 2 * nodes
-    K = K.at[ix, ix].add(v["kxx"]).at[iy, iy].add(v["kyy"]).at[ix, iy].add(v["kxy"]).at[iy, ix].add(v["kyx"])
-    C = C.at[ix, ix].add(v["cxx"]).at[iy, iy].add(v["cyy"]).at[ix, iy].add(v["cxy"]).at[iy, ix].add(v["cyx"])
+    blocks = support_blocks(rotor, rpm)
+    K = _place(K, rotor, [(d, k) for d, k, _, _ in blocks])
+    C = _place(C, rotor, [(d, c) for d, _, c, _ in blocks])
+    if rotor.housings:
+        M = _place(M, rotor, [(d, m) for d, _, _, m in blocks[len(rotor.bearings) :]])
     return System(M=M, C=C, G=G, K=K)
 
 
-def isotropic_plane_system(rotor: Rotor) -> PlaneMatrices:
-    """One-plane matrices with isotropic bearing stiffness (kxx + kyy) / 2 added to K.
+def isotropic_plane_system(rotor: Rotor, rpm=None) -> PlaneMatrices:
+    """One-plane matrices (plane a, `rotor.plane_size` DOFs) with the isotropic support
+    stiffness (kxx + kyy) / 2 (and housing mass (mx + my) / 2) at the speed `rpm` added.
 
     Valid for `structure == "isotropic"` (where kxx == kyy, so this is exact); averaging makes
     frequency derivatives with respect to kxx or kyy alone those of the circular whirl modes.
     """
     pm = plane_matrices(rotor)
-    nodes, v = _bearing_arrays(rotor)
-    K = pm.K.at[2 * nodes, 2 * nodes].add(0.5 * (v["kxx"] + v["kyy"]))
-    return PlaneMatrices(M=pm.M, K=K, G=pm.G, f=pm.f)
+    n1 = rotor.plane_size
+    M, K, G = (_pad(x, n1) for x in (pm.M, pm.K, pm.G))
+    f = jnp.zeros(n1).at[: pm.f.shape[0]].set(pm.f)
+
+    def plane(d, X):  # the mean of the x-x and y-y blocks on the plane-a DOFs
+        p = len(d) // 2
+        return tuple(d[:p]), 0.5 * (X[:p, :p] + X[p:, p:])
+
+    blocks = support_blocks(rotor, rpm)
+    K = _place(K, rotor, [plane(d, k) for d, k, _, _ in blocks])
+    if rotor.housings:
+        M = _place(M, rotor, [plane(d, m) for d, _, _, m in blocks[len(rotor.bearings) :]])
+    return PlaneMatrices(M=M, K=K, G=G, f=f)
 
 
 def node_dofs(rotor: Rotor, q):
-    """Split global vector(s) q (..., N) into per-node (ux, uy, rx, ry), each (..., n_nodes)."""
-    n1 = 2 * rotor.n_nodes
-    a, b = q[..., :n1], q[..., n1:]
+    """Split global vector(s) q (..., N) into per-node (ux, uy, rx, ry), each (..., n_nodes)
+    (housing DOFs: `housing_dofs`)."""
+    n, n1 = 2 * rotor.n_nodes, rotor.plane_size
+    a, b = q[..., :n], q[..., n1 : n1 + n]
     return a[..., 0::2], b[..., 0::2], -b[..., 1::2], a[..., 1::2]
 
 
@@ -140,15 +180,18 @@ def gravity_load(rotor: Rotor, g: float = STANDARD_GRAVITY, direction: str = "-y
         raise AnalysisError(f"direction: must be one of -y, +y, -x, +x, got {direction!r}")
     pm = plane_matrices(rotor)
     sign = -1.0 if direction[0] == "-" else 1.0
-    zero = jnp.zeros_like(pm.f)
-    plane = sign * g * pm.f
+    f = jnp.zeros(rotor.plane_size).at[: pm.f.shape[0]].set(pm.f)
+    for i, h in enumerate(rotor.housings):  # housing weight on its translation in the gravity direction
+        f = f.at[2 * rotor.n_nodes + i].set(h.mx if direction[1] == "x" else h.my)
+    zero = jnp.zeros_like(f)
+    plane = sign * g * f
     return jnp.concatenate([plane, zero]) if direction[1] == "x" else jnp.concatenate([zero, plane])
 
 
 def static_deflection(rotor: Rotor, g: float = STANDARD_GRAVITY, direction: str = "-y"):
     """Static deflection under gravity, K q = F (m, rad); returns q of shape (N,).
 
-    The full bearing stiffness (cross-coupling included) carries the load.
+    The full support stiffness at rest (cross-coupling included) carries the load.
     """
     K = assemble(rotor).K
     return jnp.linalg.solve(K, gravity_load(rotor, g, direction))

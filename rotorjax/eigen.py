@@ -21,6 +21,8 @@ eigenvectors (mode shapes, whirl labels, tracking) are treated as constants.
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
@@ -94,12 +96,83 @@ def choose_solver(rotor: Rotor, solver: str | None) -> str:
     return solver
 
 
-def prepare(rotor: Rotor, solver: str | None = None) -> Factors:
-    """Build the speed-independent factors of the chosen solver path for `rotor`."""
+def prepare(rotor: Rotor, solver: str | None = None, rpm=None):
+    """Build the factors of the chosen solver path for `rotor`.
+
+    A rotor whose bearings carry speed tables has no speed-independent factors: with `rpm`
+    (rpm) given, the factors of its coefficients at that speed; without, a
+    `SpeedDependentFactors` that `solve` evaluates at each speed it is asked for.
+    """
     solver = choose_solver(rotor, solver)
+    if rotor.speed_dependent:
+        if rpm is None:
+            return speed_dependent_factors(rotor, solver)
+        rotor = rotor.at_speed(rpm)
     if solver == "isotropic":
         return prepare_plane(isotropic_plane_system(rotor), rotor.n_nodes)
     return prepare_system(assemble(rotor), solver, rotor.n_nodes)
+
+
+@pytree_dataclass
+class SpeedDependentFactors:
+    """Factors of a rotor with speed-dependent bearings, built at every speed `solve` asks for.
+
+    The speed-independent part is assembled (and projected on the basis `V`, if any) once:
+    `base` holds the matrices without the tabulated bearings; each tabulated bearing adds
+    R^T S(rpm) R, with R = `rows[i]` the rows of the basis (or of the identity) at its DOFs
+    and S its stiffness / damping block at the speed. Per speed that is a few small products
+    and one factorisation of the (reduced) matrices: the per-speed factorisation the tables need.
+    """
+
+    base: object  # PlaneMatrices (isotropic) or System
+    rows: tuple
+    tables: tuple  # the speed-dependent bearings
+    V: jax.Array | None
+    solver: str = static()
+    n_nodes: int = static()
+
+    def matrices(self, rpm):
+        """The (reduced) matrices at the speed `rpm` (rpm)."""
+        K, C = self.base.K, getattr(self.base, "C", None)
+        for b, R in zip(self.tables, self.rows):
+            S = b.stiffness(rpm)
+            if self.solver == "isotropic":
+                p = R.shape[0]
+                K = K + R.T @ (0.5 * (S[:p, :p] + S[p:, p:])) @ R
+            else:
+                K = K + R.T @ S @ R
+                C = C + R.T @ b.damping(rpm) @ R
+        return dataclasses.replace(self.base, K=K) if C is None else dataclasses.replace(self.base, K=K, C=C)
+
+    def at(self, omega) -> Factors:
+        """Factors at the spin speed `omega` (rad/s)."""
+        mats = self.matrices(omega * (30.0 / jnp.pi))
+        if self.solver == "isotropic":
+            return prepare_plane(mats, self.n_nodes, self.V)
+        return prepare_system(mats, self.solver, self.n_nodes, self.V)
+
+
+def speed_dependent_factors(rotor: Rotor, solver: str, V=None) -> SpeedDependentFactors:
+    """`SpeedDependentFactors` of `rotor` on the `solver` path, full (V None) or projected on the
+    basis V (one-plane on the isotropic path)."""
+    tables = tuple(b for b in rotor.bearings if b.is_speed_dependent)
+    rest = rotor.replace(bearings=tuple(b for b in rotor.bearings if not b.is_speed_dependent))
+    iso = solver == "isotropic"
+    mats = isotropic_plane_system(rest) if iso else assemble(rest)
+    n = mats.M.shape[0]
+    basis = jnp.eye(n) if V is None else V
+    rows = []
+    for b in tables:
+        d = b.dofs(rotor)
+        rows.append(basis[jnp.asarray(d[: len(d) // 2] if iso else d), :])
+    if V is not None:
+        proj = lambda X: V.T @ X @ V
+        mats = dataclasses.replace(
+            mats, **{k: proj(getattr(mats, k)) for k in ("M", "K", "G", "C") if hasattr(mats, k)}
+        )
+        if iso:
+            mats = dataclasses.replace(mats, f=V.T @ mats.f)
+    return SpeedDependentFactors(base=mats, rows=tuple(rows), tables=tables, V=V, solver=solver, n_nodes=rotor.n_nodes)
 
 
 def prepare_plane(pm, n_nodes: int, V=None) -> Factors:
@@ -169,9 +242,9 @@ def whirl_of_shapes(shapes, n_nodes: int, omega):
     The orbit at the node of largest amplitude turns counter-clockwise about +z when
     Im(conj(ux) uy) < 0; forward means turning with the spin (sign of omega).
     """
-    n1 = 2 * n_nodes
-    ux = shapes[..., :n1:2]
-    uy = shapes[..., n1::2]
+    n, n1 = 2 * n_nodes, shapes.shape[-1] // 2  # shaft DOFs per plane; plane size (housings last)
+    ux = shapes[..., :n:2]
+    uy = shapes[..., n1 : n1 + n : 2]
     size = jnp.abs(ux) ** 2 + jnp.abs(uy) ** 2
     k = jnp.argmax(size, axis=-1)
     pick = lambda a: jnp.take_along_axis(a, k[..., None], axis=-1)[..., 0]
@@ -192,8 +265,11 @@ def _unit(v):
 
 
 def solve(f: Factors, omega) -> Eigensolution:
-    """All modes at spin speed `omega` (rad/s) from prepared factors."""
+    """All modes at spin speed `omega` (rad/s) from prepared factors (`Factors`, or
+    `SpeedDependentFactors`, which are evaluated at that speed first)."""
     omega = jnp.asarray(omega, dtype=float)
+    if isinstance(f, SpeedDependentFactors):
+        f = f.at(omega)
     if f.solver == "isotropic":
         n1 = f.F.shape[0]
         Z = jnp.zeros_like(f.F)
@@ -275,9 +351,77 @@ def critical(rotor: Rotor, order, solver: str | None = None) -> CriticalSolution
     """
     # the undamped, symmetric-stiffness Hermitian pencil applies to every model
     solver = solver if solver == "hermitian" else choose_solver(rotor, solver)
+    if rotor.speed_dependent:
+        return critical_fixed_point(rotor, order, solver)
     if solver == "isotropic":
         return critical_plane(isotropic_plane_system(rotor), order)
     return critical_system(assemble(rotor), order, rotor.n_nodes)
+
+
+#: critical speeds a speed-dependent rotor's fixed point is iterated for (the lowest)
+FIXED_POINT_CANDIDATES = 16
+#: Newton steps of the fixed point (quadratic convergence from the start at mid-table)
+FIXED_POINT_STEPS = 12
+#: relative residual |c(Omega) - Omega| / Omega below which a fixed point counts as found
+FIXED_POINT_TOLERANCE = 1e-10
+
+
+def critical_fixed_point(rotor: Rotor, order, solver: str) -> CriticalSolution:
+    """Critical speeds of a rotor with speed-dependent bearings: the fixed points Omega = c(Omega)
+    where c(Omega) is a critical speed of the rotor with its coefficients frozen at Omega.
+
+    Started from the lowest `FIXED_POINT_CANDIDATES` critical speeds with the coefficients at
+    mid-table, each is followed by Newton's method on c(Omega) - Omega (c'(Omega) by forward
+    differentiation through the interpolated tables), c being the frozen-coefficient critical
+    speed nearest to the iterate. Derivatives with respect to model values are those of the
+    fixed point (implicit function theorem): dOmega/dp = (dc/dp) / (1 - dc/dOmega). A candidate
+    whose residual stays above `FIXED_POINT_TOLERANCE` is reported as `inf` (no critical speed).
+    """
+    lo, hi = _table_speeds(rotor)
+    rad = jnp.pi / 30.0
+    frozen = lambda r, om: critical(r.at_speed(om / rad), order, solver)
+
+    def nearest(r, om):
+        c = frozen(r, om)
+        k = jnp.argmin(jnp.abs(jnp.where(jnp.isfinite(c.omega), c.omega, jnp.inf) - om))
+        return c.omega[k], c.whirl[k]
+
+    fixed = jax.lax.stop_gradient(rotor)
+    start = frozen(fixed, 0.5 * (lo + hi) * rad)
+    n = min(FIXED_POINT_CANDIDATES, start.omega.shape[0])
+    om0 = start.omega[:n]
+
+    def residual(om):  # c(om) - om and its derivative in om
+        safe = jnp.where(jnp.isfinite(om), om, 1.0)
+        (c, _), (dc, _) = jax.jvp(lambda w: nearest(fixed, w), (safe,), (jnp.ones_like(safe),))
+        return c, dc
+
+    def newton(om):
+        def body(_, w):
+            c, dc = residual(w)
+            slope = 1.0 - dc
+            step = jnp.where(slope > 0.05, (c - w) / jnp.where(slope > 0.05, slope, 1.0), c - w)
+            return jnp.where(jnp.isfinite(w) & jnp.isfinite(c), w + step, jnp.inf)
+
+        return jax.lax.fori_loop(0, FIXED_POINT_STEPS, body, om)
+
+    om = jax.lax.stop_gradient(jax.vmap(newton)(om0))
+    c, dc = jax.vmap(residual)(om)
+    ok = jnp.isfinite(om) & jnp.isfinite(c) & (jnp.abs(c - om) <= FIXED_POINT_TOLERANCE * jnp.abs(om))
+    safe = jnp.where(ok, om, 1.0)
+    cp, wh = jax.vmap(lambda w: nearest(rotor, w))(safe)
+    # implicit differentiation: value om (+ the residual's Newton correction), derivative dc/dp / (1 - dc/dOm)
+    slope = jax.lax.stop_gradient(1.0 - dc)
+    om_p = safe + (cp - jax.lax.stop_gradient(cp)) / jnp.where(ok, slope, 1.0)
+    omega = jnp.where(ok, om_p, jnp.inf)
+    order_ = jnp.argsort(omega)
+    return CriticalSolution(omega=omega[order_], whirl=wh[order_])
+
+
+def _table_speeds(rotor: Rotor):
+    """(lowest, highest) table speed (rpm) over the rotor's speed-dependent bearings."""
+    tables = [b.rpm for b in rotor.bearings if b.is_speed_dependent]
+    return min(t[0] for t in tables), max(t[-1] for t in tables)
 
 
 def _speeds(mu):

@@ -25,8 +25,11 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-# 4-point Gauss-Legendre on [0, 1]: exact for polynomials up to degree 7 (integrands here <= 6)
-_gx, _gw = np.polynomial.legendre.leggauss(4)
+# 5-point Gauss-Legendre on [0, 1]: exact for polynomials up to degree 9. The integrands are
+# products of two cubic (or quadratic, or linear) shape functions with the section's area
+# (quadratic in z on a conical element) or second moment (quartic): degree <= 8.
+GAUSS_POINTS = 5
+_gx, _gw = np.polynomial.legendre.leggauss(GAUSS_POINTS)
 GAUSS_XI = jnp.asarray((_gx + 1.0) / 2.0)
 GAUSS_W = jnp.asarray(_gw / 2.0)
 
@@ -92,47 +95,59 @@ def shape_functions(xi, L, phi):
     return Nu, dNu, Nt, dNt
 
 
-def _gram(a, b, L):
-    """int over the element of a b^T: L * sum_g w_g a(xi_g) b(xi_g)^T for (4, P) arrays of
-    shape functions at the P Gauss points. With a = b it is formed as (a sqrt(w)) (a sqrt(w))^T,
-    whose (i, j) and (j, i) entries are the same products summed in the same order: exactly
-    symmetric."""
-    sw = jnp.sqrt(GAUSS_W)
+def _weighted_gram(a, b, L, weight):
+    """int over the element of weight(z) a b^T for (4, P) arrays of shape functions and the
+    weight at the P Gauss points: L * sum_g w_g weight_g a(xi_g) b(xi_g)^T. With a = b it is
+    formed as (a s) (a s)^T, s = sqrt(w weight), whose (i, j) and (j, i) entries are the same
+    products summed in the same order: exactly symmetric."""
+    sw = jnp.sqrt(GAUSS_W * weight)
     return L * ((a * sw) @ (b * sw).T)
 
 
-def beam_element(L, od, idia, E, rho, nu, *, timoshenko: bool):
-    """One-plane matrices of a shaft element.
+def beam_element(L, od, idia, E, rho, nu, *, timoshenko: bool, od_end=None, id_end=None):
+    """One-plane matrices of a shaft element, uniform or conical.
+
+    A conical element's diameters vary linearly from (od, idia) to (od_end, id_end), so its
+    area A(z) and second moment I(z) are polynomials of degree 2 and 4 along it; the 5-point
+    Gauss rule integrates them times the shape-function products exactly. For a Timoshenko
+    conical element the shear parameter phi (and so the shape functions) uses the section at
+    mid-length, as ROSS does.
 
     Arguments:
-        L, od, idia: length, outer and inner diameter (m).
+        L, od, idia: length, outer and inner diameter (m) (at the start of a conical element).
         E, rho, nu: Young's modulus (Pa), density (kg/m^3), Poisson's ratio.
         timoshenko: include shear deformation (Cowper's coefficient); else Rayleigh.
+        od_end, id_end: diameters at the element's end (m); None: uniform.
 
     Returns:
         (M, K, G, f): 4x4 mass, stiffness and gyroscopic (per unit speed) matrices and the
-        4-vector int(Nu) (m) from which the gravity load is formed.
+        4-vector int(Nu A(z) / A(0)) (m; int(Nu) for a uniform element) from which the gravity
+        load rho A(0) f is formed.
     """
-    A, I = section_properties(od, idia)
+    od_end = od if od_end is None else od_end
+    id_end = idia if id_end is None else id_end
+    A0, _ = section_properties(od, idia)
+    # diameters, area and second moment at the Gauss points (P,)
+    A_g, I_g = section_properties(od + (od_end - od) * GAUSS_XI, idia + (id_end - idia) * GAUSS_XI)
     if timoshenko:
-        kappa = cowper_shear_coefficient(od, idia, nu)
+        od_m, id_m = 0.5 * (od + od_end), 0.5 * (idia + id_end)
+        A_m, I_m = section_properties(od_m, id_m)
+        kappa = cowper_shear_coefficient(od_m, id_m, nu)
         G_shear = E / (2.0 * (1.0 + nu))
-        kGA = kappa * G_shear * A
-        phi = 12.0 * E * I / (kGA * L**2)
+        phi = 12.0 * E * I_m / (kappa * G_shear * A_m * L**2)
     else:
-        kGA = None
         phi = jnp.zeros_like(L)
 
-    # all shape functions at all Gauss points at once: (4 DOFs, 4 points) each
+    # all shape functions at all Gauss points at once: (4 DOFs, P points) each
     Nu, dNu, Nt, dNt = shape_functions(GAUSS_XI, L, phi)
-    rotary = _gram(Nt, Nt, L)
-    M = rho * A * _gram(Nu, Nu, L) + rho * I * rotary
-    K = E * I * _gram(dNt, dNt, L)
+    rotary = _weighted_gram(Nt, Nt, L, I_g)
+    M = rho * _weighted_gram(Nu, Nu, L, A_g) + rho * rotary
+    K = E * _weighted_gram(dNt, dNt, L, I_g)
     if timoshenko:
         g = dNu - Nt
-        K = K + kGA * _gram(g, g, L)
-    G = 2.0 * rho * I * rotary
-    f = L * (Nu @ GAUSS_W)
+        K = K + kappa * G_shear * _weighted_gram(g, g, L, A_g)
+    G = 2.0 * rho * rotary
+    f = L * (Nu @ (GAUSS_W * A_g / A0))
     return M, K, G, f
 
 

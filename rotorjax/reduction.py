@@ -37,8 +37,9 @@ from .eigen import (
     prepare_plane,
     prepare_system,
     solve,
+    speed_dependent_factors,
 )
-from .model import Rotor
+from .model import Rotor, table_range
 
 #: default relative accuracy of reported frequencies against the full model
 DEFAULT_TOLERANCE = 1e-6
@@ -106,14 +107,18 @@ def basis_of_method(method: str):
     return p if p == q else (p, q)
 
 
-def plane_basis(pm: PlaneMatrices, m, Phi=None):
-    """One-plane basis (n1, m + q): m rest modes and the gyroscopic correction Kp^-1 Gp Phi_q
-    of the lowest q of them (`basis_spec`)."""
+def plane_basis(pm: PlaneMatrices, m, Phi=None, attach=None):
+    """One-plane basis (n1, m + q [+ len(attach)]): m rest modes, the gyroscopic correction
+    Kp^-1 Gp Phi_q of the lowest q of them (`basis_spec`) and static attachment modes
+    Kp^-1 e_j at the DOFs `attach` (those of speed-dependent bearings)."""
     m, q = basis_spec(m)
     Phi = _rest_modes(pm.K, pm.M) if Phi is None else Phi
     P = Phi[:, :m]
-    Psi = jnp.linalg.solve(pm.K, pm.G @ Phi[:, :q])
-    return _enrich(P, Psi, Phi[:, m : m + q], pm.M)
+    X = jnp.linalg.solve(pm.K, pm.G @ Phi[:, :q])
+    if attach is not None and len(attach):
+        E = jnp.zeros((pm.K.shape[0], len(attach))).at[jnp.asarray(attach), jnp.arange(len(attach))].set(1.0)
+        X = jnp.concatenate([X, jnp.linalg.solve(pm.K, E)], axis=1)
+    return _enrich(P, X, Phi[:, m : m + X.shape[1]], pm.M)
 
 
 def system_basis(sysm: System, m, attach=None, Phi=None):
@@ -138,10 +143,31 @@ def system_basis(sysm: System, m, attach=None, Phi=None):
 
 
 def bearing_dofs(rotor: Rotor):
-    """Global x and y DOF indices of every bearing node (static)."""
-    n1 = 2 * rotor.n_nodes
-    nodes = sorted({b.node for b in rotor.bearings})
-    return [2 * n for n in nodes] + [n1 + 2 * n for n in nodes]
+    """Global DOF indices every support element touches (bearing nodes, housings), sorted (static)."""
+    return sorted({d for s in rotor.supports for d in s.dofs(rotor)})
+
+
+def attachment_dofs(rotor: Rotor, solver: str):
+    """DOFs that get a static attachment mode in a reduced basis (static): every support DOF on
+    the general path (damped or cross-coupled supports exert local forces the modes do not
+    span); on the other paths the DOFs of speed-dependent bearings (plane a only on the
+    isotropic path), whose stiffness changes with speed: with these the basis spans the exact
+    static response to the change, which the error estimate then checks at the sweep's speeds."""
+    if solver == "general":
+        return bearing_dofs(rotor)
+    out = set()
+    for b in rotor.bearings:
+        if b.is_speed_dependent:
+            d = b.dofs(rotor)
+            out.update(d[: len(d) // 2] if solver == "isotropic" else d)
+    return sorted(out)
+
+
+def reference_rpm(rotor: Rotor) -> float:
+    """The speed (rpm) whose coefficients a speed-dependent rotor's basis is built at: the middle
+    of its tables (0 for a rotor without tables)."""
+    r = table_range(rotor)
+    return 0.0 if r is None else 0.5 * (r[0] + r[1])
 
 
 def project_plane(pm: PlaneMatrices, V) -> PlaneMatrices:
@@ -180,10 +206,8 @@ def project_system(sysm: System, V) -> System:
 def basis_dim(rotor: Rotor, solver: str) -> int:
     """Number of vectors a basis can have: one-plane DOFs (isotropic), else all DOFs less the
     attachment modes of the general path."""
-    if solver == "isotropic":
-        return rotor.n_dof // 2
-    extra = len(bearing_dofs(rotor)) if solver == "general" else 0
-    return rotor.n_dof - extra
+    full = rotor.n_dof // 2 if solver == "isotropic" else rotor.n_dof
+    return full - len(attachment_dofs(rotor, solver))
 
 
 def max_size(rotor: Rotor, solver: str) -> int:
@@ -204,39 +228,46 @@ def _doubled(rotor: Rotor, solver: str, m):
 
 @partial(jax.jit, static_argnames=("solver",))
 def rest_modes(rotor: Rotor, solver: str):
-    """All rest modes Phi the bases of `rotor` are built from (one-plane for "isotropic").
+    """All rest modes Phi the bases of `rotor` are built from (one-plane for "isotropic"; with
+    speed-dependent bearings, at `reference_rpm`).
 
     Computing them once and passing them to `reduced_factors` / `reduced_critical` avoids
     repeating the one full-size eigendecomposition a reduced analysis needs.
     """
-    if solver == "isotropic":
-        pm = isotropic_plane_system(rotor)
-        return _rest_modes(pm.K, pm.M)
-    sysm = assemble(rotor)
-    return _rest_modes(sysm.K, sysm.M)
+    mats = model_matrices(rotor, solver)
+    return _rest_modes(mats.K, mats.M)
 
 
 def model_matrices(rotor: Rotor, solver: str):
     """The matrices the bases of `solver` are built from: one-plane `PlaneMatrices`
-    (isotropic) or the full `System`."""
+    (isotropic) or the full `System`; a speed-dependent rotor's at `reference_rpm`."""
+    rotor = rotor.at_speed(reference_rpm(rotor))
     return isotropic_plane_system(rotor) if solver == "isotropic" else assemble(rotor)
 
 
-def factors_from_matrices(mats, solver: str, m, Phi, n_nodes: int, attach=None):
+def factors_from_matrices(mats, solver: str, m, Phi, n_nodes: int, attach=None, rotor=None):
     """Eigen-solver factors of the reduced model of basis size m (`basis_spec`) from the model's
-    matrices (`model_matrices`) and rest modes Phi; `attach`: bearing DOFs that get attachment
-    modes on the general path."""
+    matrices (`model_matrices`) and rest modes Phi; `attach`: DOFs that get attachment modes
+    (`attachment_dofs`). With a speed-dependent `rotor`, `SpeedDependentFactors` on the basis
+    (the tabulated bearings projected at every speed)."""
+    tabulated = rotor is not None and rotor.speed_dependent
     if solver == "isotropic":
-        W = k_orthonormal(mats.K, plane_basis(mats, m, Phi))
+        W = k_orthonormal(mats.K, plane_basis(mats, m, Phi, attach))
+        if tabulated:
+            return speed_dependent_factors(rotor, solver, W)
         return prepare_plane(_project_plane_k(mats, W), n_nodes, W)
-    V = system_basis(mats, m, attach if solver == "general" else None, Phi)
+    V = system_basis(mats, m, attach, Phi)
     if solver == "hermitian":
         W = k_orthonormal(mats.K, V)
+        if tabulated:
+            return speed_dependent_factors(rotor, solver, W)
         return prepare_system(_project_system_k(mats, W), solver, n_nodes, W)
     # Euclidean-orthonormal basis: reduced state vectors then have the full model's norms and
     # MACs, so Campbell tracking makes the same choices (an M-orthonormal basis changes the
     # metric and, near a veering of damped cross-coupled branches, the branch assignment)
     V, _ = jnp.linalg.qr(V)
+    if tabulated:
+        return speed_dependent_factors(rotor, solver, V)
     return prepare_system(project_system(mats, V), solver, n_nodes, V)
 
 
@@ -245,7 +276,7 @@ def reduced_factors(rotor: Rotor, solver: str, m, Phi=None):
     differentiable)."""
     mats = model_matrices(rotor, solver)
     Phi = _rest_modes(mats.K, mats.M) if Phi is None else Phi
-    return factors_from_matrices(mats, solver, m, Phi, rotor.n_nodes, bearing_dofs(rotor))
+    return factors_from_matrices(mats, solver, m, Phi, rotor.n_nodes, attachment_dofs(rotor, solver), rotor)
 
 
 def reduced_pair(rotor: Rotor, solver: str, m, Phi=None):
@@ -254,10 +285,10 @@ def reduced_pair(rotor: Rotor, solver: str, m, Phi=None):
     compiled program)."""
     mats = model_matrices(rotor, solver)
     Phi = _rest_modes(mats.K, mats.M) if Phi is None else Phi
-    attach = bearing_dofs(rotor)
-    f = factors_from_matrices(mats, solver, m, Phi, rotor.n_nodes, attach)
+    attach = attachment_dofs(rotor, solver)
+    f = factors_from_matrices(mats, solver, m, Phi, rotor.n_nodes, attach, rotor)
     m2 = _doubled(rotor, solver, m)
-    f2 = None if m2 == basis_spec(m) else factors_from_matrices(mats, solver, m2, Phi, rotor.n_nodes, attach)
+    f2 = None if m2 == basis_spec(m) else factors_from_matrices(mats, solver, m2, Phi, rotor.n_nodes, attach, rotor)
     return f, f2
 
 

@@ -23,25 +23,20 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from .._errors import AnalysisError
 from ..eigen import choose_solver, critical, prepare, solve
 from ..model import Rotor, replace_values
+from ..model._fields import field_of_path
 from ..model._paths import check_path
 from ..reduction import basis_of_method, reduced_factors
 from ._campbell import _campbell_core, campbell
 from ._common import check_count, check_speeds, rad_s_to_rpm, rpm_to_rad_s
 
-#: the model builder's ranges, per field: sampled values outside them give NaN, not an answer
-_POSITIVE = ("E", "rho", "length", "od", "mass")
-_NONNEGATIVE = ("id", "Id", "Ip", "kxx", "kyy", "cxx", "cyy")
-
 
 def _check_range(key, path, arr):
-    field = path.rsplit(".", 1)[-1]
+    """Sampled values must lie in the model's range for the field (`rotorjax.model.FIELDS`):
+    outside it the answer would be NaN or meaningless."""
+    f = field_of_path(path)
     a = np.asarray(arr)
-    if field in _POSITIVE and np.any(a <= 0):
-        raise AnalysisError(f"samples[{key!r}]: {path} must be > 0, got {a.min():g}")
-    if field in _NONNEGATIVE and np.any(a < 0):
-        raise AnalysisError(f"samples[{key!r}]: {path} must be >= 0, got {a.min():g}")
-    if field == "nu" and np.any((a <= -1.0) | (a >= 0.5)):
-        raise AnalysisError(f"samples[{key!r}]: {path} must be in (-1, 0.5), got {a[(a <= -1.0) | (a >= 0.5)][0]:g}")
+    if f is not None and np.any(f.violations(a)):
+        raise AnalysisError(f"samples[{key!r}]: {path} must be {f.describe()}, got {a[f.violations(a)][0]:g}")
 
 
 def _split_paths(samples: dict, rotor: Rotor):

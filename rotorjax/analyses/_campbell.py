@@ -11,7 +11,7 @@ import numpy as np
 from .._errors import AnalysisError
 from .._pytree import pytree_dataclass, static
 from ..eigen import choose_solver, prepare, solve
-from ..model import Rotor
+from ..model import Rotor, warn_outside_tables
 from ..reduction import basis_name, reduced_pair
 from ._common import check_count, check_speeds, rpm_to_rad_s, whirl_names
 from ._reduce import plan_rungs
@@ -170,6 +170,11 @@ def campbell(
 ) -> Campbell:
     """Campbell diagram of `rotor` over the speed grid `rpm` (one compiled call).
 
+    Speed-dependent bearings enter with their coefficients at each speed of the grid (the
+    matrices are rebuilt per speed; a reduced basis then carries attachment modes at those
+    bearings, `rotorjax.reduction.attachment_dofs`, and the error estimate compares with the
+    doubled basis at the per-speed matrices).
+
     Branches start from the `count` lowest modes at the first speed and are followed by
     the modal assurance criterion of their state vectors, so they stay continuous through
     crossings; a margin of further branches is tracked so that a branch is never lost when
@@ -197,6 +202,7 @@ def campbell(
     check_speeds("rpm", rpm)
     count = check_count(count, rotor.n_dof)
     solver = choose_solver(rotor, solver)
+    warn_outside_tables(rotor, rpm)
     rungs, estimate = plan_rungs(rotor, solver, count, tolerance, rpm, reduction)
     err = np.inf
     for m in rungs:

@@ -6,11 +6,12 @@ from functools import partial
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from .._errors import AnalysisError
 from .._pytree import pytree_dataclass, static
 from ..eigen import choose_solver, critical
-from ..model import Rotor
+from ..model import Rotor, warn_outside_tables
 from ..reduction import basis_name, reduced_critical
 from ._common import is_concrete, rad_s_to_rpm, whirl_names
 from ._reduce import plan_reduction
@@ -86,7 +87,10 @@ def critical_speeds(
     """Critical speeds where a whirl frequency equals `order` x spin, up to `max_rpm`.
 
     Solved directly as a generalized eigenproblem in Omega^2 (see `rotorjax.eigen.critical`):
-    no sweep, no Newton iteration, differentiable (jit, vmap, grad).
+    no sweep, no Newton iteration, differentiable (jit, vmap, grad). With speed-dependent
+    bearings, each critical speed is the fixed point where it meets `order` x speed with the
+    coefficients at that speed (`rotorjax.eigen.critical_fixed_point`, full model, a Newton
+    iteration per critical speed; derivatives by the implicit function theorem).
 
     Arguments:
         rotor: the model.
@@ -105,11 +109,21 @@ def critical_speeds(
         raise AnalysisError(f"max_rpm: must be > 0, got {max_rpm!r}")
     solver = choose_solver(rotor, solver)
     path = "isotropic" if solver == "isotropic" else "hermitian"
+    if rotor.speed_dependent:
+        if reduction == "reduced" or not isinstance(reduction, str):
+            raise AnalysisError(
+                "reduction: critical speeds of a rotor with speed-dependent bearings use the full model "
+                f"(a fixed point per critical speed), got {reduction!r}"
+            )
+        reduction = "full"
     checked = min(CRITICAL_CHECKED, rotor.n_dof // 2)
     m, err, Phi = plan_reduction(
         rotor, path, checked, tolerance, None, reduction, order=order, min_dof=CRITICAL_AUTO_MIN_DOF
     )
-    return _critical(rotor, order, max_rpm, solver, m, err, Phi)
+    result = _critical(rotor, order, max_rpm, solver, m, err, Phi)
+    if rotor.speed_dependent and is_concrete(result.rpm):
+        warn_outside_tables(rotor, np.asarray(result.rpm)[np.asarray(result.valid)])
+    return result
 
 
 __all__ = ["CriticalSpeeds", "critical_speeds"]

@@ -9,7 +9,7 @@ import jax.numpy as jnp
 
 from .._pytree import pytree_dataclass, static
 from ..eigen import choose_solver, solve
-from ..model import Rotor
+from ..model import Rotor, warn_outside_tables
 from ..reduction import basis_name
 from ._common import check_count, check_speeds, rpm_to_rad_s, whirl_names
 from ._reduce import plan_reduction, reduced_or_full_factors
@@ -85,7 +85,8 @@ def modes(
     """Lowest `count` lateral modes of `rotor` spinning at `rpm`.
 
     Works under `jax.jit`, `jax.vmap` (over rotors or speeds) and `jax.grad`/`jax.jacfwd` of
-    the frequencies with respect to any numeric model value.
+    the frequencies with respect to any numeric model value. Speed-dependent bearings enter
+    with their coefficients at `rpm` (synchronous).
 
     Arguments:
         rotor: the model.
@@ -101,6 +102,8 @@ def modes(
     check_speeds("rpm", rpm)
     count = check_count(count, rotor.n_dof)
     solver = choose_solver(rotor, solver)
+    warn_outside_tables(rotor, rpm)
+    rotor = rotor.at_speed(rpm)  # speed-dependent bearings: their coefficients at this speed
     m, err, Phi = plan_reduction(
         rotor, solver, count, tolerance, jnp.atleast_1d(rpm), reduction, min_dof=MODES_AUTO_MIN_DOF
     )

@@ -7,9 +7,9 @@ import numpy as np
 from .._errors import AnalysisError
 from ..eigen import prepare
 from ..reduction import (
+    attachment_dofs,
     basis_dim,
     basis_spec,
-    bearing_dofs,
     check_speeds_for,
     choose_size,
     estimate_error,
@@ -129,10 +129,8 @@ def capacity(rotor, solver, m):
     """Number of modes the reduced model of basis size m has (m + q reduced DOFs per plane on
     the isotropic path, each giving a forward and a backward mode; m + q [+ attachments]
     otherwise; `basis_spec`)."""
-    size = sum(basis_spec(m))
-    if solver == "isotropic":
-        return 2 * size
-    return size + (len(bearing_dofs(rotor)) if solver == "general" else 0)
+    size = sum(basis_spec(m)) + len(attachment_dofs(rotor, solver))
+    return 2 * size if solver == "isotropic" else size
 
 
 def reduced_or_full_factors(rotor, solver, m, Phi=None):

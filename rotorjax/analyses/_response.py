@@ -30,7 +30,8 @@ from .._errors import AnalysisError
 from .._pytree import pytree_dataclass
 from .._validate import node_on_shaft
 from ..assembly import assemble
-from ..model import Rotor
+from ..eigen import speed_dependent_factors
+from ..model import Rotor, warn_outside_tables
 from ._common import is_concrete, rpm_to_rad_s
 
 #: relative size below which one circular component of an orbit is roundoff (set to zero)
@@ -288,7 +289,7 @@ class UnbalanceResponse:
         """Complex (ux, uy, rx, ry) at the node at `at`, each (S,) (m, rad; per second for
         velocity, per second squared for acceleration)."""
         i = self.node(at)
-        n1 = self.positions.shape[0] * 2
+        n1 = self.q.shape[-1] // 2
         f = self._factor(kind)
         q = self.q
         return (f * q[:, 2 * i], f * q[:, n1 + 2 * i], -f * q[:, n1 + 2 * i + 1], f * q[:, 2 * i + 1])
@@ -356,18 +357,27 @@ def unbalance_force(rotor: Rotor, at, kg_m, phase_deg):
     pos = rotor.node_positions()
     nodes = jnp.argmin(jnp.abs(pos[None, :] - jnp.asarray(at, dtype=float)[:, None]), axis=1)
     u = jnp.asarray(kg_m, dtype=float) * jnp.exp(1j * jnp.radians(jnp.asarray(phase_deg, dtype=float)))
-    n1 = 2 * rotor.n_nodes
+    n1 = rotor.plane_size
     U = jnp.zeros(rotor.n_dof, dtype=complex)
     return U.at[2 * nodes].add(u).at[n1 + 2 * nodes].add(-1j * u)
 
 
 @jax.jit
 def _response(rotor, at, kg_m, phase_deg, rpm):
-    s = assemble(rotor)
     U = unbalance_force(rotor, at, kg_m, phase_deg)
-    M, C, G, K = (x.astype(complex) for x in (s.M, s.C, s.G, s.K))
+    if rotor.speed_dependent:
+        sd = speed_dependent_factors(rotor, "general")  # matrices without the tables, once
+
+        def matrices(w):
+            s = sd.matrices(w * (30.0 / jnp.pi))
+            return (x.astype(complex) for x in (s.M, s.C, s.G, s.K))
+    else:
+        s = assemble(rotor)
+        fixed = tuple(x.astype(complex) for x in (s.M, s.C, s.G, s.K))
+        matrices = lambda w: fixed
 
     def one(w):
+        M, C, G, K = matrices(w)
         D = K - w**2 * M + 1j * w * (C + w * G)
         return jnp.linalg.solve(D, w**2 * U)
 
@@ -386,8 +396,9 @@ def unbalance_response(rotor: Rotor, unbalance, rpm) -> UnbalanceResponse:
     """Steady-state synchronous response of `rotor` to one or more unbalances over `rpm`.
 
     Solves (K - Omega^2 M + i Omega (C + Omega G)) Q = Omega^2 U at every speed in one
-    compiled, vmapped call (no loop over speeds); see the module docstring for the sign
-    conventions. Works under jit, vmap and grad (with respect to any model value, the
+    compiled, vmapped call (no loop over speeds; speed-dependent bearings with their
+    coefficients at each speed); see the module docstring for the sign conventions.
+    Works under jit, vmap and grad (with respect to any model value, the
     unbalance amounts and phases; positions pick nodes and have no derivative).
 
     Arguments:
@@ -404,6 +415,8 @@ def unbalance_response(rotor: Rotor, unbalance, rpm) -> UnbalanceResponse:
         raise AnalysisError(f"rpm: expected a 1-D array of speeds, got shape {tuple(rpm.shape)}")
     if is_concrete(rpm) and not np.all(np.isfinite(np.asarray(rpm))):
         raise AnalysisError(f"rpm: speeds must be finite, got {np.asarray(rpm)!r}")
+    if rotor.speed_dependent:
+        warn_outside_tables(rotor, rpm)
     positions = rotor.node_positions()
     for i, u in enumerate(items):
         node_index(positions, u.at, f"unbalance[{i}].at")

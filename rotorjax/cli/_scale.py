@@ -10,10 +10,9 @@ import numpy as np
 from .. import analyses
 from .._errors import RotorjaxError
 from ..model import get_value, load_model
+from ..model._fields import field_of_path
 from ..model._paths import check_path
 from ._io import add_force, add_model, check_writable, finite_float, out, positive_int, table, write_json
-
-_POSITIVE_FIELDS = ("E", "rho", "length", "od", "mass", "kxx", "kyy", "cxx", "cyy")
 
 
 class SampleError(RotorjaxError):
@@ -208,14 +207,8 @@ def _samples(rotor, specs, n, seed):
         sampler, desc = parse_distribution(dist, nominal, where)
         key, sub = jax.random.split(key)
         x = np.asarray(sampler(sub, n), dtype=float)
-        field = plist[0].split(".")[-1]
-        bad = (
-            int(np.sum(x <= 0))
-            if field in _POSITIVE_FIELDS
-            else int(np.sum(x < 0))
-            if field in ("id", "Id", "Ip")
-            else 0
-        )
+        ranges = [f for f in (field_of_path(p) for p in plist) if f is not None]
+        bad = int(np.sum(np.any([f.violations(x) for f in ranges], axis=0))) if ranges else 0
         if bad:
             raise SampleError(
                 f"{where}: {desc} gives {bad} of {n} samples outside "

@@ -12,10 +12,12 @@ import math
 import tomllib
 from pathlib import Path
 
+import numpy as np
+
 from .._errors import RotorjaxError
 from .._validate import check_keys, number
 from ..analyses._response import node_index
-from ..model import check_path, get_value, load_model
+from ..model import check_path, field_of_path, get_value, load_model
 from ..model._rotor import Rotor
 from ._fit import OPTIMIZERS, FitOptions
 from ._measurements import KINDS, WHIRLS, Measurement, peak_amplitude
@@ -51,24 +53,6 @@ _CRIT_ONLY = ("order",)
 _PEAK_ONLY = ("unbalance", "probe", "of", "window_hz", "amplitude", "sigma_amplitude")
 _UNBALANCE = ("at", "kg_m", "phase_deg")
 _PARAM = ("path", "lower", "upper", "scale", "initial", "prior_sigma", "link", "note")
-
-#: lowest physically meaningful value per field: (bound, strict)
-_FIELD_MIN = {
-    "E": (0.0, True),
-    "rho": (0.0, True),
-    "length": (0.0, True),
-    "od": (0.0, True),
-    "mass": (0.0, True),
-    "id": (0.0, False),
-    "Id": (0.0, False),
-    "Ip": (0.0, False),
-    "kxx": (0.0, False),
-    "kyy": (0.0, False),
-    "cxx": (0.0, False),
-    "cyy": (0.0, False),
-    "nu": (-1.0, True),
-}
-_FIELD_MAX = {"nu": 0.5}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -235,13 +219,10 @@ def _measurement(table, where, i, rotor) -> list:
 
 
 def _check_physical(path, value, where, what):
-    field = path.rsplit(".", 1)[-1]
-    if field in _FIELD_MIN:
-        low, strict = _FIELD_MIN[field]
-        if value < low or (strict and value == low):
-            raise ConfigError(f"{where}.{what}: {field} must be {'>' if strict else '>='} {low:g}, got {value:g}")
-    if field in _FIELD_MAX and value >= _FIELD_MAX[field]:
-        raise ConfigError(f"{where}.{what}: {field} must be < {_FIELD_MAX[field]:g}, got {value:g}")
+    """The bound must lie in the model's range for the field (`rotorjax.model.FIELDS`)."""
+    f = field_of_path(path)
+    if f is not None and np.any(f.violations(value)):
+        raise ConfigError(f"{where}.{what}: {f.name} must be {f.describe()}, got {value:g}")
 
 
 def _parameter(table, where, rotor) -> Parameter:

@@ -85,7 +85,7 @@ def _curve_derivatives(rotor, spec: PeakSpec, omega):
     Q1 = jsl.lu_solve(lu, 2.0 * w * U - D1 @ Q)
     Q2 = jsl.lu_solve(lu, 2.0 * U - 2.0 * (D1 @ Q1) - D2 @ Q)
     i = node_index(rotor.node_positions(), spec.probe)
-    n1 = 2 * rotor.n_nodes
+    n1 = rotor.plane_size
     X, Y = Q[2 * i], Q[n1 + 2 * i]
     X1, Y1 = Q1[2 * i], Q1[n1 + 2 * i]
     X2, Y2 = Q2[2 * i], Q2[n1 + 2 * i]

@@ -1,20 +1,31 @@
-"""Model description: materials, shaft sections, disks, bearings; TOML loading; value paths."""
+"""Model description: materials, shaft sections, disks, support elements (bearings, housings);
+the field table; TOML loading; value paths."""
 
 from ._build import load_model, rotor_from_dict
+from ._fields import FIELDS, Field, field, field_of_path
 from ._paths import check_path, get_value, replace_values, value_paths
-from ._rotor import BEARING_FIELDS, Bearing, Disk, Material, Rotor, Section
+from ._rotor import BEARING_FIELDS, Disk, Material, Rotor, Section
+from ._supports import Bearing, Housing, interpolate, table_range, warn_outside_tables
 
 __all__ = [
     "BEARING_FIELDS",
+    "FIELDS",
     "Bearing",
     "Disk",
+    "Field",
+    "Housing",
     "Material",
     "Rotor",
     "Section",
     "check_path",
+    "field",
+    "field_of_path",
     "get_value",
+    "interpolate",
     "load_model",
     "replace_values",
     "rotor_from_dict",
+    "table_range",
     "value_paths",
+    "warn_outside_tables",
 ]

@@ -9,22 +9,24 @@ import numpy as np
 
 from .._errors import ModelError
 from .._validate import check_keys, node_on_shaft, number
+from ._fields import BEARING_FIELD_TABLE, DISK_FIELDS, HOUSING_FIELD_TABLE, SECTION_FIELDS, TABLE_SPEED, field
 from ._rotor import (
     BEAM_THEORIES,
     BEARING_FIELDS,
-    Bearing,
     Disk,
     Material,
     Rotor,
     Section,
     support_structure,
 )
+from ._supports import INTERPOLATIONS, Bearing, Housing
 
-_TOP_KEYS = ("name", "beam", "material", "shaft", "disk", "bearing")
+_TOP_KEYS = ("name", "beam", "material", "shaft", "disk", "housing", "bearing")
 _MATERIAL_KEYS = ("E", "rho", "nu", "G")
-_SHAFT_KEYS = ("length", "od", "id", "material", "elements")
+_SHAFT_KEYS = ("length", "od", "id", "od_end", "id_end", "material", "elements")
 _DISK_KEYS = ("name", "at", "mass", "Id", "Ip")
-_BEARING_KEYS = ("name", "at", *BEARING_FIELDS)
+_BEARING_KEYS = ("name", "at", "housing", "rpm", "interpolation", *BEARING_FIELDS)
+_HOUSING_KEYS = ("name", *(f.name for f in HOUSING_FIELD_TABLE))
 
 
 def _check_keys(table, allowed, where):
@@ -33,6 +35,57 @@ def _check_keys(table, allowed, where):
 
 def _number(table, key, where, **kw):
     return number(table, key, where, ModelError, **kw)
+
+
+def _field(table, f, where, *, required=True, default=None):
+    """`table[f.name]` as a number checked against the `Field` f (the one range table)."""
+    value = _number(table, f.name, where, required=required, default=default)
+    if value is not None and f.name in table:
+        f.check(value, f"{where}.{f.name}", ModelError)
+    return value
+
+
+def _speed_table(table, where):
+    """The bearing's table speeds (rpm) as a tuple, or () when it has none."""
+    if "rpm" not in table:
+        if "interpolation" in table:
+            raise ModelError(f"{where}.interpolation: only for a speed table; give the table speeds 'rpm' too")
+        return ()
+    rpm = table["rpm"]
+    if not isinstance(rpm, list) or len(rpm) < 2:
+        raise ModelError(f"{where}.rpm: expected a list of at least 2 table speeds (rpm), got {rpm!r}")
+    out = []
+    for j, v in enumerate(rpm):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ModelError(f"{where}.rpm[{j}]: expected a number, got {v!r}")
+        TABLE_SPEED.check(float(v), f"{where}.rpm[{j}]", ModelError)
+        if out and not float(v) > out[-1]:
+            raise ModelError(
+                f"{where}.rpm[{j}]: table speeds must be strictly increasing, got {float(v):g} after {out[-1]:g}"
+            )
+        out.append(float(v))
+    return tuple(out)
+
+
+def _coefficient(table, f, where, speeds):
+    """A bearing coefficient: a number, or (with table speeds) a list of their length."""
+    value = table.get(f.name, 0.0)
+    if isinstance(value, list):
+        if not speeds:
+            raise ModelError(f"{where}.{f.name}: a list of values needs the table speeds 'rpm', got {value!r}")
+        if len(value) != len(speeds):
+            raise ModelError(
+                f"{where}.{f.name}: {len(value)} values, but the table has {len(speeds)} speeds (rpm); "
+                "give one value per speed or a single number"
+            )
+        vals = []
+        for j, v in enumerate(value):
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ModelError(f"{where}.{f.name}[{j}]: expected a number, got {v!r}")
+            f.check(float(v), f"{where}.{f.name}[{j}]", ModelError)
+            vals.append(float(v))
+        return np.asarray(vals)
+    return _field(table, f, where, required=False, default=0.0)
 
 
 def _name(table, where, seen, kind):
@@ -109,11 +162,19 @@ def rotor_from_dict(data: dict, *, source: str = "model") -> Rotor:
     for i, table in enumerate(shaft_in):
         where = f"{w}.shaft[{i}]"
         _check_keys(table, _SHAFT_KEYS, where)
-        length = _number(table, "length", where, positive=True)
-        od = _number(table, "od", where, positive=True)
-        idia = _number(table, "id", where, required=False, default=0.0, nonnegative=True)
+        sf = {f.name: f for f in SECTION_FIELDS}
+        length = _field(table, sf["length"], where)
+        od = _field(table, sf["od"], where)
+        idia = _field(table, sf["id"], where, required=False, default=0.0)
         if idia >= od:
             raise ModelError(f"{where}.id: inner diameter {idia} must be smaller than od {od}")
+        od_end = _field(table, sf["od_end"], where, required=False)
+        id_end = _field(table, sf["id_end"], where, required=False)
+        if od_end is not None or id_end is not None:
+            o2 = od if od_end is None else od_end
+            i2 = idia if id_end is None else id_end
+            if i2 >= o2:
+                raise ModelError(f"{where}.id_end: inner diameter {i2} at the end must be smaller than od_end {o2}")
         mat = table.get("material")
         if mat is None:
             if len(materials) == 1:
@@ -125,7 +186,7 @@ def rotor_from_dict(data: dict, *, source: str = "model") -> Rotor:
         n = table.get("elements", 1)
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise ModelError(f"{where}.elements: must be an integer >= 1, got {n!r}")
-        sections.append(Section(length=length, od=od, id=idia, material=mat, elements=n))
+        sections.append(Section(length=length, od=od, id=idia, material=mat, elements=n, od_end=od_end, id_end=id_end))
 
     skeleton = Rotor(materials=materials, sections=tuple(sections), disks=(), bearings=())
     positions = np.asarray(skeleton.node_positions())
@@ -139,15 +200,38 @@ def rotor_from_dict(data: dict, *, source: str = "model") -> Rotor:
         _check_keys(table, _DISK_KEYS, where)
         dname = _name(table, where, seen, "disk")
         node = _node_at(None, table, where, positions)
+        df = {f.name: f for f in DISK_FIELDS}
         disks.append(
             Disk(
-                mass=_number(table, "mass", where, positive=True),
-                Id=_number(table, "Id", where, nonnegative=True),
-                Ip=_number(table, "Ip", where, nonnegative=True),
+                mass=_field(table, df["mass"], where),
+                Id=_field(table, df["Id"], where),
+                Ip=_field(table, df["Ip"], where),
                 node=node,
                 name=dname,
             )
         )
+
+    housings, seen = [], set()
+    housings_in = data.get("housing", [])
+    if not isinstance(housings_in, list):
+        raise ModelError(f"{w}.housing: expected an array of tables [[housing]], got {housings_in!r}")
+    for i, table in enumerate(housings_in):
+        where = f"{w}.housing[{i}]"
+        _check_keys(table, _HOUSING_KEYS, where)
+        if not table.get("name"):
+            raise ModelError(f"{where}.name: missing required key (bearings refer to a housing by name)")
+        hname = _name(table, where, seen, "housing")
+        if "mass" in table and ("mx" in table or "my" in table):
+            raise ModelError(f"{where}: give either 'mass' or both 'mx' and 'my', not both forms")
+        if "mass" in table:
+            mx = my = _field(table, field("housing", "mass"), where)
+        elif "mx" in table and "my" in table:
+            mx, my = _field(table, field("housing", "mx"), where), _field(table, field("housing", "my"), where)
+        else:
+            raise ModelError(f"{where}.mass: missing required key (or both 'mx' and 'my')")
+        vals = {f.name: _field(table, f, where, required=False, default=0.0) for f in BEARING_FIELD_TABLE}
+        housings.append(Housing(mx=mx, my=my, **vals, name=hname))
+    housing_names = [h.name for h in housings]
 
     bearings, seen = [], set()
     bearings_in = data.get("bearing", [])
@@ -158,29 +242,52 @@ def rotor_from_dict(data: dict, *, source: str = "model") -> Rotor:
         _check_keys(table, _BEARING_KEYS, where)
         bname = _name(table, where, seen, "bearing")
         node = _node_at(None, table, where, positions)
-        vals = {}
-        for f in BEARING_FIELDS:
-            vals[f] = _number(
-                table, f, where, required=False, default=0.0, nonnegative=f in ("kxx", "kyy", "cxx", "cyy")
-            )
-        bearings.append(Bearing(**vals, node=node, name=bname))
+        speeds = _speed_table(table, where)
+        vals = {f.name: _coefficient(table, f, where, speeds) for f in BEARING_FIELD_TABLE}
+        if speeds and not any(np.ndim(v) for v in vals.values()):
+            raise ModelError(f"{where}.rpm: table speeds given but no coefficient is a list of values")
+        interp = table.get("interpolation", "pchip")
+        if interp not in INTERPOLATIONS:
+            raise ModelError(f"{where}.interpolation: must be one of {', '.join(INTERPOLATIONS)}, got {interp!r}")
+        housing = table.get("housing", "")
+        if not isinstance(housing, str) or (housing and housing not in housing_names):
+            known = ", ".join(housing_names) or "none defined"
+            raise ModelError(f"{where}.housing: unknown housing {housing!r}; housings: {known}")
+        bearings.append(Bearing(**vals, node=node, name=bname, rpm=speeds, interpolation=interp, housing=housing))
 
-    _check_supported(bearings, positions, w)
+    used = {b.housing for b in bearings}
+    for i, h in enumerate(housings):
+        if h.name not in used:
+            raise ModelError(
+                f"{w}.housing[{i}].name: housing {h.name!r} is not used by any bearing "
+                f'(give a bearing housing = "{h.name}")'
+            )
+    _check_supported(bearings, housings, w)
     return Rotor(
         materials=materials,
         sections=tuple(sections),
         disks=tuple(disks),
         bearings=tuple(bearings),
+        housings=tuple(housings),
         beam=beam,
-        structure=support_structure(bearings),
+        structure=support_structure(bearings, housings),
         name=name,
     )
 
 
-def _check_supported(bearings, positions, where):
-    """Lateral stiffness must hold the rotor in both planes: two supports at distinct nodes."""
+def _check_supported(bearings, housings, where):
+    """Lateral stiffness must hold the rotor in both planes: two supports at distinct nodes, with
+    stiffness > 0 at every table speed (through a housing: the housing's stiffness too)."""
+    grounded = {h.name: h for h in housings}
+
+    def holds(b, axis):
+        k = f"k{axis}{axis}"
+        if not np.min(np.asarray(getattr(b, k))) > 0:
+            return False
+        return not b.housing or float(getattr(grounded[b.housing], k)) > 0
+
     for axis in ("x", "y"):
-        nodes = {b.node for b in bearings if getattr(b, f"k{axis}{axis}") > 0}
+        nodes = {b.node for b in bearings if holds(b, axis)}
         if len(nodes) < 2:
             raise ModelError(
                 f"{where}.bearing: the rotor is not supported in {axis} (free-free rigid-body modes "

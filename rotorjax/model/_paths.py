@@ -1,44 +1,94 @@
 """Numeric model values addressed by path: `bearing.lower.kxx`, `disk.separator.Id`,
-`shaft.0.od`, `material.steel.E`. Used by identification, sensitivities and Monte Carlo."""
+`shaft.0.od`, `material.steel.E`, `housing.pedestal.mass`, and one entry of a bearing's speed
+table, `bearing.upper.kxx.2` (the coefficient at the table's third speed). Used by
+identification, sensitivities and Monte Carlo.
+
+A coefficient given as a table has no 3-part path (it is not one number); each entry has its
+own. `housing.<name>.mass` sets both `mx` and `my` (and reads them where they are equal).
+"""
 
 from __future__ import annotations
 
 import dataclasses
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from .._errors import ModelError
-from ._rotor import BEARING_FIELDS, Rotor, support_structure
+from ._fields import FIELDS
+from ._rotor import Rotor, support_structure
+from ._supports import COEFFICIENTS, Housing
 
-_FIELDS = {
-    "material": ("E", "rho", "nu"),
-    "shaft": ("length", "od", "id"),
-    "disk": ("mass", "Id", "Ip"),
-    "bearing": BEARING_FIELDS,
-}
+_GROUPS = tuple(FIELDS)
+_MATERIAL = ("E", "rho", "nu")
+_SECTION = ("length", "od", "id")
+_TAPER = ("od_end", "id_end")
+
+
+def _names(group):
+    return tuple(f.name for f in FIELDS[group])
+
+
+def _items(rotor, group):
+    return {"shaft": rotor.sections, "disk": rotor.disks, "bearing": rotor.bearings, "housing": rotor.housings}[group]
 
 
 def _locate(rotor: Rotor, path: str):
-    """Return (group, index-or-key, field) for a path, or raise ModelError."""
+    """Return (group, index-or-key, field, table index or None) for a path, or raise ModelError."""
     parts = path.split(".") if isinstance(path, str) else []
-    if len(parts) != 3 or parts[0] not in _FIELDS:
-        raise ModelError(f"path: {path!r} is not of the form <material|shaft|disk|bearing>.<name or index>.<field>")
-    group, key, field = parts
-    if field not in _FIELDS[group]:
-        raise ModelError(f"path: {path!r}: unknown field {field!r}; {group} fields: {', '.join(_FIELDS[group])}")
+    if len(parts) not in (3, 4) or parts[0] not in _GROUPS:
+        raise ModelError(
+            f"path: {path!r} is not of the form <{'|'.join(_GROUPS)}>.<name or index>.<field>"
+            " (or bearing.<name>.<coefficient>.<table index>)"
+        )
+    group, key, field = parts[:3]
+    allowed = _MATERIAL if group == "material" else _names(group)
+    if field not in allowed:
+        raise ModelError(f"path: {path!r}: unknown field {field!r}; {group} fields: {', '.join(allowed)}")
     if group == "material":
         if key not in rotor.materials:
             raise ModelError(f"path: {path!r}: no material {key!r}; materials: {', '.join(rotor.materials)}")
-        return group, key, field
-    items = {"shaft": rotor.sections, "disk": rotor.disks, "bearing": rotor.bearings}[group]
+        if len(parts) == 4:
+            raise ModelError(f"path: {path!r}: only bearing coefficients have table entries")
+        return group, key, field, None
+    items = _items(rotor, group)
     names = [getattr(it, "name", "") for it in items]
     if key in names and key:
-        return group, names.index(key), field
-    if key.isdigit() and int(key) < len(items):
-        return group, int(key), field
-    known = ", ".join(n or str(i) for i, n in enumerate(names)) or "none"
-    raise ModelError(f"path: {path!r}: no {group} {key!r}; {group}s: {known}")
+        i = names.index(key)
+    elif key.isdigit() and int(key) < len(items):
+        i = int(key)
+    else:
+        known = ", ".join(n or str(j) for j, n in enumerate(names)) or "none"
+        raise ModelError(f"path: {path!r}: no {group} {key!r}; {group}s: {known}")
+    item = items[i]
+    if group == "shaft" and field in _TAPER and getattr(item, field) is None:
+        raise ModelError(f"path: {path!r}: shaft section {key} is not tapered (give od_end / id_end in the model)")
+    if group == "housing" and field == "mass" and not _equal(item.mx, item.my):
+        raise ModelError(f"path: {path!r}: housing {key!r} has mx != my; use .mx or .my")
+    table = group == "bearing" and np.ndim(getattr(item, field)) > 0
+    if len(parts) == 4:
+        if not table:
+            raise ModelError(f"path: {path!r}: {group} {key!r} has no table for {field!r} (use {'.'.join(parts[:3])})")
+        n = np.shape(getattr(item, field))[0]
+        if not parts[3].isdigit() or int(parts[3]) >= n:
+            raise ModelError(f"path: {path!r}: table index must be 0 to {n - 1}, got {parts[3]!r}")
+        return group, i, field, int(parts[3])
+    if table:
+        n = np.shape(getattr(item, field))[0]
+        raise ModelError(
+            f"path: {path!r}: {field} of bearing {key!r} is a table of {n} values; address an entry, "
+            f"{path}.0 to {path}.{n - 1}"
+        )
+    return group, i, field, None
+
+
+def _equal(a, b) -> bool:
+    if a is b:
+        return True
+    if isinstance(a, jax.core.Tracer) or isinstance(b, jax.core.Tracer):
+        return False
+    return bool(np.all(np.asarray(a) == np.asarray(b)))
 
 
 def check_path(rotor: Rotor, path: str) -> str:
@@ -48,20 +98,31 @@ def check_path(rotor: Rotor, path: str) -> str:
 
 
 def get_value(rotor: Rotor, path: str):
-    """The value at `path` (a leaf of the rotor pytree)."""
-    group, key, field = _locate(rotor, path)
+    """The value at `path` (a leaf of the rotor pytree, or one entry of a table)."""
+    group, key, field, entry = _locate(rotor, path)
     if group == "material":
         return getattr(rotor.materials[key], field)
-    items = {"shaft": rotor.sections, "disk": rotor.disks, "bearing": rotor.bearings}[group]
-    return getattr(items[key], field)
+    item = _items(rotor, group)[key]
+    if group == "housing" and field == "mass":
+        return item.mx
+    value = getattr(item, field)
+    return value if entry is None else jnp.asarray(value)[entry]
 
 
 def value_paths(rotor: Rotor) -> list[str]:
     """Every numeric model value's path, in a stable order."""
-    out = [f"material.{k}.{f}" for k in rotor.materials for f in _FIELDS["material"]]
-    out += [f"shaft.{i}.{f}" for i in range(len(rotor.sections)) for f in _FIELDS["shaft"]]
-    out += [f"disk.{n}.{f}" for n in rotor.disk_names() for f in _FIELDS["disk"]]
-    out += [f"bearing.{n}.{f}" for n in rotor.bearing_names() for f in _FIELDS["bearing"]]
+    out = [f"material.{k}.{f}" for k in rotor.materials for f in _MATERIAL]
+    for i, s in enumerate(rotor.sections):
+        out += [f"shaft.{i}.{f}" for f in _SECTION]
+        out += [f"shaft.{i}.{f}" for f in _TAPER if getattr(s, f) is not None]
+    out += [f"disk.{n}.{f}" for n in rotor.disk_names() for f in _names("disk")]
+    for n, h in zip(rotor.housing_names(), rotor.housings):
+        masses = ("mass",) if _equal(h.mx, h.my) else ("mx", "my")
+        out += [f"housing.{n}.{f}" for f in (*masses, *COEFFICIENTS)]
+    for n, b in zip(rotor.bearing_names(), rotor.bearings):
+        for f in COEFFICIENTS:
+            v = getattr(b, f)
+            out += [f"bearing.{n}.{f}.{j}" for j in range(np.shape(v)[0])] if np.ndim(v) else [f"bearing.{n}.{f}"]
     return out
 
 
@@ -69,15 +130,41 @@ def _is_concrete(x) -> bool:
     return not isinstance(x, jax.core.Tracer)
 
 
+#: pairs whose equality keeps a support isotropic (x and y) or Hermitian (cross terms)
+_PAIRS = (("kxx", "kyy"), ("kxy", "kyx"), ("mx", "my"))
+
+
+def _replaced(item, changes: dict):
+    """`item` with {(field, entry or None): value} applied. Where two paired fields were equal
+    and receive the very same values at the same entries, they stay one object, so an isotropic
+    support given linked values stays isotropic under tracing."""
+    new = {}
+    for (field, entry), value in changes.items():
+        fields = ("mx", "my") if field == "mass" and isinstance(item, Housing) else (field,)
+        for f in fields:
+            old = new.get(f, getattr(item, f))
+            new[f] = value if entry is None else jnp.asarray(old, dtype=float).at[entry].set(value)
+    for a, b in _PAIRS:
+        if a in new and b in new and _equal(getattr(item, a), getattr(item, b)):
+            ca = {e: v for (f, e), v in changes.items() if f == a or (f == "mass" and a == "mx")}
+            cb = {e: v for (f, e), v in changes.items() if f == b or (f == "mass" and b == "my")}
+            if ca.keys() == cb.keys() and all(ca[e] is cb[e] for e in ca):
+                new[b] = new[a]
+    return dataclasses.replace(item, **new)
+
+
+_ORDER = {"isotropic": 0, "hermitian": 1, "general": 2}
+
+
 def replace_values(rotor: Rotor, values: dict, structure: str | None = None) -> Rotor:
     """A new rotor with the values at the given paths replaced (pure; works under jit/vmap/grad).
 
-    The solver `structure` is re-derived when all bearing values are concrete. When traced
-    values change bearings, the structure only ever becomes more general: replacing `kxx`
-    and `kyy` of a bearing by the same object keeps an isotropic model isotropic; replacing
-    one of them alone, or any cross-coupling or damping term, leaves it to the Hermitian or
-    general solver, so a fit or a sample never silently uses a solver that assumes a
-    symmetry it breaks.
+    The solver `structure` is re-derived from the support elements. Traced values never look
+    equal to anything but themselves, so under tracing the structure only becomes more general:
+    replacing `kxx` and `kyy` of a bearing by the same object (or the same table entries by the
+    same objects) keeps an isotropic model isotropic; replacing one of them alone, or any
+    cross-coupling or damping term, leaves it to the Hermitian or general solver, so a fit or a
+    sample never silently uses a solver that assumes a symmetry it breaks.
 
     Arguments:
         rotor: the model.
@@ -87,49 +174,30 @@ def replace_values(rotor: Rotor, values: dict, structure: str | None = None) -> 
             are those of the circular whirl modes).
     """
     materials = dict(rotor.materials)
-    sections = list(rotor.sections)
-    disks = list(rotor.disks)
-    bearings = list(rotor.bearings)
-    changed_bearings: dict[int, dict] = {}
+    groups = {g: list(_items(rotor, g)) for g in ("shaft", "disk", "bearing", "housing")}
+    changes: dict = {}
     for path, value in values.items():
-        group, key, field = _locate(rotor, path)
+        group, key, field, entry = _locate(rotor, path)
         if group == "material":
             materials[key] = dataclasses.replace(materials[key], **{field: value})
-        elif group == "shaft":
-            sections[key] = dataclasses.replace(sections[key], **{field: value})
-        elif group == "disk":
-            disks[key] = dataclasses.replace(disks[key], **{field: value})
         else:
-            bearings[key] = dataclasses.replace(bearings[key], **{field: value})
-            changed_bearings.setdefault(key, {})[field] = value
+            changes.setdefault((group, key), {})[(field, entry)] = value
+    for (group, key), ch in changes.items():
+        groups[group][key] = _replaced(groups[group][key], ch)
+    bearings, housings = tuple(groups["bearing"]), tuple(groups["housing"])
     if structure is None:
-        structure = _structure_after(rotor.structure, bearings, changed_bearings)
+        structure = rotor.structure
+        if any(g in ("bearing", "housing") for g, _ in changes):
+            derived = support_structure(bearings, housings)
+            leaves = jax.tree_util.tree_leaves((bearings, housings))
+            traced = not all(_is_concrete(x) for x in leaves)
+            structure = max(structure, derived, key=_ORDER.get) if traced else derived
     return dataclasses.replace(
         rotor,
         materials=materials,
-        sections=tuple(sections),
-        disks=tuple(disks),
-        bearings=tuple(bearings),
+        sections=tuple(groups["shaft"]),
+        disks=tuple(groups["disk"]),
+        bearings=bearings,
+        housings=housings,
         structure=structure,
     )
-
-
-_ORDER = {"isotropic": 0, "hermitian": 1, "general": 2}
-
-
-def _structure_after(old: str, bearings, changed: dict) -> str:
-    if not changed:
-        return old
-    leaves = [getattr(b, f) for b in bearings for f in BEARING_FIELDS]
-    if all(_is_concrete(x) and np.ndim(x) == 0 for x in leaves):
-        return support_structure(bearings)
-    need = old
-    for i, fields in changed.items():
-        b = bearings[i]
-        if any(f in fields for f in ("cxx", "cyy", "cxy", "cyx")):
-            need = "general"
-        if ("kxy" in fields) or ("kyx" in fields):
-            need = max(need, "general" if b.kxy is not b.kyx else "hermitian", key=_ORDER.get)
-        if ("kxx" in fields) != ("kyy" in fields) or ("kxx" in fields and fields["kxx"] is not fields["kyy"]):
-            need = max(need, "hermitian", key=_ORDER.get)
-    return max(old, need, key=_ORDER.get)

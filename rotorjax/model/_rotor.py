@@ -17,13 +17,13 @@ from __future__ import annotations
 import dataclasses
 
 import jax.numpy as jnp
-import numpy as np
 
 from .._pytree import pytree_dataclass, static
+from ._supports import COEFFICIENTS
 
 BEAM_THEORIES = ("rayleigh", "timoshenko")
 STRUCTURES = ("isotropic", "hermitian", "general")
-BEARING_FIELDS = ("kxx", "kyy", "kxy", "kyx", "cxx", "cyy", "cxy", "cyx")
+BEARING_FIELDS = COEFFICIENTS
 
 
 @pytree_dataclass
@@ -48,14 +48,17 @@ class Material:
 
 @pytree_dataclass
 class Section:
-    """A uniform shaft section split into `elements` equal beam elements.
+    """A shaft section split into `elements` equal beam elements: uniform, or tapered with
+    diameters varying linearly from `od`, `id` at its start to `od_end`, `id_end` at its end
+    (ROSS's conical shaft elements).
 
     Arguments:
         length: axial length (m).
-        od: outer diameter (m).
+        od: outer diameter (m) (at the start of a tapered section).
         id: inner diameter (m), 0 for a solid shaft.
         material: key into `Rotor.materials` (static).
         elements: number of equal elements (static).
+        od_end, id_end: diameters at the section's end (m); None for a uniform section.
     """
 
     length: float
@@ -63,6 +66,12 @@ class Section:
     id: float
     material: str = static()
     elements: int = static(default=1)
+    od_end: float | None = None
+    id_end: float | None = None
+
+    @property
+    def is_tapered(self) -> bool:
+        return self.od_end is not None or self.id_end is not None
 
 
 @pytree_dataclass
@@ -85,25 +94,6 @@ class Disk:
 
 
 @pytree_dataclass
-class Bearing:
-    """A linear bearing (spring and damper to ground) at a node.
-
-    Stiffness `k..` in N/m, damping `c..` in N s/m; `kxy` is the force in x per unit y.
-    """
-
-    kxx: float
-    kyy: float
-    kxy: float
-    kyx: float
-    cxx: float
-    cyy: float
-    cxy: float
-    cyx: float
-    node: int = static()
-    name: str = static(default="")
-
-
-@pytree_dataclass
 class Rotor:
     """A rotor: shaft sections in axial order from z = 0, disks and bearings on nodes.
 
@@ -118,6 +108,7 @@ class Rotor:
     sections: tuple
     disks: tuple
     bearings: tuple
+    housings: tuple = ()
     beam: str = static(default="rayleigh")
     structure: str = static(default="general")
     name: str = static(default="")
@@ -132,9 +123,44 @@ class Rotor:
         return self.n_elements + 1
 
     @property
+    def n_housings(self) -> int:
+        return len(self.housings)
+
+    @property
+    def plane_size(self) -> int:
+        """DOFs per bending plane: 2 per node (displacement, slope) and 1 per housing."""
+        return 2 * self.n_nodes + self.n_housings
+
+    @property
     def n_dof(self) -> int:
-        """Degrees of freedom of the full model (4 per node)."""
-        return 4 * self.n_nodes
+        """Degrees of freedom of the full model (4 per node, 2 per housing)."""
+        return 2 * self.plane_size
+
+    def housing_names(self):
+        return [h.name or str(i) for i, h in enumerate(self.housings)]
+
+    def housing_dofs(self, name) -> tuple:
+        """Global (x, y) DOFs of the housing `name` (or index)."""
+        names = self.housing_names()
+        i = name if isinstance(name, int) else names.index(name)
+        return (2 * self.n_nodes + i, self.plane_size + 2 * self.n_nodes + i)
+
+    @property
+    def supports(self) -> tuple:
+        """Every support element: bearings, then housings."""
+        return tuple(self.bearings) + tuple(self.housings)
+
+    @property
+    def speed_dependent(self) -> bool:
+        """True when a bearing has coefficient tables over speed (static)."""
+        return any(b.is_speed_dependent for b in self.bearings)
+
+    def at_speed(self, rpm) -> Rotor:
+        """The rotor with every speed-dependent bearing replaced by its coefficients at the speed
+        `rpm` (rpm, scalar; traced welcome); the rotor itself when nothing depends on speed."""
+        if not self.speed_dependent:
+            return self
+        return dataclasses.replace(self, bearings=tuple(b.at_speed(rpm) for b in self.bearings))
 
     def element_lengths(self):
         """Length of every element (m), shape (n_elements,)."""
@@ -145,22 +171,36 @@ class Rotor:
         return jnp.concatenate([jnp.zeros(1), jnp.cumsum(self.element_lengths())])
 
     def element_properties(self):
-        """Per-element arrays: length, od, id, E, rho, nu (each shape (n_elements,))."""
+        """Per-element arrays: length, od, id (at the element's start), od_end, id_end (at its
+        end), E, rho, nu (each shape (n_elements,)). A tapered section's diameters vary
+        linearly along it, so its elements are conical."""
 
         def per_element(value, section):
             return jnp.full((section.elements,), 1.0) * value
+
+        def along(start, end, section, offset):
+            if end is None:
+                return per_element(start, section)
+            t = (jnp.arange(section.elements) + offset) / section.elements
+            return start + (end - start) * t
 
         secs = self.sections
         mats = [self.materials[s.material] for s in secs]
         cat = jnp.concatenate
         return dict(
             length=self.element_lengths(),
-            od=cat([per_element(s.od, s) for s in secs]),
-            id=cat([per_element(s.id, s) for s in secs]),
+            od=cat([along(s.od, s.od_end, s, 0.0) for s in secs]),
+            id=cat([along(s.id, s.id_end, s, 0.0) for s in secs]),
+            od_end=cat([along(s.od, s.od_end, s, 1.0) for s in secs]),
+            id_end=cat([along(s.id, s.id_end, s, 1.0) for s in secs]),
             E=cat([per_element(m.E, s) for m, s in zip(mats, secs)]),
             rho=cat([per_element(m.rho, s) for m, s in zip(mats, secs)]),
             nu=cat([per_element(m.nu, s) for m, s in zip(mats, secs)]),
         )
+
+    @property
+    def is_tapered(self) -> bool:
+        return any(s.is_tapered for s in self.sections)
 
     def disk_names(self):
         return [d.name or str(i) for i, d in enumerate(self.disks)]
@@ -172,19 +212,11 @@ class Rotor:
         return dataclasses.replace(self, **changes)
 
 
-def support_structure(bearings) -> str:
-    """The most specific solver structure the (concrete) bearing values allow."""
-    iso = True
-    herm = True
-    for b in bearings:
-        v = {f: float(np.asarray(getattr(b, f))) for f in BEARING_FIELDS}
-        damped = any(v[f] != 0.0 for f in ("cxx", "cyy", "cxy", "cyx"))
-        if damped or v["kxy"] != v["kyx"]:
-            herm = False
-        if damped or v["kxx"] != v["kyy"] or v["kxy"] != 0.0 or v["kyx"] != 0.0:
-            iso = False
-    if iso:
+def support_structure(bearings, housings=()) -> str:
+    """The most specific solver structure the (concrete) support values allow."""
+    supports = tuple(bearings) + tuple(housings)
+    if all(s.is_isotropic for s in supports):
         return "isotropic"
-    if herm:
+    if all(s.is_symmetric for s in supports):
         return "hermitian"
     return "general"

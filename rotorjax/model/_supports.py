@@ -1,0 +1,349 @@
+"""Support elements: bearings (to the ground or to a housing) and housings (pedestals).
+
+Every support element answers the same questions, in the style of ROSS's `Element`:
+
+* `dofs(rotor)`: the global DOFs it touches (static), x DOFs first, then the y DOFs;
+* `stiffness(rpm)`, `damping(rpm)`, `mass()`: small dense blocks on those DOFs, jit-able and
+  differentiable in every value and table entry;
+* `is_isotropic`, `is_symmetric`, `is_damped`, `is_speed_dependent`: the facts that pick an
+  eigen-solver path.
+
+`rotorjax.assembly.assemble(rotor, rpm)` adds every support element's blocks to the shaft's
+matrices; nothing else knows what a bearing is made of.
+
+Speed-dependent bearings carry a table: strictly increasing speeds `rpm` (static) and each
+coefficient either a number or an array of the table's length. Coefficients are evaluated at
+the rotor speed (synchronous whirl, as ROSS does for a speed table) by piecewise cubic Hermite
+interpolation with Fritsch-Carlson slopes ("pchip", the same interpolant as
+`scipy.interpolate.PchipInterpolator`) or linearly ("linear"). Outside the table the end
+values are held (ROSS extrapolates from the end slopes, which can turn a stiffness negative);
+`warn_outside_tables` warns once when an analysis asks for such a speed.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import jax.numpy as jnp
+import numpy as np
+
+from .._pytree import pytree_dataclass, static
+from ._fields import BEARING_FIELD_TABLE
+
+COEFFICIENTS = tuple(f.name for f in BEARING_FIELD_TABLE)
+STIFFNESS = ("kxx", "kxy", "kyx", "kyy")
+DAMPING = ("cxx", "cxy", "cyx", "cyy")
+INTERPOLATIONS = ("pchip", "linear")
+
+
+# ---------------------------------------------------------------------------------------
+def _edge_slope(h0, h1, m0, m1):
+    """End slope of the Fritsch-Carlson interpolant (scipy's `PchipInterpolator._edge_case`):
+    the one-sided three-point estimate, zeroed when its sign differs from the end secant and
+    limited to 3x the secant when the secants change sign."""
+    d = ((2 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
+    flip = jnp.sign(d) != jnp.sign(m0)
+    over = (jnp.sign(m0) != jnp.sign(m1)) & (jnp.abs(d) > 3 * jnp.abs(m0))
+    return jnp.where(flip, 0.0, jnp.where(over, 3 * m0, d))
+
+
+def pchip_slopes(x, y):
+    """Fritsch-Carlson derivatives at the knots `x` (concrete, strictly increasing, (T,)) of
+    values `y` (..., T): weighted harmonic means of neighbouring secants, zero at a local
+    extremum; two knots give the secant."""
+    x = np.asarray(x, dtype=float)
+    h = jnp.asarray(np.diff(x))
+    m = (y[..., 1:] - y[..., :-1]) / h
+    if x.shape[0] == 2:
+        return jnp.stack([m[..., 0], m[..., 0]], axis=-1)
+    ml, mr = m[..., :-1], m[..., 1:]
+    same = jnp.sign(ml) * jnp.sign(mr) > 0
+    w1 = 2 * h[1:] + h[:-1]
+    w2 = h[1:] + 2 * h[:-1]
+    inv = (w1 / jnp.where(same, ml, 1.0) + w2 / jnp.where(same, mr, 1.0)) / (w1 + w2)
+    inner = jnp.where(same, 1.0 / jnp.where(same, inv, 1.0), 0.0)
+    first = _edge_slope(h[0], h[1], m[..., 0], m[..., 1])
+    last = _edge_slope(h[-1], h[-2], m[..., -1], m[..., -2])
+    return jnp.concatenate([first[..., None], inner, last[..., None]], axis=-1)
+
+
+def interpolate(x, y, at, method: str = "pchip"):
+    """Table `y` (T,) at knots `x` (concrete, strictly increasing) evaluated at `at` (any shape),
+    holding the end values outside [x_0, x_T-1]. Differentiable in `y` and `at`."""
+    x = np.asarray(x, dtype=float)
+    y = jnp.asarray(y, dtype=float)
+    at = jnp.asarray(at, dtype=float)
+    xc = jnp.clip(at, x[0], x[-1])
+    if method == "linear" or x.shape[0] == 2:
+        return jnp.interp(xc, jnp.asarray(x), y)
+    d = pchip_slopes(x, y)
+    k = jnp.clip(jnp.searchsorted(jnp.asarray(x), xc, side="right") - 1, 0, x.shape[0] - 2)
+    x0, h = jnp.asarray(x)[k], jnp.asarray(np.diff(x))[k]
+    t = (xc - x0) / h
+    t2, t3 = t * t, t * t * t
+    return (
+        (2 * t3 - 3 * t2 + 1) * y[k]
+        + (t3 - 2 * t2 + t) * h * d[k]
+        + (-2 * t3 + 3 * t2) * y[k + 1]
+        + (t3 - t2) * h * d[k + 1]
+    )
+
+
+def _concrete(x) -> bool:
+    import jax
+
+    return not isinstance(x, jax.core.Tracer)
+
+
+def _same(a, b) -> bool:
+    """a == b everywhere (concrete values) or the very same object (traced)."""
+    if a is b:
+        return True
+    if not (_concrete(a) and _concrete(b)):
+        return False
+    return bool(np.all(np.asarray(a) == np.asarray(b)))
+
+
+def _zero(a) -> bool:
+    return _concrete(a) and bool(np.all(np.asarray(a) == 0))
+
+
+def _block(xx, xy, yx, yy):
+    """[[xx, xy], [yx, yy]] of arrays of one shape -> (..., 2, 2)."""
+    return jnp.stack([jnp.stack([xx, xy], axis=-1), jnp.stack([yx, yy], axis=-1)], axis=-2)
+
+
+def _link(k2):
+    """The 4x4 block of a 2x2 spring between DOFs [a_x, b_x, a_y, b_y] (force -k (u_a - u_b)
+    on a, the opposite on b), x DOFs first as `dofs` orders them."""
+    s = jnp.array([[1.0, -1.0], [-1.0, 1.0]])
+    top = jnp.concatenate([k2[..., 0, 0, None, None] * s, k2[..., 0, 1, None, None] * s], axis=-1)
+    bot = jnp.concatenate([k2[..., 1, 0, None, None] * s, k2[..., 1, 1, None, None] * s], axis=-1)
+    return jnp.concatenate([top, bot], axis=-2)
+
+
+# ---------------------------------------------------------------------------------------
+@pytree_dataclass
+class Bearing:
+    """A linear bearing at a shaft node: springs and dampers to the ground or to a housing.
+
+    Stiffness `k..` in N/m, damping `c..` in N s/m; `kxy` is the force in x per unit y. Each
+    coefficient is a number, or, for a speed-dependent bearing, an array of the length of the
+    table speeds `rpm`.
+
+    Arguments:
+        kxx, kyy, kxy, kyx, cxx, cyy, cxy, cyx: coefficients (leaves).
+        node: shaft node index (static).
+        name: optional name (static).
+        rpm: table speeds (rpm, strictly increasing; static); () for a constant bearing.
+        interpolation: "pchip" (default, as ROSS) or "linear" (static).
+        housing: name of the housing the bearing connects the shaft to; "" for the ground.
+    """
+
+    kxx: float
+    kyy: float
+    kxy: float
+    kyx: float
+    cxx: float
+    cyy: float
+    cxy: float
+    cyx: float
+    node: int = static()
+    name: str = static(default="")
+    rpm: tuple = static(default=())
+    interpolation: str = static(default="pchip")
+    housing: str = static(default="")
+
+    # ---- facts -------------------------------------------------------------------
+    @property
+    def is_speed_dependent(self) -> bool:
+        """True when some coefficient is a table over speed."""
+        return bool(self.rpm) and any(np.ndim(getattr(self, f)) > 0 for f in COEFFICIENTS)
+
+    @property
+    def is_damped(self) -> bool:
+        return not all(_zero(getattr(self, f)) for f in DAMPING)
+
+    @property
+    def is_symmetric(self) -> bool:
+        """Undamped with kxy == kyx (at every table speed): a Hermitian pencil."""
+        return not self.is_damped and _same(self.kxy, self.kyx)
+
+    @property
+    def is_isotropic(self) -> bool:
+        """Undamped, kxx == kyy and no cross-coupling (at every table speed)."""
+        return self.is_symmetric and _same(self.kxx, self.kyy) and _zero(self.kxy) and _zero(self.kyx)
+
+    # ---- coefficients at a speed -------------------------------------------------
+    def coefficient(self, name: str, rpm=None):
+        """Coefficient `name` at the speeds `rpm` (rpm; None: at rest), shape of `rpm`."""
+        value = jnp.asarray(getattr(self, name), dtype=float)
+        at = jnp.asarray(0.0 if rpm is None else rpm, dtype=float)
+        if value.ndim == 0:
+            return jnp.broadcast_to(value, at.shape)
+        return interpolate(self.rpm, value, at, self.interpolation)
+
+    def coefficients(self, rpm=None) -> dict:
+        """Every coefficient at the speeds `rpm` (rpm): {name: array of rpm's shape} (N/m, N s/m).
+
+        The public way to plot a bearing's tables (e.g. over an undamped critical speed map).
+        """
+        return {f: self.coefficient(f, rpm) for f in COEFFICIENTS}
+
+    def K(self, rpm=None):
+        """2x2 stiffness [[kxx, kxy], [kyx, kyy]] at `rpm` (N/m), shape rpm.shape + (2, 2)."""
+        c = self.coefficients(rpm)
+        return _block(c["kxx"], c["kxy"], c["kyx"], c["kyy"])
+
+    def C(self, rpm=None):
+        """2x2 damping [[cxx, cxy], [cyx, cyy]] at `rpm` (N s/m), shape rpm.shape + (2, 2)."""
+        c = self.coefficients(rpm)
+        return _block(c["cxx"], c["cxy"], c["cyx"], c["cyy"])
+
+    def at_speed(self, rpm) -> Bearing:
+        """The constant bearing with this bearing's coefficients at the speed `rpm` (scalar)."""
+        if not self.rpm:
+            return self
+        vals = {f: self.coefficient(f, rpm) for f in COEFFICIENTS}
+        return Bearing(**vals, node=self.node, name=self.name, housing=self.housing)
+
+    # ---- support element interface ---------------------------------------------------
+    def dofs(self, rotor) -> tuple:
+        """Global DOFs: (x, y) of the shaft node, or (x_node, x_housing, y_node, y_housing)."""
+        n1 = rotor.plane_size
+        if not self.housing:
+            return (2 * self.node, n1 + 2 * self.node)
+        hx, hy = rotor.housing_dofs(self.housing)
+        return (2 * self.node, hx, n1 + 2 * self.node, hy)
+
+    def _blocked(self, k2):
+        return _link(k2) if self.housing else k2
+
+    def stiffness(self, rpm=None):
+        """Stiffness block on `dofs` at the speed `rpm` (N/m)."""
+        return self._blocked(self.K(rpm))
+
+    def damping(self, rpm=None):
+        """Damping block on `dofs` at the speed `rpm` (N s/m)."""
+        return self._blocked(self.C(rpm))
+
+    def mass(self):
+        """Mass block on `dofs` (a bearing has none)."""
+        d = 4 if self.housing else 2
+        return jnp.zeros((d, d))
+
+
+@pytree_dataclass
+class Housing:
+    """A bearing housing (pedestal): a lumped mass with springs and dampers to the ground.
+
+    It adds two DOFs (x, y translation; no rotation) that bearings with `housing = name`
+    connect the shaft to.
+
+    Arguments:
+        mx, my: mass in x and y (kg).
+        kxx, kyy, kxy, kyx, cxx, cyy, cxy, cyx: coefficients to the ground (N/m, N s/m).
+        name: its name (static), referenced by bearings.
+    """
+
+    mx: float
+    my: float
+    kxx: float
+    kyy: float
+    kxy: float
+    kyx: float
+    cxx: float
+    cyy: float
+    cxy: float
+    cyx: float
+    name: str = static(default="")
+
+    is_speed_dependent = False
+
+    @property
+    def is_damped(self) -> bool:
+        return not all(_zero(getattr(self, f)) for f in DAMPING)
+
+    @property
+    def is_symmetric(self) -> bool:
+        return not self.is_damped and _same(self.kxy, self.kyx)
+
+    @property
+    def is_isotropic(self) -> bool:
+        return (
+            self.is_symmetric
+            and _same(self.kxx, self.kyy)
+            and _same(self.mx, self.my)
+            and _zero(self.kxy)
+            and _zero(self.kyx)
+        )
+
+    def coefficients(self, rpm=None) -> dict:
+        at = jnp.asarray(0.0 if rpm is None else rpm, dtype=float)
+        return {f: jnp.broadcast_to(jnp.asarray(getattr(self, f), dtype=float), at.shape) for f in COEFFICIENTS}
+
+    def at_speed(self, rpm) -> Housing:
+        return self
+
+    def dofs(self, rotor) -> tuple:
+        return rotor.housing_dofs(self.name)
+
+    def stiffness(self, rpm=None):
+        c = self.coefficients(rpm)
+        return _block(c["kxx"], c["kxy"], c["kyx"], c["kyy"])
+
+    def damping(self, rpm=None):
+        c = self.coefficients(rpm)
+        return _block(c["cxx"], c["cxy"], c["cyx"], c["cyy"])
+
+    def mass(self):
+        z = jnp.zeros_like(jnp.asarray(self.mx, dtype=float))
+        return _block(jnp.asarray(self.mx, dtype=float), z, z, jnp.asarray(self.my, dtype=float))
+
+
+# ---------------------------------------------------------------------------------------
+def table_range(rotor):
+    """(lowest, highest) table speed over the speed-dependent bearings (rpm), or None."""
+    tables = [b.rpm for b in rotor.bearings if b.is_speed_dependent]
+    if not tables:
+        return None
+    return min(t[0] for t in tables), max(t[-1] for t in tables)
+
+
+def warn_outside_tables(rotor, rpm) -> None:
+    """Warn (once per bearing and side) when concrete speeds `rpm` leave a bearing's table:
+    there its end values are held."""
+    if not _concrete(rpm):
+        return
+    r = np.asarray(rpm, dtype=float)
+    if r.size == 0:
+        return
+    lo, hi = float(np.min(r)), float(np.max(r))
+    for i, b in enumerate(rotor.bearings):
+        if not b.is_speed_dependent:
+            continue
+        name = b.name or str(i)
+        if lo < b.rpm[0]:
+            warnings.warn(
+                f"bearing {name!r}: speeds below its table ({b.rpm[0]:g} rpm) use the coefficients at "
+                f"{b.rpm[0]:g} rpm (end values held)",
+                stacklevel=3,
+            )
+        if hi > b.rpm[-1]:
+            warnings.warn(
+                f"bearing {name!r}: speeds above its table ({b.rpm[-1]:g} rpm) use the coefficients at "
+                f"{b.rpm[-1]:g} rpm (end values held)",
+                stacklevel=3,
+            )
+
+
+__all__ = [
+    "COEFFICIENTS",
+    "INTERPOLATIONS",
+    "Bearing",
+    "Housing",
+    "interpolate",
+    "pchip_slopes",
+    "table_range",
+    "warn_outside_tables",
+]
