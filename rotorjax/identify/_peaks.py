@@ -36,6 +36,7 @@ import jax.scipy.linalg as jsl
 
 from ..analyses._response import CIRCLE_TOLERANCE, node_index, unbalance_force, unbalance_response
 from ..assembly import assemble
+from ..eigen import speed_dependent_factors
 
 #: speeds on the locating grid, per search window
 GRID_POINTS = 241
@@ -72,14 +73,25 @@ class PeakSpec:
 
 def _curve_derivatives(rotor, spec: PeakSpec, omega):
     """p, p', p'' (d/dOmega) of the squared run-up curve at the probe, and (X, Y)."""
-    s = assemble(rotor)
-    M, C, G, K = (x.astype(complex) for x in (s.M, s.C, s.G, s.K))
     at, kg, ph = (jnp.asarray([u[k] for u in spec.unbalance], dtype=float) for k in range(3))
     U = unbalance_force(rotor, at, kg, ph)
     w = omega
-    D = K - w**2 * M + 1j * w * (C + w * G)
-    D1 = -2.0 * w * M + 1j * C + 2j * w * G
-    D2 = -2.0 * M + 2j * G
+    if rotor.speed_dependent:  # K(Omega), C(Omega) from the bearing tables: D', D'' by forward mode
+        sd = speed_dependent_factors(rotor, "general")
+
+        def dynamic(w):
+            s = sd.matrices(w * (30.0 / jnp.pi))
+            return s.K - w**2 * s.M + 1j * w * (s.C + w * s.G)
+
+        D = dynamic(w)
+        D1 = jax.jacfwd(dynamic)(w)
+        D2 = jax.jacfwd(jax.jacfwd(dynamic))(w)
+    else:
+        s = assemble(rotor)
+        M, C, G, K = (x.astype(complex) for x in (s.M, s.C, s.G, s.K))
+        D = K - w**2 * M + 1j * w * (C + w * G)
+        D1 = -2.0 * w * M + 1j * C + 2j * w * G
+        D2 = -2.0 * M + 2j * G
     lu = jsl.lu_factor(D)
     Q = jsl.lu_solve(lu, w**2 * U)
     Q1 = jsl.lu_solve(lu, 2.0 * w * U - D1 @ Q)
