@@ -6,7 +6,7 @@ ROSS 3.1.0's run_campbell on the same model, in one run.
 The model is the ACWW 1000 rotor (24 Rayleigh elements) whose upper bearing carries the
 speed table of the model format's documentation (0-3000 rpm, kxx = kyy, cross-coupled
 kxy = -kyx, damping cxx = cyy; pchip), lower bearing 1e8 N/m. rotorjax: `rotorjax.campbell`
-over --speeds speeds 0-3000 rpm (6 branches, MAC tracking, per-speed matrices), best of 10
+over --speeds speeds 0-3000 rpm (6 branches, MAC tracking, per-speed matrices), best of 5
 after compilation, and its largest deviation from the full model on every 20th speed. ROSS:
 `run_campbell(speeds, frequencies=6)` over --ross-speeds speeds, best of --ross-repeat,
 extrapolated per speed to --speeds (benchmarks/ross/ross_campbell_tables.py in the ROSS
@@ -63,7 +63,7 @@ def rotorjax_side(data, speeds):
     c.frequency_hz.block_until_ready()
     first = time.perf_counter() - t
     times = []
-    for _ in range(10):
+    for _ in range(5):
         t = time.perf_counter()
         c = rj.campbell(rotor, rpm)
         c.frequency_hz.block_until_ready()
@@ -112,8 +112,8 @@ def ross_side(data, speeds, repeat):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--speeds", type=int, default=1000)
-    ap.add_argument("--ross-speeds", type=int, default=20)
-    ap.add_argument("--ross-repeat", type=int, default=3)
+    ap.add_argument("--ross-speeds", type=int, default=10)
+    ap.add_argument("--ross-repeat", type=int, default=2)
     ap.add_argument("--out", default=str(HERE / "results" / "campbell_tables_vs_ross.json"))
     args = ap.parse_args()
     data = model_dict()

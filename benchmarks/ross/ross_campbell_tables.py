@@ -6,7 +6,8 @@ MODEL.json is a rotorjax model dict (the TOML format), built into a ROSS Rotor b
 `make_machines_reference.build_ross` (speed tables as BearingElement frequency= tables, which
 run_campbell evaluates synchronously at each speed). Prints one JSON line: the best of
 --repeat timings of rotor.run_campbell(speeds, frequencies=F) over --speeds speeds in
-0..--max-rpm, the per-speed figure, the load average and the last speed's frequencies.
+0..--max-rpm (a fresh Rotor per repeat: ROSS caches run_modal per rotor), the per-speed
+figure, the load average and the last speed's frequencies.
 """
 
 import argparse
@@ -32,12 +33,15 @@ def main():
     ap.add_argument("--max-rpm", type=float, default=3000.0)
     args = ap.parse_args()
     with open(args.model) as fh:
-        rotor = build_ross(json.load(fh))
+        data = json.load(fh)
     speeds = np.linspace(0.0, args.max_rpm, args.speeds) * RPM
-    rotor.run_modal(0.0, num_modes=2 * (args.frequencies + 2))  # numba warm-up
+    build_ross(data).run_modal(0.0, num_modes=2 * (args.frequencies + 2))  # numba warm-up
     times = []
     load = [os.getloadavg()]
     for _ in range(args.repeat):
+        # a fresh Rotor each time: ROSS caches run_modal per rotor and speed (methodtools
+        # lru_cache), so a repeated run_campbell on one rotor returns in ~1% of the time
+        rotor = build_ross(data)
         t = time.perf_counter()
         camp = rotor.run_campbell(speeds, frequencies=args.frequencies)
         times.append(time.perf_counter() - t)
