@@ -22,6 +22,7 @@ from .._pytree import pytree_dataclass, static
 from ._supports import COEFFICIENTS
 
 BEAM_THEORIES = ("rayleigh", "timoshenko")
+#: the solver structures a model can have, most specific (fastest) first
 STRUCTURES = ("isotropic", "hermitian", "general")
 BEARING_FIELDS = COEFFICIENTS
 
