@@ -19,10 +19,15 @@ with a 4-point central difference, relative step `STEP` = 1e-3 (truncation ~1e-1
 * response, peaks and losses (dense solves): the difference of the same call.
 
 Tolerance: `RTOL` = 1e-6 of each entry, with an absolute floor of `FLOOR` x |value| per unit
-ln p: entries whose relative sensitivity |d ln y / d ln p| is below `FLOOR` (those exactly zero
-by symmetry, e.g. an x-mode's frequency against kyy at rest, or damping ratios of undamped
-models, and the tiny ones, e.g. a frequency against bearing damping) are checked to an absolute
-1e-6 x FLOOR x |value|. Measured worst agreement (printed with -s): see the test docstrings.
+ln p (FLOOR = 1e-2): entries whose relative sensitivity |d ln y / d ln p| is below 1 % are
+checked to an absolute 1e-8 x |value| per unit ln p. They include those exactly zero by symmetry
+(an x-mode's frequency against kxx at rest on the Hermitian path, the damping ratios of undamped
+models, which are exactly 0 on both sides) and the tiny ones (a frequency against bearing
+damping), whose difference is dominated by roundoff: the general path's eigensolvers leave
+~1e-12 of |lambda| in a value (a difference with step 1e-3 makes that 1e-9 per unit ln p), and
+a damping ratio, being relative to |lambda|, carries it absolutely, so its floor scale is 1.
+Measured worst (printed with -s): isotropic, all bases, 1e-7; Hermitian full 3.3e-7, reduced
+3.4e-6 before the bases were the analyses' own (see `REDUCTIONS`).
 """
 
 from __future__ import annotations
@@ -41,7 +46,7 @@ from rotorjax.assembly import assemble
 
 STEP = 1e-3  # relative (ln units)
 RTOL = 1e-6
-FLOOR = 1e-3
+FLOOR = 1e-2
 SPEEDS = (0.0, 7000.0)  # rpm of `modes`
 CAMPBELL_RPM = (100.0, 3500.0, 7000.0)
 COUNT = 6
@@ -233,11 +238,13 @@ def test_eigen_derivatives_match_finite_differences(support, reduction):
         ref, fd = reference_derivatives(support)
         for k in ref:
             np.testing.assert_allclose(v[k], ref[k], rtol=1e-9, atol=1e-12, err_msg=k)
-    check_all(J, fd, v, f"{support} {reduction}")
+    # a damping ratio is relative to |lambda|: its roundoff, and so its floor scale, is absolute
+    scale = {k: (np.ones(np.shape(a)) if "damping_ratio" in k and support == "general" else a) for k, a in v.items()}
+    check_all(J, fd, scale, f"{support} {reduction}")
 
 
 # ============================================================================ response, peaks
-RESPONSE_RPM = (300.0, 600.0, 1500.0, 2500.0, 5000.0)
+RESPONSE_RPM = (300.0, 1100.0, 1500.0, 2500.0, 5000.0)  # off the criticals (515, 689, 1910 rpm)
 UNBALANCE = ((1.2, 1e-3, 0.0), (0.0, 2e-4, 90.0))
 RUNUP_RPM = np.linspace(300.0, 3000.0, 271)
 
