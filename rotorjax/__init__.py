@@ -64,6 +64,7 @@ from .assembly import assemble, gravity_load, static_deflection  # noqa: E402
 from .model import (  # noqa: E402
     Bearing,
     Disk,
+    Housing,
     Material,
     Rotor,
     Section,
@@ -86,6 +87,7 @@ __all__ = [
     "Campbell",
     "CriticalSpeeds",
     "Disk",
+    "Housing",
     "Material",
     "ModelError",
     "Modes",
