@@ -24,13 +24,17 @@ _jax.config.update("jax_enable_x64", True)
 
 from . import examples  # noqa: E402
 from ._errors import AnalysisError, ModelError, RotorjaxError  # noqa: E402
-from .analyses import (  # noqa: E402  # noqa: E402
+from .analyses import (  # noqa: E402  # noqa: E402  # noqa: E402
+    FRF,
+    UCS,
     Campbell,
     CriticalSpeeds,
     Modes,
+    Onset,
     Orbit,
     Peaks,
     Sensitivity,
+    SeparationMargins,
     Unbalance,
     UnbalanceResponse,
     batch_campbell,
@@ -40,8 +44,13 @@ from .analyses import (  # noqa: E402  # noqa: E402
     campbell,
     critical_speeds,
     find_peaks,
+    frf,
+    log_decrement,
     modes,
     sensitivity,
+    separation_margins,
+    stability_onset,
+    ucs,
     unbalance_response,
 )
 from .assembly import assemble, gravity_load, static_deflection  # noqa: E402
@@ -61,6 +70,8 @@ from .model import (  # noqa: E402
 __version__ = "0.1.0"
 
 __all__ = [
+    "FRF",
+    "UCS",
     "AnalysisError",
     "Bearing",
     "Campbell",
@@ -69,12 +80,14 @@ __all__ = [
     "Material",
     "ModelError",
     "Modes",
+    "Onset",
     "Orbit",
     "Peaks",
     "Rotor",
     "RotorjaxError",
     "Section",
     "Sensitivity",
+    "SeparationMargins",
     "Unbalance",
     "UnbalanceResponse",
     "__version__",
@@ -87,14 +100,19 @@ __all__ = [
     "critical_speeds",
     "examples",
     "find_peaks",
+    "frf",
     "get_value",
     "gravity_load",
     "load_model",
+    "log_decrement",
     "modes",
     "replace_values",
     "rotor_from_dict",
     "sensitivity",
+    "separation_margins",
+    "stability_onset",
     "static_deflection",
+    "ucs",
     "unbalance_response",
     "value_paths",
 ]

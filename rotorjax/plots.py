@@ -10,24 +10,49 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .analyses._stability import CAMPBELL_COLORS, log_decrement
 from .assembly import node_dofs
 
 WHIRL_COLOURS = {1: "tab:blue", -1: "tab:red", 0: "tab:gray"}
 WHIRL_LABELS = {1: "forward", -1: "backward", 0: "planar"}
 
 
-def plot_campbell(campbell, critical=None, path=None, *, title="", ax=None, order=1.0):
-    """Campbell diagram: branches coloured by whirl, the `order`X line, critical speeds marked.
+def _log_dec_branches(ax, rpm, f, ld):
+    """Branches as line collections coloured by log decrement (centred on 0, unstable red)."""
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import TwoSlopeNorm
+
+    finite = ld[np.isfinite(ld)]
+    lo = min(float(finite.min()) if finite.size else -1.0, -1e-3)
+    hi = max(float(finite.max()) if finite.size else 1.0, 1e-3)
+    norm = TwoSlopeNorm(vcenter=0.0, vmin=lo, vmax=hi)
+    for j in range(f.shape[1]):
+        pts = np.stack([rpm, f[:, j]], axis=1)
+        segs = np.stack([pts[:-1], pts[1:]], axis=1)
+        lc = LineCollection(segs, cmap="RdYlBu", norm=norm, lw=2.2)
+        lc.set_array(0.5 * (ld[:-1, j] + ld[1:, j]))
+        ax.add_collection(lc)
+    if f.shape[0] > 1:
+        ax.figure.colorbar(lc, ax=ax, label="log decrement (< 0: unstable)")
+
+
+def plot_campbell(campbell, critical=None, path=None, *, title="", ax=None, order=1.0, color="whirl"):
+    """Campbell diagram: branches coloured by whirl (or by log decrement), the `order`X line,
+    critical speeds marked.
 
     Arguments:
         campbell: a `rotorjax.Campbell`.
         critical: optional `rotorjax.CriticalSpeeds` to mark.
         path: PNG file to write (optional).
         ax: matplotlib axes to draw into (optional).
+        color: "whirl" (forward blue, backward red) or "log_dec": each branch coloured along
+            its length by its log decrement (diverging map centred on 0; unstable, < 0, red).
 
     Returns:
         The matplotlib figure.
     """
+    if color not in CAMPBELL_COLORS:
+        raise ValueError(f"color: must be one of {', '.join(CAMPBELL_COLORS)}, got {color!r}")
     rpm = np.asarray(campbell.rpm)
     f = np.asarray(campbell.frequency_hz)
     bw = np.asarray(campbell.branch_whirl)
@@ -37,10 +62,13 @@ def plot_campbell(campbell, critical=None, path=None, *, title="", ax=None, orde
     else:
         fig = ax.figure
     seen = set()
-    for j in range(f.shape[1]):
-        w = int(bw[j])
-        ax.plot(rpm, f[:, j], color=WHIRL_COLOURS[w], lw=1.6, label=None if w in seen else WHIRL_LABELS[w])
-        seen.add(w)
+    if color == "log_dec":
+        _log_dec_branches(ax, rpm, f, np.asarray(log_decrement(campbell.damping_ratio)))
+    else:
+        for j in range(f.shape[1]):
+            w = int(bw[j])
+            ax.plot(rpm, f[:, j], color=WHIRL_COLOURS[w], lw=1.6, label=None if w in seen else WHIRL_LABELS[w])
+            seen.add(w)
     ax.plot(rpm, order * rpm / 60.0, "k--", lw=1, label=f"{order:g}X")
     if critical is not None:
         cr = np.asarray(critical.rpm)[np.asarray(critical.valid)]
@@ -206,7 +234,7 @@ def plot_mode_shapes(rotor, modes, path=None, *, max_modes=6, stations=13, phase
     return fig
 
 
-def plot_response(response, at, path=None, *, critical=None, kind="displacement", title="", peaks=None):
+def plot_response(response, at, path=None, *, critical=None, kind="displacement", title="", peaks=None, margins=None):
     """Run-up curve at the node at `at` (m): amplitudes and phases against speed.
 
     Top: zero-to-peak amplitude of x and y and the orbit's major semi-axis (um, mm/s or
@@ -222,6 +250,9 @@ def plot_response(response, at, path=None, *, critical=None, kind="displacement"
         critical: optional critical speeds to mark.
         kind: "displacement", "velocity" or "acceleration".
         peaks: a `rotorjax.Peaks` to mark (default: `response.peaks(at, kind=kind)`).
+        margins: a `rotorjax.SeparationMargins` (displacement) to draw: the operating range
+            shaded, each peak's half-power band and its required separation margin (hatched,
+            from Nc towards the operating range), labelled with AF and actual / required SM.
 
     Returns:
         The matplotlib figure.
@@ -265,6 +296,8 @@ def plot_response(response, at, path=None, *, critical=None, kind="displacement"
                 if w not in seen:
                     a1.plot([], [], ":", color=WHIRL_COLOURS[w], label=f"{WHIRL_LABELS[w]} critical speed")
                     seen.add(w)
+    if margins is not None:
+        _draw_margins(a1, a2, margins, scale)
     a1.set_ylabel(f"{kind} amplitude [{unit}]")
     a1.set_ylim(bottom=0)
     a1.grid(alpha=0.3)
@@ -284,6 +317,31 @@ def plot_response(response, at, path=None, *, critical=None, kind="displacement"
         fig.savefig(path)
         plt.close(fig)
     return fig
+
+
+def _draw_margins(a1, a2, margins, scale):
+    lo, hi = (float(v) for v in np.asarray(margins.operating_rpm))
+    for a in (a1, a2):
+        a.axvspan(lo, hi, color="tab:green", alpha=0.12, lw=0)
+    a1.plot([], [], "s", color="tab:green", alpha=0.3, label="operating range")
+    for p in margins.listed():
+        nc, amp = p["rpm"], p["amplitude_m"] * scale
+        a1.plot([p["n1_rpm"], p["n2_rpm"]], [amp / np.sqrt(2.0)] * 2, "|-", color="tab:purple", lw=1.2, ms=8)
+        req = p["required_margin_pct"] / 100.0
+        if req > 0:
+            band = (nc, nc * (1 + req)) if p["position"] == "below" else (nc * (1 - req), nc)
+            a1.axvspan(*band, ymax=0.9, facecolor="none", edgecolor="tab:purple", hatch="//", lw=0.0, alpha=0.5)
+        verdict = "ok" if p["passes"] else "FAILS"
+        sm = f"SM {p['actual_margin_pct']:.3g}% (req. {p['required_margin_pct']:.3g}%) {verdict}"
+        a1.annotate(
+            f"AF {p['amplification_factor']:.3g}\n{sm}",
+            (nc, amp),
+            textcoords="offset points",
+            xytext=(6, 14),
+            fontsize=7.5,
+            color="tab:purple" if p["passes"] else "tab:red",
+        )
+    a1.plot([], [], "|-", color="tab:purple", label="half-power band (API 684)")
 
 
 def plot_orbit(response, at, rpm, path=None, *, kind="displacement", title="", ax=None):
@@ -383,3 +441,121 @@ def plot_montecarlo(frequency_hz, critical_rpm, max_rpm, path=None, *, title="")
         fig.savefig(path)
         plt.close(fig)
     return fig
+
+
+def _save(fig, path):
+    if path:
+        fig.tight_layout()
+        fig.savefig(path)
+        plt.close(fig)
+    return fig
+
+
+def plot_frf(frf, path=None, *, title=""):
+    """Bode plot of receptances: magnitude (m/N, log scale) and phase (degrees) against
+    excitation frequency, one line per output / input pair.
+
+    Arguments:
+        frf: a `rotorjax.FRF`.
+        path: PNG file to write (optional).
+
+    Returns:
+        The matplotlib figure.
+    """
+    hz = np.asarray(frf.hz)
+    mag, ph = np.asarray(frf.magnitude), np.asarray(frf.phase_deg)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8.5, 6.8), dpi=110, sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    ins, outs = np.asarray(frf.input_at), np.asarray(frf.output_at)
+    for i, (zi, di) in enumerate(zip(ins, frf.input_direction)):
+        for o, (zo, do) in enumerate(zip(outs, frf.output_direction)):
+            label = f"out {do} @ {zo:g} m / in {di} @ {zi:g} m"
+            a1.semilogy(hz, mag[:, o, i], lw=1.4, label=label)
+            a2.plot(hz, ph[:, o, i], lw=1.1)
+    a1.set_ylabel("receptance |H| [m/N]")
+    a1.grid(alpha=0.3, which="both")
+    a1.legend(fontsize=8)
+    a2.set_ylabel("phase [deg]")
+    a2.set_yticks([-180, -90, 0, 90, 180])
+    a2.set_xlabel("excitation frequency [Hz]")
+    a2.set_xlim(hz[0], hz[-1])
+    a2.grid(alpha=0.3)
+    a1.set_title(title or f"frequency response at {float(frf.rpm):g} rpm")
+    return _save(fig, path)
+
+
+def ucs_intersections(ucs, bearing_stiffness):
+    """Where constant bearing stiffnesses k cross the UCS branches (log-log interpolation):
+    [(k N/m, branch index, frequency Hz), ...] for k inside the map's stiffness range."""
+    k = np.asarray(ucs.stiffness)
+    f = np.asarray(ucs.frequency_hz)
+    out = []
+    for kb in bearing_stiffness:
+        if kb <= 0 or not k[0] <= kb <= k[-1] or len(k) < 2:
+            continue
+        for j in range(f.shape[1]):
+            out.append((float(kb), j, float(np.exp(np.interp(np.log(kb), np.log(k), np.log(f[:, j]))))))
+    return out
+
+
+def plot_ucs(ucs, path=None, *, bearings=(), title=""):
+    """Undamped critical speed map: natural frequencies (as rpm, log) against the isotropic
+    bearing stiffness (log), one line per branch; each bearing's kxx and kyy drawn as its
+    stiffness against speed (a vertical line for a constant coefficient) and its crossings
+    with the branches marked (API 684 style).
+
+    Arguments:
+        ucs: a `rotorjax.UCS`.
+        path: PNG file to write (optional).
+        bearings: [(label, kxx N/m, kyy N/m), ...] to overlay.
+
+    Returns:
+        The matplotlib figure.
+    """
+    k = np.asarray(ucs.stiffness)
+    f = np.asarray(ucs.frequency_hz)
+    fig, ax = plt.subplots(figsize=(8, 5.8), dpi=110)
+    for j in range(f.shape[1]):
+        ax.loglog(k, 60.0 * f[:, j], color="tab:blue", lw=1.6, label="UCS branches" if j == 0 else None)
+    styles = ("-", "--")
+    for b, (label, kxx, kyy) in enumerate(bearings):
+        col = f"C{(b + 1) % 10}"
+        for s_, (name, kv) in enumerate((("kxx", kxx), ("kyy", kyy))):
+            ax.axvline(kv, color=col, ls=styles[s_], lw=1.1, label=f"{label} {name} = {kv:.3g} N/m")
+            for kb, _, fz in ucs_intersections(ucs, [kv]):
+                ax.plot([kb], [60.0 * fz], "o", mfc="none", mec=col, ms=8, mew=1.6)
+    ax.set_xlabel("bearing stiffness [N/m]")
+    ax.set_ylabel("undamped critical speed [rpm]")
+    ax.set_xlim(k[0], k[-1])
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8, loc="upper left")
+    ax.set_title(title or "undamped critical speed map")
+    return _save(fig, path)
+
+
+def plot_stability(onset, path=None, *, title=""):
+    """Log decrements of the lowest modes against speed (dots, coloured by frequency order),
+    the zero line and the onset speed of instability.
+
+    Arguments:
+        onset: a `rotorjax.Onset`.
+        path: PNG file to write (optional).
+
+    Returns:
+        The matplotlib figure.
+    """
+    rpm = np.asarray(onset.grid_rpm)
+    ld = np.asarray(onset.grid_log_dec)
+    fig, ax = plt.subplots(figsize=(8, 5), dpi=110)
+    for j in range(ld.shape[1]):
+        ax.plot(rpm, ld[:, j], ".-", ms=3, lw=0.8, label=f"mode {j + 1} (by frequency)")
+    ax.axhline(0.0, color="k", lw=1)
+    if bool(onset.found):
+        r = float(onset.rpm)
+        ax.axvline(r, color="tab:red", ls="--", lw=1.2, label=f"onset {r:.1f} rpm ({float(onset.frequency_hz):.2f} Hz)")
+    ax.set_xlabel("rotor speed [rpm]")
+    ax.set_ylabel("log decrement")
+    ax.set_xlim(rpm[0], rpm[-1])
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title or "stability: log decrement against speed")
+    return _save(fig, path)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import analyses
+from ..analyses._stability import CAMPBELL_COLORS
 from ..model import load_model
 from ._io import (
     add_force,
@@ -37,6 +38,9 @@ def register(sub):
     p.add_argument("--solver", choices=("isotropic", "hermitian", "general"), help="force a solver path")
     p.add_argument("--json", metavar="FILE", help="write the diagram as JSON ('-' for stdout)")
     p.add_argument("--plot", metavar="FILE.png", help="plot the diagram")
+    p.add_argument(
+        "--color", choices=CAMPBELL_COLORS, default="whirl", help="colour branches by whirl (default) or log decrement"
+    )
     add_force(p)
     p.set_defaults(func=run_campbell)
 
@@ -72,6 +76,7 @@ def run_modes(args):
     m = analyses.modes(rotor, args.rpm, count=min(args.count, rotor.n_dof), solver=args.solver)
     f = np.asarray(m.frequency_hz)
     z = np.asarray(m.damping_ratio)
+    ld = np.asarray(m.log_decrement)
     labels = m.whirl_labels()
     if args.json:
         write_json(
@@ -80,8 +85,8 @@ def run_modes(args):
                 "solver": m.solver,
                 **_method(m),
                 "modes": [
-                    {"frequency_hz": float(fi), "whirl": w, "damping_ratio": float(zi)}
-                    for fi, w, zi in zip(f, labels, z)
+                    {"frequency_hz": float(fi), "whirl": w, "damping_ratio": float(zi), "log_dec": float(di)}
+                    for fi, w, zi, di in zip(f, labels, z, ld)
                 ],
             },
             None,
@@ -90,8 +95,11 @@ def run_modes(args):
         out(f"{rotor.name or args.model} at {args.rpm:g} rpm (solver: {m.solver}, {_method_text(m)})")
         out(
             table(
-                ["mode", "frequency [Hz]", "whirl", "damping ratio"],
-                [(i + 1, f"{fi:.6f}", w, f"{zi:.4g}") for i, (fi, w, zi) in enumerate(zip(f, labels, z))],
+                ["mode", "frequency [Hz]", "whirl", "damping ratio", "log dec"],
+                [
+                    (i + 1, f"{fi:.6f}", w, f"{zi:.4g}", f"{di:.4g}")
+                    for i, (fi, w, zi, di) in enumerate(zip(f, labels, z, ld))
+                ],
             )
         )
     if args.plot:
@@ -136,7 +144,7 @@ def run_campbell(args):
         from ..plots import plot_campbell
 
         crit = analyses.critical_speeds(rotor, 1.0, max_rpm=float(args.rpm[-1]))
-        plot_campbell(c, crit, args.plot, title=rotor.name or args.model)
+        plot_campbell(c, crit, args.plot, title=rotor.name or args.model, color=args.color)
     return 0
 
 

@@ -32,6 +32,20 @@ def unbalance_spec(text: str) -> Unbalance:
     return Unbalance(at=vals[0], kg_m=vals[1], phase_deg=vals[2] if len(vals) == 3 else 0.0)
 
 
+def operating_range(text: str):
+    """Parse RPM_MIN:RPM_MAX (0 < RPM_MIN <= RPM_MAX)."""
+    parts = text.split(":")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        lo, hi = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected RPM_MIN:RPM_MAX, e.g. 3000:3600, got {text!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
+        raise argparse.ArgumentTypeError(f"expected 0 < RPM_MIN <= RPM_MAX finite, got {text!r}")
+    return lo, hi
+
+
 def register(sub):
     p = sub.add_parser("response", help="unbalance response (run-up curve, phase, orbit) at a probe")
     add_model(p)
@@ -49,6 +63,12 @@ def register(sub):
     p.add_argument("--rpm", type=speed_grid, required=True, metavar="START:STOP:NUM", help="speed grid (rpm)")
     p.add_argument(
         "--probe", type=finite_float("probe"), required=True, metavar="AT", help="axial position of the probed node (m)"
+    )
+    p.add_argument(
+        "--operating",
+        type=operating_range,
+        metavar="RPM_MIN:RPM_MAX",
+        help="operating speed range: API 684 amplification factors and separation margins of the peaks",
     )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--plot", metavar="FILE.png", help="plot amplitude and phase against speed")
@@ -72,6 +92,17 @@ def run_response(args):
     major, minor = np.asarray(orb.major), np.asarray(orb.minor)
     whirl = whirl_names(orb.whirl)
     peaks = r.peaks(args.probe).listed()
+    margins = None
+    if args.operating is not None:
+        margins = analyses.separation_margins(
+            rotor, args.unbalance, rpm, probe=args.probe, operating=args.operating, of="major"
+        )
+        api684 = {
+            "operating_rpm": list(args.operating),
+            "of": "orbit major semi-axis",
+            "method": "half-power (amplitude = peak / sqrt 2); required margin per API 684 / API 617",
+            "peaks": margins.listed(),
+        }
     if args.json:
         write_json(
             {
@@ -91,6 +122,7 @@ def run_response(args):
                 },
                 "peaks_of": "orbit major semi-axis",
                 "peaks": [{"rpm": pr, "amplitude_m": pa} for pr, pa in peaks],
+                **({"api684": api684} if margins is not None else {}),
             },
             None,
         )
@@ -121,9 +153,27 @@ def run_response(args):
             "peaks of the orbit major semi-axis: "
             + (", ".join(f"{pr:.2f} rpm ({pa * 1e6:.4g} um)" for pr, pa in peaks) or "none")
         )
+        if margins is not None:
+            lo, hi = args.operating
+            out(f"API 684 separation margins, operating range {lo:g} to {hi:g} rpm (orbit major semi-axis):")
+            rows = [
+                (
+                    f"{p['rpm']:.2f}",
+                    f"{p['n1_rpm']:.2f}",
+                    f"{p['n2_rpm']:.2f}",
+                    f"{p['amplification_factor']:.3f}",
+                    p["position"],
+                    f"{p['required_margin_pct']:.2f}",
+                    f"{p['actual_margin_pct']:.2f}",
+                    "yes" if p["passes"] else "NO",
+                )
+                for p in api684["peaks"]
+            ]
+            heads = ["peak rpm", "N1 rpm", "N2 rpm", "AF", "position", "SM req [%]", "SM actual [%]", "passes"]
+            out(table(heads, rows) if rows else "no peak with both half-power speeds in the grid")
     if args.plot:
         from ..plots import plot_response
 
         crit = analyses.critical_speeds(rotor, 1.0, max_rpm=float(rpm[-1])) if rpm[-1] > 0 else None
-        plot_response(r, args.probe, args.plot, critical=crit, title=rotor.name or args.model)
+        plot_response(r, args.probe, args.plot, critical=crit, title=rotor.name or args.model, margins=margins)
     return 0
