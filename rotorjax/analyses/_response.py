@@ -595,7 +595,10 @@ def _margins(rotor, at, kg_m, phase_deg, rpm, probe_node, operating, of, count):
         good = valid & maximum & conv & ok1 & ok2
         return wc, jnp.sqrt(peak), w1, w2, good
 
-    wc, amp, w1, w2, good = jax.vmap(one)(pk.index, pk.valid, pk.rpm)
+    # padding slots start from a finite speed: their (discarded) values stay finite, so that
+    # reverse-mode derivatives do not meet 0 x NaN
+    start = jnp.where(pk.valid, pk.rpm, rpm[S // 2])
+    wc, amp, w1, w2, good = jax.vmap(one)(jnp.where(pk.valid, pk.index, S // 2), pk.valid, start)
     nc, n1, n2 = rad_s_to_rpm(wc), rad_s_to_rpm(w1), rad_s_to_rpm(w2)
     af = nc / jnp.where(good, n2 - n1, 1.0)
     lo, hi = operating[0], operating[1]

@@ -3,7 +3,10 @@
 Every bearing is replaced by an isotropic spring k (kxx = kyy = k, no cross-coupling, no
 damping), so the rotor at rest whirls in degenerate x/y pairs and one bending plane suffices:
 (Kp + k P) R = w^2 Mp R, with P the sum of e_j e_j^T over the bearing nodes' displacement
-DOFs. One value per pair, as ROSS's `run_ucs`; all stiffnesses in one vmapped call.
+DOFs. It is solved as the symmetric problem L^-1 Mp L^-T y = (1 / w^2) y with L the Cholesky
+factor of Kp + k P, whose largest eigenvalues (the lowest frequencies) are accurate to
+rounding relative to themselves. One value per pair, as ROSS's `run_ucs`; all stiffnesses in
+one vmapped call.
 """
 
 from __future__ import annotations
@@ -41,14 +44,14 @@ class UCS:
 def _ucs(rotor, stiffness, count):
     pm = plane_matrices(rotor)
     nodes = jnp.asarray([b.node for b in rotor.bearings])
-    L = jnp.linalg.cholesky(pm.M)
 
     def one(k):
-        K = pm.K.at[2 * nodes, 2 * nodes].add(k)
-        X = jsl.solve_triangular(L, K, lower=True)
+        L = jnp.linalg.cholesky(pm.K.at[2 * nodes, 2 * nodes].add(k))
+        X = jsl.solve_triangular(L, pm.M, lower=True)
         A = jsl.solve_triangular(L, X.T, lower=True).T
-        lam, _ = eigh_values_vectors(0.5 * (A + A.T))
-        return jnp.sqrt(jnp.maximum(lam[:count], 0.0)) / (2 * jnp.pi)
+        mu, _ = eigh_values_vectors(0.5 * (A + A.T))
+        mu = mu[::-1][:count]  # the largest 1 / w^2: the lowest frequencies
+        return 1.0 / (2 * jnp.pi * jnp.sqrt(mu))
 
     return UCS(stiffness=stiffness, frequency_hz=jax.vmap(one)(stiffness))
 

@@ -1,0 +1,262 @@
+"""Read a rotor saved by ROSS 3.x (`Rotor.save`, a TOML file) into rotorjax's model format.
+
+ROSS writes one table per element, keyed "<Class>_<tag>" (ShaftElement, DiskElement,
+BearingElement, ...), shaft elements numbered by their left node `n`, with the material as a
+sub-table. rotorjax keeps the lateral DOFs (ROSS's axial and torsional ones are decoupled
+from them in a linear model). What maps:
+
+* ShaftElement: one uniform beam element per ROSS element (a section with `elements = 1`),
+  Rayleigh (`shear_effects = false`) or Timoshenko with Cowper's coefficient
+  (`shear_effects = true`, `shear_method_calc = "cowper"`), rotary inertia and gyroscopic
+  terms on; the material from E, rho and G_s;
+* DiskElement: mass, Id, Ip at node n;
+* BearingElement / SealElement with constant coefficients (one value per coefficient, no
+  `speed` or `frequency` axis): a bearing with kxx ... cyx (ROSS's mxx ... added masses must
+  be zero; kzz and czz act on the axial DOF and are dropped).
+
+Anything else is one `ModelError` naming the element and what cannot be represented: speed or
+frequency tables, bearings linked to another node (housings, `n_link`), bearing mass
+coefficients, point masses, magnetic bearings, layered or tapered shaft elements, axial
+force or torque, proportional damping, elements without rotary inertia or gyroscopic terms,
+mixed beam theories.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+from ._errors import ModelError
+from .model import Rotor, rotor_from_dict
+
+#: bearing coefficients rotorjax keeps (lateral)
+_LATERAL = ("kxx", "kyy", "kxy", "kyx", "cxx", "cyy", "cxy", "cyx")
+#: ROSS bearing coefficients that must be zero (added masses)
+_MASSES = ("mxx", "myy", "mxy", "myx")
+#: keys of a ROSS bearing table that carry no physics rotorjax needs
+_BEARING_IGNORED = ("tag", "color", "scale_factor", "interpolation", "kzz", "czz", "mzz", "n")
+#: element classes and how they are read
+_SUPPORT_CLASSES = ("BearingElement", "SealElement")
+
+
+def _fail(where: str, what: str):
+    raise ModelError(f"{where}: {what}")
+
+
+def _scalar(table, key, where):
+    v = table.get(key, 0.0)
+    if isinstance(v, list):
+        if len(v) != 1:
+            _fail(where, f"{key} is a table of {len(v)} values (speed/frequency-dependent): not representable")
+        v = v[0]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+        _fail(where, f"{key}: expected a finite number, got {v!r}")
+    return float(v)
+
+
+def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
+    """rotorjax's model dict (the TOML format of `rotorjax.rotor_from_dict`) from a parsed
+    ROSS `Rotor.save` file; raises ModelError naming the first element it cannot represent."""
+    if not isinstance(data, dict) or "ross_version" not in data:
+        _fail(source, "not a ROSS rotor file (no 'ross_version' key; save it with ROSS's Rotor.save)")
+    version = str(data["ross_version"])
+    if not version.startswith("3."):
+        _fail(f"{source}.ross_version", f"files from ROSS 3.x are read, got {version!r}")
+    params = data.get("parameters", {})
+    for key in ("default_damping_ratio", "alpha", "beta"):
+        if float(params.get(key, 0.0) or 0.0) != 0.0:
+            _fail(f"{source}.parameters.{key}", f"proportional damping is not representable, got {params[key]!r}")
+
+    shafts, disks, supports = [], [], []
+    for key, table in data.items():
+        if key in ("ross_version", "parameters", "_note") or not isinstance(table, dict):
+            continue
+        cls = key.split("_", 1)[0]
+        where = f"{source}: element {key!r}"
+        if cls == "ShaftElement":
+            shafts.append((key, table))
+        elif cls == "DiskElement":
+            disks.append((key, table))
+        elif cls in _SUPPORT_CLASSES:
+            supports.append((key, table))
+        else:
+            _fail(
+                where,
+                f"{cls} is not representable in rotorjax (shaft, disk, bearing and seal elements with constant coefficients are)",
+            )
+
+    if not shafts:
+        _fail(source, "no ShaftElement tables")
+    shafts.sort(key=lambda kt: int(kt[1]["n"]))
+    ns = [int(t["n"]) for _, t in shafts]
+    for (k1, _), (k2, _), n1, n2 in zip(shafts, shafts[1:], ns, ns[1:]):
+        if n1 == n2:
+            _fail(
+                f"{source}: element {k2!r}",
+                f"a second shaft element at node {n1} (with {k1!r}): layered shaft elements are not representable",
+            )
+    if ns != list(range(ns[0], ns[0] + len(ns))) or ns[0] != 0:
+        _fail(source, f"shaft elements must run over nodes 0, 1, 2, ... without gaps, got nodes {ns}")
+
+    materials, sections, theories = {}, [], set()
+    for key, t in shafts:
+        where = f"{source}: element {key!r}"
+        for flag in ("rotary_inertia", "gyroscopic"):
+            if not t.get(flag, True):
+                _fail(where, f"{flag} = false is not representable (rotorjax always includes it)")
+        shear = bool(t.get("shear_effects", True))
+        if shear and t.get("shear_method_calc", "cowper") != "cowper":
+            _fail(
+                where, f"shear_method_calc {t.get('shear_method_calc')!r}: only Cowper's coefficient is representable"
+            )
+        theories.add("timoshenko" if shear else "rayleigh")
+        for k in ("axial_force", "torque", "alpha", "beta"):
+            if float(t.get(k, 0.0) or 0.0) != 0.0:
+                _fail(where, f"{k} = {t[k]!r} is not representable")
+        if t["odl"] != t["odr"] or t["idl"] != t["idr"]:
+            _fail(
+                where,
+                f"tapered element (odl {t['odl']}, odr {t['odr']}, idl {t['idl']}, idr {t['idr']}) is not representable",
+            )
+        m = t.get("material")
+        if not isinstance(m, dict):
+            _fail(where, "no material table")
+        name = str(m.get("name", "material")).replace(".", "_") or "material"
+        mat = {"E": float(m["E"]), "rho": float(m["rho"]), "G": float(m["G_s"])}
+        if name in materials and materials[name] != mat:
+            _fail(where, f"material {name!r} differs from another element's material of the same name")
+        materials[name] = mat
+        sections.append(
+            {"length": float(t["L"]), "od": float(t["odl"]), "id": float(t["idl"]), "material": name, "elements": 1}
+        )
+    if len(theories) > 1:
+        _fail(source, "shaft elements mix shear_effects true and false: one beam theory per rotor is representable")
+
+    positions = [0.0]
+    for s in sections:
+        positions.append(positions[-1] + s["length"])
+
+    def at(node, where):
+        node = int(node)
+        if not 0 <= node < len(positions):
+            _fail(where, f"node {node} is not on the shaft (nodes 0 to {len(positions) - 1})")
+        return positions[node]
+
+    disk_tables = []
+    for key, t in disks:
+        where = f"{source}: element {key!r}"
+        disk_tables.append(
+            {
+                "name": _clean_name(t.get("tag", key)),
+                "at": at(t["n"], where),
+                "mass": _scalar(t, "m", where),
+                "Id": _scalar(t, "Id", where),
+                "Ip": _scalar(t, "Ip", where),
+            }
+        )
+    bearing_tables = []
+    for key, t in supports:
+        where = f"{source}: element {key!r}"
+        if t.get("n_link") is not None:
+            _fail(where, f"linked to node {t['n_link']} (a housing or support structure): not representable")
+        for axis in ("speed", "frequency"):
+            if t.get(axis) is not None:
+                _fail(where, f"coefficients tabulated against {axis}: not representable")
+        for k in _MASSES:
+            if _scalar(t, k, where) != 0.0:
+                _fail(where, f"bearing mass coefficient {k} = {_scalar(t, k, where)} is not representable")
+        unknown = [k for k in t if k not in (*_LATERAL, *_MASSES, *_BEARING_IGNORED)]
+        if unknown:
+            _fail(where, f"unknown key(s) {', '.join(unknown)}: not representable")
+        entry = {"name": _clean_name(t.get("tag", key)), "at": at(t["n"], where)}
+        entry.update({k: _scalar(t, k, where) for k in _LATERAL})
+        bearing_tables.append(entry)
+
+    _unique(disk_tables, "disk")
+    _unique(bearing_tables, "bearing")
+    return {
+        "name": f"{source} (from ROSS {version})",
+        "beam": theories.pop(),
+        "material": materials,
+        "shaft": sections,
+        "disk": disk_tables,
+        "bearing": bearing_tables,
+    }
+
+
+def _clean_name(tag) -> str:
+    name = str(tag).strip().replace(".", "_").replace(" ", "_")
+    return f"e{name}" if name.isdigit() else name
+
+
+def _unique(tables, kind):
+    seen = {}
+    for t in tables:
+        n = t["name"]
+        seen[n] = seen.get(n, 0) + 1
+        if seen[n] > 1:
+            t["name"] = f"{n}_{seen[n]}"
+
+
+def _read(path) -> tuple[dict, str]:
+    p = Path(path)
+    if not p.is_file():
+        raise ModelError(f"model: no such file: {str(path)!r}")
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8")), p.name
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"{p.name}: not a valid TOML file: {exc}") from None
+    except UnicodeDecodeError:
+        raise ModelError(f"{p.name}: not a valid TOML file: not UTF-8 text") from None
+
+
+def from_ross(path) -> Rotor:
+    """A `Rotor` from a ROSS 3.x `Rotor.save` TOML file (lateral DOFs; see the module docstring
+    for what maps). Raises ModelError naming the first element that cannot be represented."""
+    data, name = _read(path)
+    return rotor_from_dict(ross_model_dict(data, source=name), source=name)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    return repr(float(v))
+
+
+def model_toml(model: dict) -> str:
+    """rotorjax's TOML model text of a model dict (floats written with all their digits)."""
+    lines = [f"name = {_toml_value(model['name'])}", f"beam = {_toml_value(model['beam'])}", ""]
+    for key, mat in model["material"].items():
+        lines.append(f"[material.{key}]")
+        lines += [f"{k} = {_toml_value(v)}" for k, v in mat.items()]
+        lines.append("")
+    for group in ("shaft", "disk", "bearing"):
+        for t in model[group]:
+            lines.append(f"[[{group}]]")
+            lines += [f"{k} = {_toml_value(v)}" for k, v in t.items()]
+            lines.append("")
+    return "\n".join(lines)
+
+
+def convert(path, out_path, *, force: bool = False) -> dict:
+    """Write the rotorjax model of ROSS file `path` to `out_path` (TOML); refuses to overwrite
+    an existing file unless `force`. Returns the model dict (validated by building it)."""
+    data, name = _read(path)
+    model = ross_model_dict(data, source=name)
+    rotor_from_dict(model, source=name)  # validate before writing anything
+    out = Path(out_path)
+    if out.exists() and not force:
+        raise ModelError(f"output: {out_path} exists; pass --force to overwrite it")
+    if not out.parent.exists():
+        raise ModelError(f"output: directory {out.parent} does not exist")
+    header = f"# converted from {name} by rotorjax convert (lateral DOFs of the ROSS model)\n"
+    out.write_text(header + model_toml(model), encoding="utf-8")
+    return model
+
+
+__all__ = ["convert", "from_ross", "model_toml", "ross_model_dict"]
