@@ -83,7 +83,7 @@ def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
         else:
             _fail(
                 where,
-                f"{cls} is not representable in rotorjax (shaft, disk, bearing and seal elements with constant coefficients are)",
+                f"{cls} is not representable in rotorjax (shaft, disk, bearing and seal elements are)",
             )
 
     if not shafts:
@@ -115,10 +115,8 @@ def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
             if float(t.get(k, 0.0) or 0.0) != 0.0:
                 _fail(where, f"{k} = {t[k]!r} is not representable")
         if t["odl"] != t["odr"] or t["idl"] != t["idr"]:
-            _fail(
-                where,
-                f"tapered element (odl {t['odl']}, odr {t['odr']}, idl {t['idl']}, idr {t['idr']}) is not representable",
-            )
+            dims = f"odl {t['odl']}, odr {t['odr']}, idl {t['idl']}, idr {t['idr']}"
+            _fail(where, f"tapered element ({dims}) is not representable")
         m = t.get("material")
         if not isinstance(m, dict):
             _fail(where, "no material table")

@@ -6,7 +6,8 @@ state q(t) = Re(H(w) F e^{i w t}) with the receptance
     H(w) = (K - w^2 M + i w (C + Omega G))^-1      (m/N),
 
 the same dynamic stiffness as the unbalance response (`rotorjax.analyses._response`) with the
-excitation frequency w decoupled from the spin. Inputs and outputs are lateral displacements
+excitation frequency w decoupled from the spin; speed-dependent bearing coefficients are taken
+at the spin speed (as ROSS does for a speed axis). Inputs and outputs are lateral displacements
 `x` or `y` at nodes; every frequency is one linear solve, all of them one vmapped call.
 """
 
@@ -81,7 +82,7 @@ def _as_points(points, name: str):
 
 def _dofs(rotor: Rotor, points, name: str):
     positions = rotor.node_positions()
-    n1 = 2 * rotor.n_nodes
+    n1 = rotor.plane_size
     idx = []
     for k, (at, d) in enumerate(points):
         i = node_index(positions, at, f"{name}[{k}].at")
@@ -91,7 +92,7 @@ def _dofs(rotor: Rotor, points, name: str):
 
 @partial(jax.jit, static_argnames=("in_dir", "out_dir"))
 def _frf(rotor, rpm, hz, in_at, out_at, in_dofs, out_dofs, in_dir, out_dir):
-    s = assemble(rotor)
+    s = assemble(rotor, rpm)  # speed-dependent bearings at the spin speed
     M, C, G, K = (x.astype(complex) for x in (s.M, s.C, s.G, s.K))
     spin = rpm_to_rad_s(rpm)
     B = jnp.zeros((K.shape[0], in_dofs.shape[0]), dtype=complex).at[in_dofs, jnp.arange(in_dofs.shape[0])].set(1.0)

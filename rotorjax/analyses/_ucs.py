@@ -6,7 +6,7 @@ damping), so the rotor at rest whirls in degenerate x/y pairs and one bending pl
 DOFs. It is solved as the symmetric problem L^-1 Mp L^-T y = (1 / w^2) y with L the Cholesky
 factor of Kp + k P, whose largest eigenvalues (the lowest frequencies) are accurate to
 rounding relative to themselves. One value per pair, as ROSS's `run_ucs`; all stiffnesses in
-one vmapped call.
+one vmapped call. Bearing housings are left out (each bearing becomes a spring to the ground).
 """
 
 from __future__ import annotations
