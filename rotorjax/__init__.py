@@ -67,6 +67,7 @@ from .model import (  # noqa: E402
     rotor_from_dict,
     value_paths,
 )
+from .ross_import import from_ross  # noqa: E402
 
 __version__ = "0.1.0"
 
@@ -103,6 +104,7 @@ __all__ = [
     "examples",
     "find_peaks",
     "frf",
+    "from_ross",
     "get_value",
     "gravity_load",
     "load_model",

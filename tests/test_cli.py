@@ -51,7 +51,7 @@ def test_modes_json(capsys, acww):
     assert doc["solver"] == "isotropic"
     assert len(doc["modes"]) == 6  # default count
     for m in doc["modes"]:
-        assert set(m) == {"frequency_hz", "whirl", "damping_ratio"}
+        assert set(m) == {"frequency_hz", "whirl", "damping_ratio", "log_dec"}
         assert is_float(m["frequency_hz"]) and is_float(m["damping_ratio"]) and m["whirl"] in WHIRL
     f = [m["frequency_hz"] for m in doc["modes"]]
     assert f == sorted(f)

@@ -14,7 +14,7 @@ import sys
 from .._errors import RotorjaxError
 
 #: subcommand modules, each with `register(subparsers)`; a module's commands set `func`
-COMMAND_MODULES = ["._core", "._response", "._identify", "._scale", "._frf"]
+COMMAND_MODULES = ["._core", "._response", "._identify", "._scale", "._frf", "._convert"]
 
 
 class _Parser(argparse.ArgumentParser):

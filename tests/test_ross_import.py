@@ -1,0 +1,97 @@
+"""ROSS 3.x model files read in (`rotorjax.from_ross`, `rotorjax convert`): parity with ROSS's
+own modal results on its `rotor_example()` (lateral modes of its 6-DOF model), one clear error
+for what cannot be represented (`compressor_example()` has layered shaft elements and
+speed-dependent bearings and seals), no overwrite without --force."""
+
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_cli import one_line_error, run
+
+import rotorjax as rj
+from rotorjax.ross_import import ross_model_dict
+
+DATA_DIR = Path(__file__).parent / "data"
+REF = json.loads((DATA_DIR / "ross_import.json").read_text())
+EXAMPLE = DATA_DIR / "ross_rotor_example.toml"
+COMPRESSOR = DATA_DIR / "ross_compressor_example.toml"
+
+
+def test_rotor_example_matches_ross():
+    r = rj.from_ross(EXAMPLE)
+    assert r.beam == "timoshenko" and r.n_elements == 6 and len(r.disks) == 2 and len(r.bearings) == 2
+    assert r.structure == "hermitian"  # kxx 1e6, kyy 0.8e6, undamped
+    for ref in REF["models"]["rotor_example"]["modes"]:
+        n = len(ref["frequency_hz"])
+        m = rj.modes(r, ref["rpm"], count=n)
+        np.testing.assert_allclose(m.frequency_hz, ref["frequency_hz"], rtol=1e-6)
+        np.testing.assert_allclose(m.damping_ratio, ref["damping_ratio"], atol=1e-6)
+        np.testing.assert_allclose(m.log_decrement, ref["log_dec"], atol=1e-5)
+
+
+def test_damped_variant_keeps_damping_ratios():
+    data = tomllib.loads(EXAMPLE.read_text())
+    for key in data:
+        if key.startswith("BearingElement"):
+            data[key]["cxx"] = [200.0]
+            data[key]["cyy"] = [150.0]
+            data[key]["kxy"] = [1e4]
+    model = ross_model_dict(data, source="damped")
+    assert [b["cxx"] for b in model["bearing"]] == [200.0, 200.0]
+    assert rj.rotor_from_dict(model).structure == "general"
+
+
+def test_compressor_example_is_one_clear_error():
+    with pytest.raises(rj.ModelError) as exc:
+        rj.from_ross(COMPRESSOR)
+    msg = str(exc.value)
+    assert "\n" not in msg and "element 'ShaftElement_ShaftElement" in msg and "layered" in msg
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (lambda d, k: d[k].update(speed=[100.0, 200.0], kxx=[1e6, 2e6]), "tabulated against speed"),
+        (lambda d, k: d[k].update(n_link=7), "linked to node 7"),
+        (lambda d, k: d[k].update(mxx=[3.0]), "mass coefficient mxx"),
+    ],
+)
+def test_unrepresentable_bearings_name_the_element(change, match):
+    data = tomllib.loads(EXAMPLE.read_text())
+    change(data, "BearingElement_Bearing 0")
+    with pytest.raises(rj.ModelError, match=match) as exc:
+        ross_model_dict(data, source="x.toml")
+    assert "'BearingElement_Bearing 0'" in str(exc.value)
+
+
+def test_other_elements_and_shafts_name_the_element():
+    data = tomllib.loads(EXAMPLE.read_text())
+    data["MagneticBearingElement_AMB 0"] = {"n": 3}
+    with pytest.raises(rj.ModelError, match="MagneticBearingElement is not representable"):
+        ross_model_dict(data, source="x.toml")
+    data = tomllib.loads(EXAMPLE.read_text())
+    data["ShaftElement_Shaft Element 2"]["odr"] = 0.06
+    with pytest.raises(rj.ModelError, match="'ShaftElement_Shaft Element 2': tapered"):
+        ross_model_dict(data, source="x.toml")
+    with pytest.raises(rj.ModelError, match="not a ROSS rotor file"):
+        ross_model_dict({"name": "rotorjax model"}, source="x.toml")
+
+
+def test_cli_convert(capsys, tmp_path):
+    out_file = tmp_path / "example.toml"
+    code, out, err = run(capsys, "convert", str(EXAMPLE), str(out_file))
+    assert code == 0 and err == "" and "6 shaft elements" in out
+    r = rj.load_model(str(out_file))
+    ref = rj.from_ross(EXAMPLE)
+    np.testing.assert_allclose(rj.modes(r, 3000.0).frequency_hz, rj.modes(ref, 3000.0).frequency_hz, rtol=1e-14)
+    before = out_file.read_text()
+    one_line_error(*run(capsys, "convert", str(EXAMPLE), str(out_file)), "exists", "--force")
+    assert out_file.read_text() == before
+    code, _, err = run(capsys, "convert", str(EXAMPLE), str(out_file), "--force")
+    assert code == 0, err
+    one_line_error(*run(capsys, "convert", str(COMPRESSOR), str(tmp_path / "c.toml")), "layered")
+    assert not (tmp_path / "c.toml").exists()
+    one_line_error(*run(capsys, "convert", str(tmp_path / "missing.toml"), str(tmp_path / "d.toml")), "no such file")
