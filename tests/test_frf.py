@@ -32,17 +32,19 @@ def test_frf_matches_ross(key):
         assert np.max(wrapped(h.phase_deg[:, o, 0], s["phase_deg"])) < 1e-3
 
 
-PATHS = ["bearing.a.kxx", "bearing.b.cyy", "disk.wheel.Ip", "shaft.0.od", "material.steel.E"]
+# values with a normalised influence d ln|H| / d ln p of 0.02 or more at both frequencies: the dense
+# solve's rounding (~1e-12 of |H|) divided by the step limits what central differences resolve
+PATHS = ["bearing.a.kxx", "disk.wheel.Ip", "shaft.0.od", "material.steel.E"]
 
 
-@pytest.mark.parametrize("hz", [44.0, 100.0])
+@pytest.mark.parametrize("hz", [20.0, 100.0])
 def test_frf_gradient_matches_fd(hz):
     r = model("overhung")
     i, o = dof(r, 0.6, "x"), dof(r, 0.0, "y")
     g = ad(
         lambda m: rj.frf(m, 6000.0, jnp.array([hz]), inputs=(0.6, "x"), outputs=(0.0, "y")).magnitude[0, 0, 0], r, PATHS
     )
-    ref = fd(lambda m: abs(receptance(m, 6000.0, hz, i, o)), r, PATHS)
+    ref = fd(lambda m: abs(receptance(m, 6000.0, hz, i, o)), r, PATHS, rel=1e-4)
     np.testing.assert_allclose(g, ref, rtol=1e-6)
 
 
