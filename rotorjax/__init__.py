@@ -24,7 +24,7 @@ _jax.config.update("jax_enable_x64", True)
 
 from . import examples  # noqa: E402
 from ._errors import AnalysisError, ModelError, RotorjaxError  # noqa: E402
-from .analyses import (  # noqa: E402  # noqa: E402  # noqa: E402
+from .analyses import (  # noqa: E402
     FRF,
     UCS,
     Campbell,
@@ -47,6 +47,7 @@ from .analyses import (  # noqa: E402  # noqa: E402  # noqa: E402
     frf,
     log_decrement,
     modes,
+    refine_onset,
     sensitivity,
     separation_margins,
     stability_onset,
@@ -110,6 +111,7 @@ __all__ = [
     "load_model",
     "log_decrement",
     "modes",
+    "refine_onset",
     "replace_values",
     "rotor_from_dict",
     "sensitivity",

@@ -56,7 +56,7 @@ def test_log_dec_gradient_matches_fd():
     r = model("overhung")
     for k in (0, 1):
         g = ad(lambda m, k=k: rj.modes(m, 6000.0, count=4).log_decrement[k], r, PATHS)
-        ref = fd(lambda m, k=k: log_decs(m, 6000.0, 4)[k], r, PATHS)
+        ref = fd(lambda m, k=k: log_decs(m, 6000.0, 4)[k], r, PATHS, rel=1e-5)
         np.testing.assert_allclose(g, ref, rtol=1e-6)
 
 
