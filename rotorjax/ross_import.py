@@ -10,12 +10,13 @@ from them in a linear model). What maps:
   (`shear_effects = true`, `shear_method_calc = "cowper"`), rotary inertia and gyroscopic
   terms on; the material from E, rho and G_s;
 * DiskElement: mass, Id, Ip at node n;
-* BearingElement / SealElement with constant coefficients (one value per coefficient, no
-  `speed` or `frequency` axis): a bearing with kxx ... cyx (ROSS's mxx ... added masses must
-  be zero; kzz and czz act on the axial DOF and are dropped).
+* BearingElement / SealElement: a bearing with kxx ... cyx, constant or tabulated against
+  speed (ROSS's `speed`, rad/s, becomes the table's `rpm`; same interpolation; outside the
+  table rotorjax holds the end values where ROSS extrapolates the end slopes); ROSS's
+  mxx ... added masses must be zero; kzz and czz act on the axial DOF and are dropped.
 
-Anything else is one `ModelError` naming the element and what cannot be represented: speed or
-frequency tables, bearings linked to another node (housings, `n_link`), bearing mass
+Anything else is one `ModelError` naming the element and what cannot be represented: frequency
+tables, bearings linked to another node (housings, `n_link`), bearing mass
 coefficients, point masses, magnetic bearings, layered or tapered shaft elements, axial
 force or torque, proportional damping, elements without rotary inertia or gyroscopic terms,
 mixed beam theories.
@@ -158,13 +159,36 @@ def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
         where = f"{source}: element {key!r}"
         if t.get("n_link") is not None:
             _fail(where, f"linked to node {t['n_link']} (a housing or support structure): not representable")
-        for axis in ("speed", "frequency"):
-            if t.get(axis) is not None:
-                _fail(where, f"coefficients tabulated against {axis}: not representable")
+        if t.get("frequency") is not None:
+            _fail(where, "coefficients tabulated against frequency: not representable")
+        speed = t.get("speed")
+        if speed is not None and len(speed) > 1:
+            # a speed table (rad/s in ROSS): rotorjax's bearing table over rpm, same interpolation;
+            # outside the table rotorjax holds the end values (ROSS extrapolates the end slopes)
+            for k in _MASSES:
+                if any(float(v) != 0.0 for v in t.get(k, [0.0])):
+                    _fail(where, f"bearing mass coefficient {k} is not representable")
+            unknown = [k for k in t if k not in (*_LATERAL, *_MASSES, *_BEARING_IGNORED, "speed")]
+            if unknown:
+                _fail(where, f"unknown key(s) {', '.join(unknown)}: not representable")
+            entry = {"name": _clean_name(t.get("tag", key)), "at": at(t["n"], where)}
+            entry["rpm"] = [float(v) * 30.0 / math.pi for v in speed]
+            entry["interpolation"] = str(t.get("interpolation", "pchip"))
+            for k in _LATERAL:
+                v = t.get(k, [0.0] * len(speed))
+                v = v if isinstance(v, list) else [v]
+                if len(v) == 1:
+                    entry[k] = float(v[0])
+                elif len(v) == len(speed):
+                    entry[k] = [float(x) for x in v]
+                else:
+                    _fail(where, f"{k} has {len(v)} values for {len(speed)} table speeds")
+            bearing_tables.append(entry)
+            continue
         for k in _MASSES:
             if _scalar(t, k, where) != 0.0:
                 _fail(where, f"bearing mass coefficient {k} = {_scalar(t, k, where)} is not representable")
-        unknown = [k for k in t if k not in (*_LATERAL, *_MASSES, *_BEARING_IGNORED)]
+        unknown = [k for k in t if k not in (*_LATERAL, *_MASSES, *_BEARING_IGNORED, "speed")]
         if unknown:
             _fail(where, f"unknown key(s) {', '.join(unknown)}: not representable")
         entry = {"name": _clean_name(t.get("tag", key)), "at": at(t["n"], where)}

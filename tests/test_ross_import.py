@@ -44,6 +44,16 @@ def test_damped_variant_keeps_damping_ratios():
     assert rj.rotor_from_dict(model).structure == "general"
 
 
+def test_speed_table_becomes_a_bearing_table():
+    data = tomllib.loads(EXAMPLE.read_text())
+    data["BearingElement_Bearing 0"].update(speed=[100.0, 200.0, 400.0], kxx=[1e6, 1.5e6, 2e6], cxx=[10.0])
+    model = ross_model_dict(data, source="x.toml")
+    b = model["bearing"][0]
+    np.testing.assert_allclose(b["rpm"], np.array([100.0, 200.0, 400.0]) * 30 / np.pi, rtol=1e-15)
+    assert b["kxx"] == [1e6, 1.5e6, 2e6] and b["cxx"] == 10.0 and b["interpolation"] == "pchip"
+    assert rj.rotor_from_dict(model).speed_dependent
+
+
 def test_compressor_example_is_one_clear_error():
     with pytest.raises(rj.ModelError) as exc:
         rj.from_ross(COMPRESSOR)
@@ -54,7 +64,8 @@ def test_compressor_example_is_one_clear_error():
 @pytest.mark.parametrize(
     "change, match",
     [
-        (lambda d, k: d[k].update(speed=[100.0, 200.0], kxx=[1e6, 2e6]), "tabulated against speed"),
+        (lambda d, k: d[k].update(frequency=[100.0, 200.0], kxx=[1e6, 2e6]), "tabulated against frequency"),
+        (lambda d, k: d[k].update(speed=[100.0, 200.0], kxx=[1e6, 2e6, 3e6]), "kxx has 3 values for 2 table speeds"),
         (lambda d, k: d[k].update(n_link=7), "linked to node 7"),
         (lambda d, k: d[k].update(mxx=[3.0]), "mass coefficient mxx"),
     ],
