@@ -483,30 +483,54 @@ def plot_frf(frf, path=None, *, title=""):
     return _save(fig, path)
 
 
-def ucs_intersections(ucs, bearing_stiffness):
-    """Where constant bearing stiffnesses k cross the UCS branches (log-log interpolation):
-    [(k N/m, branch index, frequency Hz), ...] for k inside the map's stiffness range."""
-    k = np.asarray(ucs.stiffness)
-    f = np.asarray(ucs.frequency_hz)
+def bearing_stiffness_curves(rotor, max_rpm, points: int = 241):
+    """Each bearing's kxx and kyy against speed, for a UCS map: [(bearing, coefficient, rpm
+    (P,), k N/m (P,)), ...] over 0 to `max_rpm` (a constant coefficient gives a constant k)."""
+    rpm = np.linspace(0.0, float(max_rpm), points)
     out = []
-    for kb in bearing_stiffness:
-        if kb <= 0 or not k[0] <= kb <= k[-1] or len(k) < 2:
-            continue
-        for j in range(f.shape[1]):
-            out.append((float(kb), j, float(np.exp(np.interp(np.log(kb), np.log(k), np.log(f[:, j]))))))
+    for name, b in zip(rotor.bearing_names(), rotor.bearings):
+        for c in ("kxx", "kyy"):
+            out.append((name, c, rpm, np.asarray(b.coefficient(c, rpm), dtype=float)))
     return out
 
 
-def plot_ucs(ucs, path=None, *, bearings=(), title=""):
+def ucs_intersections(ucs, curves):
+    """Where bearing stiffness curves k(rpm) cross the UCS branches, i.e. speeds where
+    60 f_j(k(rpm)) = rpm (branch frequencies interpolated in log-log, linear between curve
+    samples): [dict(bearing, coefficient, stiffness, branch, rpm, frequency_hz), ...]; only
+    stiffnesses inside the map's range."""
+    k = np.asarray(ucs.stiffness)
+    f = np.asarray(ucs.frequency_hz)
+    out = []
+    if len(k) < 2:
+        return out
+    for name, coef, rpm, kc in curves:
+        inside = (kc >= k[0]) & (kc <= k[-1])
+        for j in range(f.shape[1]):
+            fr = 60.0 * np.exp(np.interp(np.log(np.clip(kc, k[0], k[-1])), np.log(k), np.log(f[:, j])))
+            g = fr - rpm
+            for a in np.nonzero((np.sign(g[:-1]) != np.sign(g[1:])) & inside[:-1] & inside[1:])[0]:
+                t = g[a] / (g[a] - g[a + 1])
+                r = rpm[a] + t * (rpm[a + 1] - rpm[a])
+                kk = kc[a] + t * (kc[a + 1] - kc[a])
+                out.append(
+                    dict(
+                        bearing=name, coefficient=coef, stiffness=float(kk), branch=j, rpm=float(r), frequency_hz=r / 60
+                    )
+                )
+    return out
+
+
+def plot_ucs(ucs, path=None, *, curves=(), title=""):
     """Undamped critical speed map: natural frequencies (as rpm, log) against the isotropic
-    bearing stiffness (log), one line per branch; each bearing's kxx and kyy drawn as its
-    stiffness against speed (a vertical line for a constant coefficient) and its crossings
-    with the branches marked (API 684 style).
+    bearing stiffness (log), one line per branch; the bearings' kxx(rpm) and kyy(rpm) drawn
+    over it (stiffness against speed: a vertical line for a constant coefficient) and their
+    crossings with the branches marked (API 684 style).
 
     Arguments:
         ucs: a `rotorjax.UCS`.
         path: PNG file to write (optional).
-        bearings: [(label, kxx N/m, kyy N/m), ...] to overlay.
+        curves: bearing stiffness curves, see `bearing_stiffness_curves`.
 
     Returns:
         The matplotlib figure.
@@ -516,16 +540,19 @@ def plot_ucs(ucs, path=None, *, bearings=(), title=""):
     fig, ax = plt.subplots(figsize=(8, 5.8), dpi=110)
     for j in range(f.shape[1]):
         ax.loglog(k, 60.0 * f[:, j], color="tab:blue", lw=1.6, label="UCS branches" if j == 0 else None)
-    styles = ("-", "--")
-    for b, (label, kxx, kyy) in enumerate(bearings):
-        col = f"C{(b + 1) % 10}"
-        for s_, (name, kv) in enumerate((("kxx", kxx), ("kyy", kyy))):
-            ax.axvline(kv, color=col, ls=styles[s_], lw=1.1, label=f"{label} {name} = {kv:.3g} N/m")
-            for kb, _, fz in ucs_intersections(ucs, [kv]):
-                ax.plot([kb], [60.0 * fz], "o", mfc="none", mec=col, ms=8, mew=1.6)
+    names = list(dict.fromkeys(c[0] for c in curves))
+    for name, coef, rpm, kc in curves:
+        col = f"C{(names.index(name) + 1) % 10}"
+        ls = "-" if coef == "kxx" else "--"
+        ok = rpm > 0
+        ax.plot(kc[ok], rpm[ok], color=col, ls=ls, lw=1.1, label=f"{name} {coef}")
+    for c in ucs_intersections(ucs, curves):
+        col = f"C{(names.index(c['bearing']) + 1) % 10}"
+        ax.plot([c["stiffness"]], [c["rpm"]], "o", mfc="none", mec=col, ms=8, mew=1.6)
     ax.set_xlabel("bearing stiffness [N/m]")
     ax.set_ylabel("undamped critical speed [rpm]")
     ax.set_xlim(k[0], k[-1])
+    ax.set_ylim(0.8 * 60.0 * float(f.min()), 1.2 * 60.0 * float(f.max()))
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8, loc="upper left")
     ax.set_title(title or "undamped critical speed map")

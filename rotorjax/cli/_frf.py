@@ -161,15 +161,10 @@ def run_ucs(args):
     rotor = load_model(args.model)
     u = analyses.ucs(rotor, args.stiffness, count=min(args.count, 2 * rotor.n_nodes))
     f = np.asarray(u.frequency_hz)
-    bearings = [(n, float(b.kxx), float(b.kyy)) for n, b in zip(rotor.bearing_names(), rotor.bearings)]
-    from ..plots import ucs_intersections
+    from ..plots import bearing_stiffness_curves, ucs_intersections
 
-    crossings = [
-        {"bearing": n, "coefficient": c, "stiffness": kb, "branch": j, "frequency_hz": fz, "rpm": 60.0 * fz}
-        for n, kxx, kyy in bearings
-        for c, kv in (("kxx", kxx), ("kyy", kyy))
-        for kb, j, fz in ucs_intersections(u, [kv])
-    ]
+    curves = bearing_stiffness_curves(rotor, 1.5 * 60.0 * float(f.max()))
+    crossings = ucs_intersections(u, curves)
     if args.json:
         write_json(
             {"stiffness": [float(k) for k in args.stiffness], "frequency_hz": f.tolist(), "intersections": crossings},
@@ -197,7 +192,7 @@ def run_ucs(args):
     if args.plot:
         from ..plots import plot_ucs
 
-        plot_ucs(u, args.plot, bearings=bearings, title=f"{rotor.name or args.model}: undamped critical speed map")
+        plot_ucs(u, args.plot, curves=curves, title=f"{rotor.name or args.model}: undamped critical speed map")
     return 0
 
 
