@@ -342,6 +342,7 @@ def _draw_margins(a1, a2, margins, scale):
             color="tab:purple" if p["passes"] else "tab:red",
         )
     a1.plot([], [], "|-", color="tab:purple", label="half-power band (API 684)")
+    a1.margins(y=0.3)  # room for the labels above the peaks
 
 
 def plot_orbit(response, at, rpm, path=None, *, kind="displacement", title="", ax=None):
