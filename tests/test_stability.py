@@ -49,7 +49,7 @@ def test_onset_gradient_matches_fd():
     np.testing.assert_allclose(g, ref, rtol=1e-6)
     o = rj.stability_onset(r, GRID, count=4)
     g2 = ad(lambda m: rj.refine_onset(m, o, count=4), r, PATHS)
-    np.testing.assert_allclose(g2, g, rtol=1e-9)
+    np.testing.assert_allclose(g2, g, rtol=1e-7)  # evaluated at the refined onset, not at the bracket
 
 
 def test_log_dec_gradient_matches_fd():
