@@ -1,19 +1,32 @@
-"""Analyses: modes at a speed, Campbell diagrams, critical speeds."""
+"""Analyses: modes at a speed, Campbell diagrams, critical speeds, unbalance response,
+sensitivities and batched studies over model variants."""
 
-from ._batch import batch_campbell, batch_critical_speeds, batch_map, batch_modes
+from ._batch import (
+    BatchCampbell,
+    BatchCriticalSpeeds,
+    BatchModes,
+    batch_campbell,
+    batch_critical_speeds,
+    batch_map,
+    batch_modes,
+)
 from ._campbell import Campbell, campbell, track
-from ._common import rad_s_to_rpm, rpm_to_rad_s
+from ._common import WHIRL_LABELS, rad_s_to_rpm, rpm_to_rad_s, whirl_labels
 from ._critical import CriticalSpeeds, critical_speeds
 from ._frf import FRF, frf
 from ._modes import Modes, modes
 from ._response import (
+    CIRCLE_TOLERANCE,
     Orbit,
     Peaks,
     SeparationMargins,
     Unbalance,
     UnbalanceResponse,
     find_peaks,
+    node_index,
+    orbit_of,
     separation_margins,
+    unbalance_force,
     unbalance_response,
 )
 from ._sensitivity import Sensitivity, sensitivity
@@ -21,8 +34,13 @@ from ._stability import Onset, log_decrement, refine_onset, stability_onset
 from ._ucs import UCS, ucs
 
 __all__ = [
+    "CIRCLE_TOLERANCE",
     "FRF",
     "UCS",
+    "WHIRL_LABELS",
+    "BatchCampbell",
+    "BatchCriticalSpeeds",
+    "BatchModes",
     "Campbell",
     "CriticalSpeeds",
     "Modes",
@@ -43,6 +61,8 @@ __all__ = [
     "frf",
     "log_decrement",
     "modes",
+    "node_index",
+    "orbit_of",
     "rad_s_to_rpm",
     "refine_onset",
     "rpm_to_rad_s",
@@ -51,5 +71,7 @@ __all__ = [
     "stability_onset",
     "track",
     "ucs",
+    "unbalance_force",
     "unbalance_response",
+    "whirl_labels",
 ]

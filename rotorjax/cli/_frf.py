@@ -10,7 +10,7 @@ import jax
 import numpy as np
 
 from .. import analyses
-from ..analyses._common import WHIRL_NAMES
+from ..analyses._common import WHIRL_LABELS
 from ..model import get_value, load_model, replace_values, value_paths
 from ._io import (
     add_force,
@@ -224,7 +224,7 @@ def run_stability(args):
         onset = {
             "rpm": float(o.rpm),
             "frequency_hz": float(o.frequency_hz),
-            "whirl": WHIRL_NAMES[int(o.whirl)],
+            "whirl": WHIRL_LABELS[int(o.whirl)],
             "mode": int(o.mode) + 1,
             "sensitivities": [
                 {"path": p, "value": v, "derivative": g, "normalised": n} for p, v, g, n in ranked[: args.top]

@@ -10,6 +10,8 @@ own. `housing.<name>.mass` sets both `mx` and `my` (and reads them where they ar
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -17,7 +19,7 @@ import numpy as np
 
 from .._errors import ModelError
 from ._fields import FIELDS
-from ._rotor import Rotor, support_structure
+from ._rotor import STRUCTURES, Rotor, support_structure
 from ._supports import COEFFICIENTS, Housing
 
 _GROUPS = tuple(FIELDS)
@@ -97,7 +99,7 @@ def check_path(rotor: Rotor, path: str) -> str:
     return path
 
 
-def get_value(rotor: Rotor, path: str):
+def get_value(rotor: Rotor, path: str) -> Any:
     """The value at `path` (a leaf of the rotor pytree, or one entry of a table)."""
     group, key, field, entry = _locate(rotor, path)
     if group == "material":
@@ -153,10 +155,10 @@ def _replaced(item, changes: dict):
     return dataclasses.replace(item, **new)
 
 
-_ORDER = {"isotropic": 0, "hermitian": 1, "general": 2}
+_ORDER = {s: i for i, s in enumerate(STRUCTURES)}
 
 
-def replace_values(rotor: Rotor, values: dict, structure: str | None = None) -> Rotor:
+def replace_values(rotor: Rotor, values: Mapping[str, Any], *, structure: str | None = None) -> Rotor:
     """A new rotor with the values at the given paths replaced (pure; works under jit/vmap/grad).
 
     The solver `structure` is re-derived from the support elements. Traced values never look
@@ -172,6 +174,16 @@ def replace_values(rotor: Rotor, values: dict, structure: str | None = None) -> 
         structure: force the solver structure instead (the caller vouches for it; e.g.
             sensitivities of an isotropic model, where derivatives with respect to kxx alone
             are those of the circular whirl modes).
+
+    Example (a stiffer lower bearing: isotropic when kxx and kyy change together)::
+
+        >>> import rotorjax as rj
+        >>> rotor = rj.examples.acww1000()
+        >>> stiff = rj.replace_values(rotor, {"bearing.lower.kxx": 2e8, "bearing.lower.kyy": 2e8})
+        >>> rj.get_value(stiff, "bearing.lower.kxx"), stiff.structure
+        (200000000.0, 'isotropic')
+        >>> rj.replace_values(rotor, {"bearing.lower.kxx": 2e8}).structure
+        'hermitian'
     """
     materials = dict(rotor.materials)
     groups = {g: list(_items(rotor, g)) for g in ("shaft", "disk", "bearing", "housing")}
