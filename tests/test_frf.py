@@ -70,7 +70,7 @@ def test_frf_bad_input():
     for kw, match in [
         (dict(inputs=(0.6, "z"), outputs=(0.6, "x")), r"inputs\[0\].direction"),
         (dict(inputs=(0.7, "x"), outputs=(0.6, "x")), r"inputs\[0\].at: 0.7 m is off the shaft"),
-        (dict(inputs=(0.6, "x"), outputs=[(0.61, "x")]), r"outputs\[0\].at: 0.61 m is not on a node"),
+        (dict(inputs=(0.6, "x"), outputs=[(0.51, "x")]), r"outputs\[0\].at: 0.51 m is not on a node"),
         (dict(inputs=[], outputs=(0.6, "x")), "at least one"),
     ]:
         with pytest.raises(rj.AnalysisError, match=match):
