@@ -37,6 +37,8 @@ _jax.config.update("jax_enable_x64", True)
 from . import examples  # noqa: E402
 from ._errors import AnalysisError, ModelError, RotorjaxError  # noqa: E402
 from .analyses import (  # noqa: E402
+    FRF,
+    UCS,
     WHIRL_LABELS,
     BatchCampbell,
     BatchCriticalSpeeds,
@@ -44,9 +46,11 @@ from .analyses import (  # noqa: E402
     Campbell,
     CriticalSpeeds,
     Modes,
+    Onset,
     Orbit,
     Peaks,
     Sensitivity,
+    SeparationMargins,
     Unbalance,
     UnbalanceResponse,
     batch_campbell,
@@ -56,8 +60,14 @@ from .analyses import (  # noqa: E402
     campbell,
     critical_speeds,
     find_peaks,
+    frf,
+    log_decrement,
     modes,
+    refine_onset,
     sensitivity,
+    separation_margins,
+    stability_onset,
+    ucs,
     unbalance_response,
 )
 from .assembly import assemble, gravity_load, static_deflection  # noqa: E402
@@ -74,10 +84,13 @@ from .model import (  # noqa: E402
     rotor_from_dict,
     value_paths,
 )
+from .ross_import import from_ross  # noqa: E402
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "FRF",
+    "UCS",
     "WHIRL_LABELS",
     "AnalysisError",
     "BatchCampbell",
@@ -91,12 +104,14 @@ __all__ = [
     "Material",
     "ModelError",
     "Modes",
+    "Onset",
     "Orbit",
     "Peaks",
     "Rotor",
     "RotorjaxError",
     "Section",
     "Sensitivity",
+    "SeparationMargins",
     "Unbalance",
     "UnbalanceResponse",
     "__version__",
@@ -109,14 +124,21 @@ __all__ = [
     "critical_speeds",
     "examples",
     "find_peaks",
+    "frf",
+    "from_ross",
     "get_value",
     "gravity_load",
     "load_model",
+    "log_decrement",
     "modes",
+    "refine_onset",
     "replace_values",
     "rotor_from_dict",
     "sensitivity",
+    "separation_margins",
+    "stability_onset",
     "static_deflection",
+    "ucs",
     "unbalance_response",
     "value_paths",
 ]

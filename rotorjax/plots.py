@@ -16,11 +16,31 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from .analyses import WHIRL_LABELS, Campbell, CriticalSpeeds, Modes, Peaks, Sensitivity, UnbalanceResponse
+from .analyses._stability import CAMPBELL_COLORS, log_decrement
 from .assembly import node_dofs
 from .model import Rotor
 
 #: colour of each whirl code (labels: `rotorjax.analyses.WHIRL_LABELS`)
 WHIRL_COLOURS = {1: "tab:blue", -1: "tab:red", 0: "tab:gray"}
+
+
+def _log_dec_branches(ax, rpm, f, ld):
+    """Branches as line collections coloured by log decrement (centred on 0, unstable red)."""
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import TwoSlopeNorm
+
+    finite = ld[np.isfinite(ld)]
+    lo = min(float(finite.min()) if finite.size else -1.0, -1e-3)
+    hi = max(float(finite.max()) if finite.size else 1.0, 1e-3)
+    norm = TwoSlopeNorm(vcenter=0.0, vmin=lo, vmax=hi)
+    for j in range(f.shape[1]):
+        pts = np.stack([rpm, f[:, j]], axis=1)
+        segs = np.stack([pts[:-1], pts[1:]], axis=1)
+        lc = LineCollection(segs, cmap="RdYlBu", norm=norm, lw=2.2)
+        lc.set_array(0.5 * (ld[:-1, j] + ld[1:, j]))
+        ax.add_collection(lc)
+    if f.shape[0] > 1:
+        ax.figure.colorbar(lc, ax=ax, label="log decrement (< 0: unstable)")
 
 
 def plot_campbell(
@@ -31,18 +51,24 @@ def plot_campbell(
     title: str = "",
     ax: Axes | None = None,
     order: float = 1.0,
+    color: str = "whirl",
 ) -> Figure:
-    """Campbell diagram: branches coloured by whirl, the `order`X line, critical speeds marked.
+    """Campbell diagram: branches coloured by whirl (or by log decrement), the `order`X line,
+    critical speeds marked.
 
     Arguments:
         campbell: a `rotorjax.Campbell`.
         critical: optional `rotorjax.CriticalSpeeds` to mark.
         path: PNG file to write (optional).
         ax: matplotlib axes to draw into (optional).
+        color: "whirl" (forward blue, backward red) or "log_dec": each branch coloured along
+            its length by its log decrement (diverging map centred on 0; unstable, < 0, red).
 
     Returns:
         The matplotlib figure.
     """
+    if color not in CAMPBELL_COLORS:
+        raise ValueError(f"color: must be one of {', '.join(CAMPBELL_COLORS)}, got {color!r}")
     rpm = np.asarray(campbell.rpm)
     f = np.asarray(campbell.frequency_hz)
     bw = np.asarray(campbell.branch_whirl)
@@ -52,10 +78,13 @@ def plot_campbell(
     else:
         fig = ax.figure
     seen = set()
-    for j in range(f.shape[1]):
-        w = int(bw[j])
-        ax.plot(rpm, f[:, j], color=WHIRL_COLOURS[w], lw=1.6, label=None if w in seen else WHIRL_LABELS[w])
-        seen.add(w)
+    if color == "log_dec":
+        _log_dec_branches(ax, rpm, f, np.asarray(log_decrement(campbell.damping_ratio)))
+    else:
+        for j in range(f.shape[1]):
+            w = int(bw[j])
+            ax.plot(rpm, f[:, j], color=WHIRL_COLOURS[w], lw=1.6, label=None if w in seen else WHIRL_LABELS[w])
+            seen.add(w)
     ax.plot(rpm, order * rpm / 60.0, "k--", lw=1, label=f"{order:g}X")
     if critical is not None:
         cr = np.asarray(critical.rpm)[np.asarray(critical.valid)]
@@ -235,6 +264,7 @@ def plot_response(
     kind: str = "displacement",
     title: str = "",
     peaks: Peaks | None = None,
+    margins=None,
 ) -> Figure:
     """Run-up curve at the node at `at` (m): amplitudes and phases against speed.
 
@@ -251,6 +281,9 @@ def plot_response(
         critical: optional critical speeds to mark.
         kind: "displacement", "velocity" or "acceleration".
         peaks: a `rotorjax.Peaks` to mark (default: `response.peaks(at, kind=kind)`).
+        margins: a `rotorjax.SeparationMargins` (displacement) to draw: the operating range
+            shaded, each peak's half-power band and its required separation margin (hatched,
+            from Nc towards the operating range), labelled with AF and actual / required SM.
 
     Returns:
         The matplotlib figure.
@@ -294,6 +327,8 @@ def plot_response(
                 if w not in seen:
                     a1.plot([], [], ":", color=WHIRL_COLOURS[w], label=f"{WHIRL_LABELS[w]} critical speed")
                     seen.add(w)
+    if margins is not None:
+        _draw_margins(a1, a2, margins, scale)
     a1.set_ylabel(f"{kind} amplitude [{unit}]")
     a1.set_ylim(bottom=0)
     a1.grid(alpha=0.3)
@@ -313,6 +348,32 @@ def plot_response(
         fig.savefig(path)
         plt.close(fig)
     return fig
+
+
+def _draw_margins(a1, a2, margins, scale):
+    lo, hi = (float(v) for v in np.asarray(margins.operating_rpm))
+    for a in (a1, a2):
+        a.axvspan(lo, hi, color="tab:green", alpha=0.12, lw=0)
+    a1.plot([], [], "s", color="tab:green", alpha=0.3, label="operating range")
+    for p in margins.listed():
+        nc, amp = p["rpm"], p["amplitude_m"] * scale
+        a1.plot([p["n1_rpm"], p["n2_rpm"]], [amp / np.sqrt(2.0)] * 2, "|-", color="tab:purple", lw=1.2, ms=8)
+        req = p["required_margin_pct"] / 100.0
+        if req > 0:
+            band = (nc, nc * (1 + req)) if p["position"] == "below" else (nc * (1 - req), nc)
+            a1.axvspan(*band, ymax=0.9, facecolor="none", edgecolor="tab:purple", hatch="//", lw=0.0, alpha=0.5)
+        verdict = "ok" if p["passes"] else "FAILS"
+        sm = f"SM {p['actual_margin_pct']:.3g}% (req. {p['required_margin_pct']:.3g}%) {verdict}"
+        a1.annotate(
+            f"AF {p['amplification_factor']:.3g}\n{sm}",
+            (nc, amp),
+            textcoords="offset points",
+            xytext=(6, 14),
+            fontsize=7.5,
+            color="tab:purple" if p["passes"] else "tab:red",
+        )
+    a1.plot([], [], "|-", color="tab:purple", label="half-power band (API 684)")
+    a1.margins(y=0.3)  # room for the labels above the peaks
 
 
 def plot_orbit(
@@ -425,12 +486,162 @@ def plot_montecarlo(
     return fig
 
 
+def _save(fig, path):
+    if path:
+        fig.tight_layout()
+        fig.savefig(path)
+        plt.close(fig)
+    return fig
+
+
+def plot_frf(frf, path=None, *, title=""):
+    """Bode plot of receptances: magnitude (m/N, log scale) and phase (degrees) against
+    excitation frequency, one line per output / input pair.
+
+    Arguments:
+        frf: a `rotorjax.FRF`.
+        path: PNG file to write (optional).
+
+    Returns:
+        The matplotlib figure.
+    """
+    hz = np.asarray(frf.hz)
+    mag, ph = np.asarray(frf.magnitude), np.asarray(frf.phase_deg)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8.5, 6.8), dpi=110, sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    ins, outs = np.asarray(frf.input_at), np.asarray(frf.output_at)
+    for i, (zi, di) in enumerate(zip(ins, frf.input_direction)):
+        for o, (zo, do) in enumerate(zip(outs, frf.output_direction)):
+            label = f"out {do} @ {zo:g} m / in {di} @ {zi:g} m"
+            a1.semilogy(hz, mag[:, o, i], lw=1.4, label=label)
+            a2.plot(hz, ph[:, o, i], lw=1.1)
+    a1.set_ylabel("receptance |H| [m/N]")
+    a1.grid(alpha=0.3, which="both")
+    a1.legend(fontsize=8)
+    a2.set_ylabel("phase [deg]")
+    a2.set_yticks([-180, -90, 0, 90, 180])
+    a2.set_xlabel("excitation frequency [Hz]")
+    a2.set_xlim(hz[0], hz[-1])
+    a2.grid(alpha=0.3)
+    a1.set_title(title or f"frequency response at {float(frf.rpm):g} rpm")
+    return _save(fig, path)
+
+
+def bearing_stiffness_curves(rotor, max_rpm, points: int = 241):
+    """Each bearing's kxx and kyy against speed, for a UCS map: [(bearing, coefficient, rpm
+    (P,), k N/m (P,)), ...] over 0 to `max_rpm` (a constant coefficient gives a constant k)."""
+    rpm = np.linspace(0.0, float(max_rpm), points)
+    out = []
+    for name, b in zip(rotor.bearing_names(), rotor.bearings):
+        for c in ("kxx", "kyy"):
+            out.append((name, c, rpm, np.asarray(b.coefficient(c, rpm), dtype=float)))
+    return out
+
+
+def ucs_intersections(ucs, curves):
+    """Where bearing stiffness curves k(rpm) cross the UCS branches, i.e. speeds where
+    60 f_j(k(rpm)) = rpm (branch frequencies interpolated in log-log, linear between curve
+    samples): [dict(bearing, coefficient, stiffness, branch, rpm, frequency_hz), ...]; only
+    stiffnesses inside the map's range."""
+    k = np.asarray(ucs.stiffness)
+    f = np.asarray(ucs.frequency_hz)
+    out = []
+    if len(k) < 2:
+        return out
+    for name, coef, rpm, kc in curves:
+        inside = (kc >= k[0]) & (kc <= k[-1])
+        for j in range(f.shape[1]):
+            fr = 60.0 * np.exp(np.interp(np.log(np.clip(kc, k[0], k[-1])), np.log(k), np.log(f[:, j])))
+            g = fr - rpm
+            for a in np.nonzero((np.sign(g[:-1]) != np.sign(g[1:])) & inside[:-1] & inside[1:])[0]:
+                t = g[a] / (g[a] - g[a + 1])
+                r = rpm[a] + t * (rpm[a + 1] - rpm[a])
+                kk = kc[a] + t * (kc[a + 1] - kc[a])
+                out.append(
+                    dict(
+                        bearing=name, coefficient=coef, stiffness=float(kk), branch=j, rpm=float(r), frequency_hz=r / 60
+                    )
+                )
+    return out
+
+
+def plot_ucs(ucs, path=None, *, curves=(), title=""):
+    """Undamped critical speed map: natural frequencies (as rpm, log) against the isotropic
+    bearing stiffness (log), one line per branch; the bearings' kxx(rpm) and kyy(rpm) drawn
+    over it (stiffness against speed: a vertical line for a constant coefficient) and their
+    crossings with the branches marked (API 684 style).
+
+    Arguments:
+        ucs: a `rotorjax.UCS`.
+        path: PNG file to write (optional).
+        curves: bearing stiffness curves, see `bearing_stiffness_curves`.
+
+    Returns:
+        The matplotlib figure.
+    """
+    k = np.asarray(ucs.stiffness)
+    f = np.asarray(ucs.frequency_hz)
+    fig, ax = plt.subplots(figsize=(8, 5.8), dpi=110)
+    for j in range(f.shape[1]):
+        ax.loglog(k, 60.0 * f[:, j], color="tab:blue", lw=1.6, label="UCS branches" if j == 0 else None)
+    names = list(dict.fromkeys(c[0] for c in curves))
+    for name, coef, rpm, kc in curves:
+        col = f"C{(names.index(name) + 1) % 10}"
+        ls = "-" if coef == "kxx" else "--"
+        ok = rpm > 0
+        ax.plot(kc[ok], rpm[ok], color=col, ls=ls, lw=1.1, label=f"{name} {coef}")
+    for c in ucs_intersections(ucs, curves):
+        col = f"C{(names.index(c['bearing']) + 1) % 10}"
+        ax.plot([c["stiffness"]], [c["rpm"]], "o", mfc="none", mec=col, ms=8, mew=1.6)
+    ax.set_xlabel("bearing stiffness [N/m]")
+    ax.set_ylabel("undamped critical speed [rpm]")
+    ax.set_xlim(k[0], k[-1])
+    ax.set_ylim(0.8 * 60.0 * float(f.min()), 1.2 * 60.0 * float(f.max()))
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8, loc="upper left")
+    ax.set_title(title or "undamped critical speed map")
+    return _save(fig, path)
+
+
+def plot_stability(onset, path=None, *, title=""):
+    """Log decrements of the lowest modes against speed (dots, coloured by frequency order),
+    the zero line and the onset speed of instability.
+
+    Arguments:
+        onset: a `rotorjax.Onset`.
+        path: PNG file to write (optional).
+
+    Returns:
+        The matplotlib figure.
+    """
+    rpm = np.asarray(onset.grid_rpm)
+    ld = np.asarray(onset.grid_log_dec)
+    fig, ax = plt.subplots(figsize=(8, 5), dpi=110)
+    for j in range(ld.shape[1]):
+        ax.plot(rpm, ld[:, j], ".-", ms=3, lw=0.8, label=f"mode {j + 1} (by frequency)")
+    ax.axhline(0.0, color="k", lw=1)
+    if bool(onset.found):
+        r = float(onset.rpm)
+        ax.axvline(r, color="tab:red", ls="--", lw=1.2, label=f"onset {r:.1f} rpm ({float(onset.frequency_hz):.2f} Hz)")
+    ax.set_xlabel("rotor speed [rpm]")
+    ax.set_ylabel("log decrement")
+    ax.set_xlim(rpm[0], rpm[-1])
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title or "stability: log decrement against speed")
+    return _save(fig, path)
+
+
 __all__ = [
     "WHIRL_COLOURS",
+    "bearing_stiffness_curves",
     "plot_campbell",
+    "plot_frf",
     "plot_mode_shapes",
     "plot_montecarlo",
     "plot_orbit",
     "plot_response",
+    "plot_stability",
     "plot_tornado",
+    "plot_ucs",
+    "ucs_intersections",
 ]

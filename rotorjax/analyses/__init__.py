@@ -13,23 +13,30 @@ from ._batch import (
 from ._campbell import Campbell, campbell, track
 from ._common import WHIRL_LABELS, rad_s_to_rpm, rpm_to_rad_s, whirl_labels
 from ._critical import CriticalSpeeds, critical_speeds
+from ._frf import FRF, frf
 from ._modes import Modes, modes
 from ._response import (
     CIRCLE_TOLERANCE,
     Orbit,
     Peaks,
+    SeparationMargins,
     Unbalance,
     UnbalanceResponse,
     find_peaks,
     node_index,
     orbit_of,
+    separation_margins,
     unbalance_force,
     unbalance_response,
 )
 from ._sensitivity import Sensitivity, sensitivity
+from ._stability import Onset, log_decrement, refine_onset, stability_onset
+from ._ucs import UCS, ucs
 
 __all__ = [
     "CIRCLE_TOLERANCE",
+    "FRF",
+    "UCS",
     "WHIRL_LABELS",
     "BatchCampbell",
     "BatchCriticalSpeeds",
@@ -37,9 +44,11 @@ __all__ = [
     "Campbell",
     "CriticalSpeeds",
     "Modes",
+    "Onset",
     "Orbit",
     "Peaks",
     "Sensitivity",
+    "SeparationMargins",
     "Unbalance",
     "UnbalanceResponse",
     "batch_campbell",
@@ -49,13 +58,19 @@ __all__ = [
     "campbell",
     "critical_speeds",
     "find_peaks",
+    "frf",
+    "log_decrement",
     "modes",
     "node_index",
     "orbit_of",
     "rad_s_to_rpm",
+    "refine_onset",
     "rpm_to_rad_s",
     "sensitivity",
+    "separation_margins",
+    "stability_onset",
     "track",
+    "ucs",
     "unbalance_force",
     "unbalance_response",
     "whirl_labels",

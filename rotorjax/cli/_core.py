@@ -8,6 +8,7 @@ import numpy as np
 
 from .. import analyses
 from ..analyses import WHIRL_LABELS, whirl_labels
+from ..analyses._stability import CAMPBELL_COLORS
 from ..model import STRUCTURES, load_model
 from ._io import (
     add_force,
@@ -40,6 +41,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--solver", choices=STRUCTURES, help="force a solver path")
     p.add_argument("--json", metavar="FILE", help="write the diagram as JSON ('-' for stdout)")
     p.add_argument("--plot", metavar="FILE.png", help="plot the diagram")
+    p.add_argument(
+        "--color", choices=CAMPBELL_COLORS, default="whirl", help="colour branches by whirl (default) or log decrement"
+    )
     add_force(p)
     p.set_defaults(func=run_campbell)
 
@@ -75,6 +79,7 @@ def run_modes(args: argparse.Namespace) -> int:
     m = analyses.modes(rotor, args.rpm, count=min(args.count, rotor.n_dof), solver=args.solver)
     f = np.asarray(m.frequency_hz)
     z = np.asarray(m.damping_ratio)
+    ld = np.asarray(m.log_decrement)
     labels = m.whirl_labels()
     if args.json:
         write_json(
@@ -83,8 +88,8 @@ def run_modes(args: argparse.Namespace) -> int:
                 "solver": m.solver,
                 **_method(m),
                 "modes": [
-                    {"frequency_hz": float(fi), "whirl": w, "damping_ratio": float(zi)}
-                    for fi, w, zi in zip(f, labels, z)
+                    {"frequency_hz": float(fi), "whirl": w, "damping_ratio": float(zi), "log_dec": float(di)}
+                    for fi, w, zi, di in zip(f, labels, z, ld)
                 ],
             },
             None,
@@ -93,8 +98,11 @@ def run_modes(args: argparse.Namespace) -> int:
         out(f"{rotor.name or args.model} at {args.rpm:g} rpm (solver: {m.solver}, {_method_text(m)})")
         out(
             table(
-                ["mode", "frequency [Hz]", "whirl", "damping ratio"],
-                [(i + 1, f"{fi:.6f}", w, f"{zi:.4g}") for i, (fi, w, zi) in enumerate(zip(f, labels, z))],
+                ["mode", "frequency [Hz]", "whirl", "damping ratio", "log dec"],
+                [
+                    (i + 1, f"{fi:.6f}", w, f"{zi:.4g}", f"{di:.4g}")
+                    for i, (fi, w, zi, di) in enumerate(zip(f, labels, z, ld))
+                ],
             )
         )
     if args.plot:
@@ -143,7 +151,7 @@ def run_campbell(args: argparse.Namespace) -> int:
         from ..plots import plot_campbell
 
         crit = analyses.critical_speeds(rotor, max_rpm=float(args.rpm[-1]))
-        plot_campbell(c, crit, args.plot, title=rotor.name or args.model)
+        plot_campbell(c, crit, args.plot, title=rotor.name or args.model, color=args.color)
     return 0
 
 
