@@ -250,7 +250,7 @@ def response_outputs(rotor):
     return {
         "amplitude x at 1.2 m": r.amplitude(1.2, "x"),
         "amplitude y at 0.45 m": r.amplitude(0.45, "y"),
-        "velocity amplitude x at 0.75 m": r.amplitude(0.75, "x", "velocity"),
+        "velocity amplitude x at 0.75 m": r.amplitude(0.75, "x", kind="velocity"),
         "phase y at 1.2 m": ph,
         "orbit major at 1.2 m": o.major,
         "orbit minor at 1.2 m": o.minor,
