@@ -3,10 +3,11 @@ is repeatable): M and K symmetric positive semi-definite, C symmetric positive s
 G skew-symmetric; the damped natural frequencies `rotorjax.modes` reports finite, ascending and
 equal to those of an independent dense scipy solve of the state-space matrix.
 
-Tolerances: symmetry to 1e-13 of the largest entry (the assembly adds element matrices that
-are symmetric to rounding); semi-definiteness to -1e-12 of the largest eigenvalue (measured:
-about -1e-16); the frequencies to 1e-7 relative (measured: below 1e-9; the state-space
-reference loses digits of the lowest mode to cond(K) ~ 1e9 at stiff bearings).
+Tolerances: symmetry to 1e-13 of the largest entry (measured: symmetric to the bit);
+semi-definiteness to -1e-12 of the largest eigenvalue (measured: every drawn M and K definite,
+smallest / largest eigenvalue >= 5.8e-9; C semi-definite, 0 for an undamped model); the
+frequencies to 2e-9 relative, about 10x the largest difference from the state-space reference
+measured over the drawn rotors (1.8e-10; it loses digits of the lowest modes to cond(K)).
 """
 
 import numpy as np
@@ -100,4 +101,4 @@ def test_matrices_and_frequencies(model, rpm):
     A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ (C + omega * G)]])
     lam = scipy.linalg.eigvals(A)
     ref = np.sort(lam.imag[lam.imag > 0])[:count] / (2 * np.pi)
-    np.testing.assert_allclose(f, ref, rtol=1e-7)
+    np.testing.assert_allclose(f, ref, rtol=2e-9)
