@@ -36,6 +36,7 @@ import jax.scipy.linalg as jsl
 
 from ..analyses import CIRCLE_TOLERANCE, node_index, unbalance_force, unbalance_response
 from ..assembly import assemble
+from ..eigen import speed_dependent_factors
 from ..model import Rotor
 
 #: speeds on the locating grid, per search window
@@ -73,20 +74,31 @@ class PeakSpec:
 
 def _curve_derivatives(rotor, spec: PeakSpec, omega):
     """p, p', p'' (d/dOmega) of the squared run-up curve at the probe, and (X, Y)."""
-    s = assemble(rotor)
-    M, C, G, K = (x.astype(complex) for x in (s.M, s.C, s.G, s.K))
     at, kg, ph = (jnp.asarray([u[k] for u in spec.unbalance], dtype=float) for k in range(3))
     U = unbalance_force(rotor, at, kg, ph)
     w = omega
-    D = K - w**2 * M + 1j * w * (C + w * G)
-    D1 = -2.0 * w * M + 1j * C + 2j * w * G
-    D2 = -2.0 * M + 2j * G
+    if rotor.speed_dependent:  # K(Omega), C(Omega) from the bearing tables: D', D'' by forward mode
+        sd = speed_dependent_factors(rotor, "general")
+
+        def dynamic(w):
+            s = sd.matrices(w * (30.0 / jnp.pi))
+            return s.K - w**2 * s.M + 1j * w * (s.C + w * s.G)
+
+        D = dynamic(w)
+        D1 = jax.jacfwd(dynamic)(w)
+        D2 = jax.jacfwd(jax.jacfwd(dynamic))(w)
+    else:
+        s = assemble(rotor)
+        M, C, G, K = (x.astype(complex) for x in (s.M, s.C, s.G, s.K))
+        D = K - w**2 * M + 1j * w * (C + w * G)
+        D1 = -2.0 * w * M + 1j * C + 2j * w * G
+        D2 = -2.0 * M + 2j * G
     lu = jsl.lu_factor(D)
     Q = jsl.lu_solve(lu, w**2 * U)
     Q1 = jsl.lu_solve(lu, 2.0 * w * U - D1 @ Q)
     Q2 = jsl.lu_solve(lu, 2.0 * U - 2.0 * (D1 @ Q1) - D2 @ Q)
     i = node_index(rotor.node_positions(), spec.probe)
-    n1 = 2 * rotor.n_nodes
+    n1 = rotor.plane_size
     X, Y = Q[2 * i], Q[n1 + 2 * i]
     X1, Y1 = Q1[2 * i], Q1[n1 + 2 * i]
     X2, Y2 = Q2[2 * i], Q2[n1 + 2 * i]
