@@ -113,7 +113,7 @@ def support_blocks(rotor: Rotor, rpm=None):
     return [(s.dofs(rotor), s.stiffness(rpm), s.damping(rpm), s.mass()) for s in rotor.supports]
 
 
-def assemble(rotor: Rotor, rpm=None) -> System:
+def assemble(rotor: Rotor, rpm: float | jax.Array | None = None) -> System:
     """Full system matrices M, C, G (per unit speed), K of `rotor` with its support
     coefficients at the speed `rpm` (rpm; None: at rest), jit-compatible."""
     pm = plane_matrices(rotor)
