@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+from jax.typing import ArrayLike
 
 from ._pytree import pytree_dataclass
 from .elements import beam_element, disk_element
@@ -107,13 +108,13 @@ def _place(A, rotor: Rotor, blocks):
     return A
 
 
-def support_blocks(rotor: Rotor, rpm=None):
+def support_blocks(rotor: Rotor, rpm: ArrayLike | None = None) -> list:
     """[(dofs, stiffness, damping, mass)] of every support element at the speed `rpm` (rpm;
     None: at rest)."""
     return [(s.dofs(rotor), s.stiffness(rpm), s.damping(rpm), s.mass()) for s in rotor.supports]
 
 
-def assemble(rotor: Rotor, rpm=None) -> System:
+def assemble(rotor: Rotor, rpm: ArrayLike | None = None) -> System:
     """Full system matrices M, C, G (per unit speed), K of `rotor` with its support
     coefficients at the speed `rpm` (rpm; None: at rest), jit-compatible."""
     pm = plane_matrices(rotor)
@@ -132,7 +133,7 @@ def assemble(rotor: Rotor, rpm=None) -> System:
     return System(M=M, C=C, G=G, K=K)
 
 
-def isotropic_plane_system(rotor: Rotor, rpm=None) -> PlaneMatrices:
+def isotropic_plane_system(rotor: Rotor, rpm: ArrayLike | None = None) -> PlaneMatrices:
     """One-plane matrices (plane a, `rotor.plane_size` DOFs) with the isotropic support
     stiffness (kxx + kyy) / 2 (and housing mass (mx + my) / 2) at the speed `rpm` added.
 

@@ -23,12 +23,18 @@ values are held (ROSS extrapolates from the end slopes, which can turn a stiffne
 from __future__ import annotations
 
 import warnings
+from typing import TYPE_CHECKING
 
+import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from .._pytree import pytree_dataclass, static
 from ._fields import BEARING_FIELD_TABLE
+
+if TYPE_CHECKING:
+    from ._rotor import Rotor
 
 COEFFICIENTS = tuple(f.name for f in BEARING_FIELD_TABLE)
 STIFFNESS = ("kxx", "kxy", "kyx", "kyy")
@@ -67,7 +73,7 @@ def pchip_slopes(x, y):
     return jnp.concatenate([first[..., None], inner, last[..., None]], axis=-1)
 
 
-def interpolate(x, y, at, method: str = "pchip"):
+def interpolate(x: ArrayLike, y: ArrayLike, at: ArrayLike, method: str = "pchip") -> jax.Array:
     """Table `y` (T,) at knots `x` (concrete, strictly increasing) evaluated at `at` (any shape),
     holding the end values outside [x_0, x_T-1]. Differentiable in `y` and `at`."""
     x = np.asarray(x, dtype=float)
@@ -302,7 +308,7 @@ class Housing:
 
 
 # ---------------------------------------------------------------------------------------
-def table_range(rotor):
+def table_range(rotor: Rotor) -> tuple[float, float] | None:
     """(lowest, highest) table speed over the speed-dependent bearings (rpm), or None."""
     tables = [b.rpm for b in rotor.bearings if b.is_speed_dependent]
     if not tables:
@@ -310,7 +316,7 @@ def table_range(rotor):
     return min(t[0] for t in tables), max(t[-1] for t in tables)
 
 
-def warn_outside_tables(rotor, rpm) -> None:
+def warn_outside_tables(rotor: Rotor, rpm: ArrayLike) -> None:
     """Warn (once per bearing and side) when concrete speeds `rpm` leave a bearing's table:
     there its end values are held."""
     if not _concrete(rpm):
