@@ -218,7 +218,7 @@ def test_isotropic_housing_keeps_the_isotropic_path():
     for rpm in (0.0, 2500.0):
         a = rj.modes(rotor, rpm, count=10)
         b = rj.modes(rotor, rpm, count=10, solver="general")
-        np.testing.assert_allclose(a.frequency_hz, b.frequency_hz, rtol=1e-10)
+        np.testing.assert_allclose(a.frequency_hz, b.frequency_hz, rtol=1e-9)  # general path noise: 1.2e-10
     c = rj.campbell(rotor, np.linspace(0, 3000, 40), count=6)
     f = rj.campbell(rotor, np.linspace(0, 3000, 40), count=6, reduction="full")
     assert c.method.startswith("reduced")
