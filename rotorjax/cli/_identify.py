@@ -6,7 +6,6 @@ report says why); 2 bad input (one line naming the field and value).
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 from ._io import OutputExists, add_force, check_writable, out, write_json
@@ -24,7 +23,11 @@ def register(sub):
     p.add_argument(
         "--plot", metavar="DIR", help="write Campbell before/after, convergence and posterior figures into DIR"
     )
-    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress (otherwise one updating line on a terminal, a line every few seconds elsewhere)",
+    )
     add_force(p)
     p.set_defaults(func=run_identify)
 
@@ -45,8 +48,6 @@ def run_identify(args):
                 check_writable(str(f), args.force, "--plot")
     study = load_study(args.config)
     result = identify(study, quiet=args.quiet)
-    if not args.quiet and sys.stderr.isatty():
-        sys.stderr.write("\n")
     if args.json:
         write_json(to_json(result), args.json)
     if args.json != "-":

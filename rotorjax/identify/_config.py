@@ -28,7 +28,7 @@ class ConfigError(RotorjaxError):
 
 
 _TOP = ("title", "description", "model", "fit", "measurement", "parameter")
-_FIT = ("optimizer", "starts", "seed", "tolerance", "max_iterations", "accept_sigma")
+_FIT = ("optimizer", "starts", "candidates", "seed", "tolerance", "max_iterations", "accept_sigma")
 _MEAS = (
     "name",
     "kind",
@@ -81,7 +81,11 @@ class Study:
         model: the `model` entry as written.
         measurements, parameters: tuples of `Measurement` / `Parameter`.
         options: `FitOptions` (quiet is set by the caller).
-        starts, seed: multi-start count and seed.
+        starts: local fits (the initial values plus the best distinct screened candidates);
+            None: `default_starts` for the number of parameters.
+        candidates: size of the space-filling screen over the bounds; None:
+            `default_candidates`; 0: no screen (starts spread at random, the initial values first).
+        seed: seed of the screen's design (and of random starts).
         accept_sigma: a target counts as reached when |predicted - measured| <= this x sigma.
         title: optional title.
     """
@@ -92,8 +96,9 @@ class Study:
     measurements: tuple
     parameters: tuple
     options: FitOptions
-    starts: int = 4
+    starts: int | None = None
     seed: int = 0
+    candidates: int | None = None
     accept_sigma: float = 3.0
     title: str = ""
 
@@ -323,7 +328,8 @@ def study_from_dict(data: dict, *, source: str = "config", base: Path | None = N
     )
     if not options.tolerance < 1:
         raise ConfigError(f"{w}.fit.tolerance: must be < 1, got {options.tolerance:g}")
-    starts = _int(fit_in, "starts", f"{w}.fit", default=4, high=1024)
+    starts = _int(fit_in, "starts", f"{w}.fit", default=None, high=1024)
+    candidates = _int(fit_in, "candidates", f"{w}.fit", default=None, low=0, high=100000)
     seed = _int(fit_in, "seed", f"{w}.fit", default=0, low=0)
     accept = _num(fit_in, "accept_sigma", f"{w}.fit", default=3.0, positive=True)
 
@@ -366,6 +372,7 @@ def study_from_dict(data: dict, *, source: str = "config", base: Path | None = N
         options=options,
         starts=starts,
         seed=seed,
+        candidates=candidates,
         accept_sigma=accept,
         title=title,
     )

@@ -284,27 +284,33 @@ def layout(measurements, n_dof: int) -> Layout:
 
 
 def mode_count(measurements, n_dof: int) -> int:
-    """How many modes to compute per speed: enough margin to track the paired ones."""
+    """How many modes to compute per speed: enough margin to track the paired ones (named
+    modes need 4 above the highest; modes paired automatically twice their number at one
+    speed, plus 6)."""
     freq = [m for m in measurements if m.kind == "natural_frequency"]
     top = max([m.mode or 0 for m in freq] + [0])
-    return int(min(n_dof, max(8, 2 * len(freq) + 6, top + 4)))
+    per_speed = {}
+    for m in freq:
+        per_speed[m.rpm] = per_speed.get(m.rpm, 0) + (m.mode is None)
+    auto = max(per_speed.values(), default=0)
+    return int(min(n_dof, max(8, 2 * auto + 6 if auto else 0, top + 4)))
 
 
-def spectra(rotor, lay: Layout):
+def spectra(rotor, lay: Layout, reduction="full"):
     """All predicted modes at the distinct speeds (frequency Hz, whirl, shape) and critical
     speeds (Hz of rotation, whirl) at the distinct orders, each kind in one batched call
     (`batch_map`: vmap, or lax.map where batched LAPACK can deadlock); the response peaks
     (Hz of rotation, amplitude, position in the window, whirl), one `peak_speed` per distinct
-    peak."""
+    peak. `reduction`: "full", or a basis size for the modes and critical speeds (the basis is
+    built from the model at hand, so it follows the fit's iterate)."""
     out = {}
     if lay.speeds:
-        # the full model: exact values for the fit (the models are small)
         m = batch_map(
-            lambda r: modes(rotor, r, count=lay.count, reduction="full"), jnp.asarray(lay.speeds, dtype=float)
+            lambda r: modes(rotor, r, count=lay.count, reduction=reduction), jnp.asarray(lay.speeds, dtype=float)
         )
         out["freq"] = (m.frequency_hz, m.whirl, m.shape)
     if lay.orders:
-        c = batch_map(lambda n: critical_speeds(rotor, n, reduction="full"), jnp.asarray(lay.orders, dtype=float))
+        c = batch_map(lambda n: critical_speeds(rotor, n, reduction=reduction), jnp.asarray(lay.orders, dtype=float))
         out["crit"] = (c.rpm / 60.0, c.whirl)
     if lay.peak_specs:
         pk = [peak_speed(rotor, spec, spec.near_hz) for spec in lay.peak_specs]
@@ -319,7 +325,7 @@ def _mac(reference, shapes):
     return num / den
 
 
-def predict(rotor, lay: Layout, pairing: dict):
+def predict(rotor, lay: Layout, pairing: dict, reduction="full"):
     """Predicted values (Hz) of the paired modes, and their 0-based positions.
 
     Arguments:
@@ -339,7 +345,7 @@ def predict(rotor, lay: Layout, pairing: dict):
         (hz, position), arrays of shape (number of measurements,).
     """
     M = len(lay.freq_index) + len(lay.crit_index) + len(lay.peak_index)
-    sp = spectra(rotor, lay)
+    sp = spectra(rotor, lay, reduction)
     hz = jnp.zeros(M)
     pos = jnp.zeros(M, jnp.int32)
     if lay.freq_index:

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ._measurements import AMPLITUDE, describe_pairing
+from ._study import ACCEPT_PROBABILITY
 
 PLOT_FILES = ("campbell_before_after.png", "convergence.png", "posterior.png")
 
@@ -24,6 +25,10 @@ def to_json(result) -> dict:
     `std` is the first-order standard deviation in the parameter's units (x * std(ln x)
     for log-scale parameters) and `null` where the data and priors cannot determine it;
     `condition_number` is `null` when infinite; correlations are `null` where undefined.
+    `solutions` lists the distinct solutions whose fit is acceptable (chi-square below
+    `acceptance.chi_square_below`, the `ACCEPT_PROBABILITY` quantile with M - P degrees of
+    freedom, and every measurement within accept_sigma), best first; the first is always
+    the best one (`parameters`), acceptable or not. `predicted_hz` follows `measurements`.
     `paired_mode` is the 1-based position of the paired mode at the fitted model, in the
     ascending list `rotorjax modes` (at that rpm) or `rotorjax critical` (that order) prints
     (a response peak: among the peaks in its window). A response amplitude's entry holds
@@ -54,6 +59,17 @@ def to_json(result) -> dict:
         meas.append(entry)
     unc = result.uncertainty
     corr = {a: {b: _num(unc.correlation[i, j]) for j, b in enumerate(paths)} for i, a in enumerate(paths)}
+    solutions = [
+        {
+            "parameters": {path: float(s["values"][i]) for i, path in enumerate(paths)},
+            "loss": _num(s["loss"]),
+            "converged": bool(s["converged"]),
+            "acceptable": bool(s["acceptable"]),
+            "predicted_hz": [_num(v) for v in s["predicted"]],
+            "note": s["note"],
+        }
+        for s in result.solutions
+    ]
     return {
         "converged": bool(result.converged),
         "message": result.message,
@@ -67,6 +83,13 @@ def to_json(result) -> dict:
             "poorly_determined": [paths[i] for i in unc.poorly_determined],
         },
         "correlations": corr,
+        "solutions": solutions,
+        "acceptance": {
+            "chi_square_below": _num(result.threshold),
+            "probability": ACCEPT_PROBABILITY,
+            "accept_sigma": float(result.study.accept_sigma),
+        },
+        "global_search": {"candidates": int(result.candidates), "starts": len(result.start_losses)},
     }
 
 
@@ -95,6 +118,11 @@ def text(result) -> str:
         f"(best of {len(result.start_losses)} starts: start {result.best_start}; "
         f"{int(np.sum(result.start_converged))} stopped on tolerance); {result.wall_s:.2f} s"
     )
+    if result.candidates:
+        L.append(
+            f"global search: {result.candidates} candidates screened over the bounds ({result.screen_s:.2f} s), "
+            f"local fits from the initial values and the {len(result.start_losses) - 1} best distinct ones"
+        )
     L.append("")
     L.append("Measurements (predicted at the start and at the fit; pairing at the fit):")
     rows = []
@@ -151,10 +179,21 @@ def text(result) -> str:
         v = unc.directions[:, k]
         comp = " ".join(f"{v[i]:+.2f} {par.paths[i]}" for i in np.argsort(-np.abs(v)) if abs(v[i]) >= 0.1)
         L.append(f"  poorly determined direction (singular value {unc.singular_values[k]:.3g}): {comp}")
+    n_sol = len(result.solutions)
     if unc.poorly_determined:
         L.append("  the data cannot pin down: " + ", ".join(par.paths[i] for i in unc.poorly_determined))
+    elif n_sol > 1:
+        L.append(
+            f"  the parameters are NOT determined: the data admit {n_sol} solutions (below); "
+            "around each one the data fix every parameter"
+        )
+    elif result.candidates:
+        L.append(
+            "  every parameter is determined by the data around this solution, "
+            "and the global search found no other acceptable one"
+        )
     else:
-        L.append("  every parameter is determined by the data")
+        L.append("  every parameter is determined by the data around this solution (no global search was run)")
     P = par.size
     if P > 1:
         pairs = [
@@ -170,6 +209,8 @@ def text(result) -> str:
         ]
         if strong:
             L.append("Strong correlations: " + "; ".join(strong))
+    L.append("")
+    L.extend(_solutions_text(result))
     if result.binding:
         L.append("")
         L.append("Bounds that bind:")
@@ -181,6 +222,32 @@ def text(result) -> str:
         for path, g, factor in result.helpers[:5]:
             L.append(f"  {path:32s} {g:+.4g}   (alone, to first order: x {factor:.3g})")
     return "\n".join(L)
+
+
+def _solutions_text(result) -> list:
+    par = result.problem.parameterisation
+    sols = result.solutions
+    ok = [s for s in sols if s["acceptable"]]
+    head = (
+        f"Solutions: the data admit {len(ok)} ({'acceptable: ' if ok else ''}chi-square <= {result.threshold:.4g}, "
+        f"the {100 * ACCEPT_PROBABILITY:g} % quantile for {max(result.problem.n_data - par.size, 1)} degrees of "
+        f"freedom, and every measurement within {result.study.accept_sigma:g} sigma)"
+    )
+    if not ok:
+        head = (
+            f"Solutions: none fits acceptably (chi-square <= {result.threshold:.4g}, the "
+            f"{100 * ACCEPT_PROBABILITY:g} % quantile, and every measurement within "
+            f"{result.study.accept_sigma:g} sigma); the best is shown"
+        )
+    rows = []
+    for k, s in enumerate(sols):
+        rows.append(
+            [f"{k + 1}", f"{s['loss']:.4g}", "yes" if s["converged"] else "no"] + [f"{v:.6g}" for v in s["values"]]
+        )
+    out = [head, _table(["#", "loss", "converged", *par.paths], rows)]
+    for k, s in enumerate(sols):
+        out.append(f"  {k + 1}: {s['note']}")
+    return out
 
 
 def _table(headers, rows):

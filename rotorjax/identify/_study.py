@@ -12,7 +12,21 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..model import get_value, replace_values, value_paths
-from ._fit import CONVERGED_REASONS, REASONS, FitOptions, fit, starting_points
+from ._fit import (
+    CONVERGED_REASONS,
+    PROGRESS,
+    REASONS,
+    FitOptions,
+    chi2_quantile,
+    cluster,
+    default_candidates,
+    default_starts,
+    design_u,
+    distinct_best,
+    fit,
+    screen,
+    starting_points,
+)
 from ._measurements import Layout, PairingError, check_measurements, describe_pairing, layout, pair, predict, spectra
 from ._parameters import Parameterisation, parameterise
 from ._uncertainty import Uncertainty, analyse
@@ -33,6 +47,7 @@ class Problem:
     parameterisation: Parameterisation
     measurements: tuple
     layout: Layout
+    reduction: object = "full"  # "full" or the basis size of the modes / critical speeds (`fit_basis`)
 
     @property
     def n_data(self) -> int:
@@ -52,7 +67,7 @@ class Problem:
 
     def predict_z(self, z, pairing):
         """(predicted Hz, 0-based paired positions) at natural coordinates z."""
-        return predict(self.rotor_at(z), self.layout, pairing)
+        return predict(self.rotor_at(z), self.layout, pairing, self.reduction)
 
     def residuals_z(self, z, data):
         hz, _ = self.predict_z(z, data["pairing"])
@@ -62,10 +77,81 @@ class Problem:
     def residuals_u(self, u, data):
         return self.residuals_z(self.parameterisation.natural_from_u(u), data)
 
+    def self_paired_residuals_z(self, z):
+        """Weighted residuals at z with every measurement paired on the model at z itself
+        (no pairing data): a named `mode` by its position, otherwise the nearest predicted
+        natural frequency or critical speed (of the named whirl; not one-to-one, so a lower
+        bound of the paired loss); response peaks as always (searched in their window). What
+        the global screen evaluates at thousands of candidates in one call."""
+        lay = self.layout
+        sp = spectra(self.rotor_at(z), lay, self.reduction)
+        meas = jnp.asarray(self.measured)
+        hz = jnp.zeros(self.n_data)
+        if lay.freq_index:
+            f, w, _ = sp["freq"]
+            g = np.asarray(lay.freq_group)
+            ii = np.asarray(lay.freq_index)
+            fixed = np.array(
+                [min(self.measurements[i].mode or 0, f.shape[1]) - 1 for i in lay.freq_index], dtype=np.int32
+            )
+            fw = jnp.asarray(lay.freq_whirl)[:, None]
+            allowed = (fw == 0) | (w[g] == fw)
+            dist = jnp.where(allowed, jnp.abs(f[g] - meas[ii][:, None]), jnp.inf)
+            idx = jnp.where(jnp.asarray(fixed) >= 0, jnp.asarray(fixed), jnp.argmin(dist, axis=1))
+            sel = jnp.take_along_axis(f[g], idx[:, None], axis=1)[:, 0]
+            sel = jnp.where(jnp.any(allowed, axis=1) | (jnp.asarray(fixed) >= 0), sel, jnp.nan)
+            hz = hz.at[ii].set(sel)
+        if lay.crit_index:
+            c, cw = sp["crit"]
+            g = np.asarray(lay.crit_group)
+            ii = np.asarray(lay.crit_index)
+            want = jnp.asarray(lay.crit_whirl)[:, None]
+            allowed = jnp.isfinite(c[g]) & ((want == 0) | (cw[g] == want))
+            dist = jnp.where(allowed, jnp.abs(c[g] - meas[ii][:, None]), jnp.inf)
+            sel = jnp.take_along_axis(c[g], jnp.argmin(dist, axis=1)[:, None], axis=1)[:, 0]
+            hz = hz.at[ii].set(jnp.where(jnp.any(allowed, axis=1), sel, jnp.nan))
+        if lay.peak_index:
+            ph, pa, _, _ = sp["peak"]
+            g = np.asarray(lay.peak_group)
+            hz = hz.at[np.asarray(lay.peak_index)].set(jnp.where(jnp.asarray(lay.peak_amplitude), pa[g], ph[g]))
+        r = (hz - meas) / self.sigma
+        return jnp.concatenate([r, self.parameterisation.prior_residuals(z)])
+
+    @functools.cached_property
+    def screen_loss_u(self):
+        """u -> the self-paired loss (`self_paired_residuals_z`); a stable function object
+        for `rotorjax.identify.screen`."""
+
+        def loss(u):
+            r = self.self_paired_residuals_z(self.parameterisation.natural_from_u(u))
+            return r @ r
+
+        return loss
+
     # compiled helpers (one compilation per problem)
     @functools.cached_property
     def spectra_u(self):
-        return jax.jit(lambda u: spectra(self.parameterisation.apply(self.rotor, u), self.layout))
+        return jax.jit(lambda u: spectra(self.parameterisation.apply(self.rotor, u), self.layout, self.reduction))
+
+    @functools.cached_property
+    def full_model(self):
+        """The same problem on the full model (itself if it is one)."""
+        return self if self.reduction == "full" else dataclasses.replace(self, reduction="full")
+
+    @functools.cached_property
+    def evaluate_and_jacobian_z(self):
+        """jit: (z, data) -> (predicted, positions, residuals, d residuals / dz), one pass."""
+
+        def ev(z, data):
+            def res(zz):
+                hz, pos = self.predict_z(zz, data["pairing"])
+                r = jnp.concatenate([(hz - data["hz"]) / self.sigma, self.parameterisation.prior_residuals(zz)])
+                return r, (hz, pos, r)
+
+            J, (hz, pos, r) = jax.jacfwd(res, has_aux=True)(z)
+            return hz, pos, r, J
+
+        return jax.jit(ev)
 
     @functools.cached_property
     def evaluate_z(self):
@@ -106,11 +192,43 @@ class Problem:
         }
 
 
-def make_problem(rotor, parameterisation, measurements) -> Problem:
-    """The `Problem` of fitting `parameterisation` on `rotor` to `measurements`."""
+#: a reduced basis is used inside fits from this many DOFs (smaller models are solved in full)
+FIT_BASIS_MIN_DOF = 64
+#: reduced-basis predictions must agree with the full model's within this many sigma at the
+#: optimum, else the fit is finished on the full model
+FIT_BASIS_TOLERANCE_SIGMA = 0.01
+
+
+def fit_basis(rotor, lay: Layout, *, structure=None):
+    """Basis size of the reduced model used inside fits: the smallest whose model has 4 modes
+    more than the fit computes (`Layout.count`), or "full" for small models (fewer than
+    `FIT_BASIS_MIN_DOF` DOFs) or when no basis would be smaller than half the model. The basis
+    is rebuilt from every iterate's model (its rest modes and their gyroscopic corrections),
+    and `identify` checks the optimum on the full model."""
+    if rotor.n_dof < FIT_BASIS_MIN_DOF or not (lay.speeds or lay.orders):
+        return "full"
+    from ..analyses._reduce import capacity
+    from ..eigen import choose_solver
+    from ..reduction import max_size
+
+    solver = structure or choose_solver(rotor, None)
+    for m in range(2, max_size(rotor, solver) // 2 + 1):
+        if capacity(rotor, solver, m) >= lay.count + 4:
+            return m
+    return "full"
+
+
+def make_problem(rotor, parameterisation, measurements, *, reduction="auto") -> Problem:
+    """The `Problem` of fitting `parameterisation` on `rotor` to `measurements`; `reduction`:
+    "auto" (`fit_basis`), "full", or a basis size."""
     measurements = tuple(measurements)
     check_measurements(measurements, rotor)
-    return Problem(rotor, parameterisation, measurements, layout(measurements, rotor.n_dof))
+    lay = layout(measurements, rotor.n_dof)
+    if reduction == "auto":  # sized on the model as the fit traces it (its solver path)
+        seen = []
+        jax.eval_shape(lambda u: seen.append(parameterisation.apply(rotor, u)) or 0.0, parameterisation.init())
+        reduction = fit_basis(rotor, lay, structure=seen[0].structure)
+    return Problem(rotor, parameterisation, measurements, lay, reduction)
 
 
 @dataclasses.dataclass
@@ -143,6 +261,10 @@ class Identification:
     binding: list  # [(path, "lower"|"upper", wants "higher"|"lower")]
     wall_s: float
     pairing: dict = None
+    solutions: list = dataclasses.field(default_factory=list)  # distinct acceptable solutions, best first
+    threshold: float = float("nan")  # chi-square below which a solution is acceptable
+    candidates: int = 0  # candidates screened
+    screen_s: float = 0.0
 
     @property
     def residual_hz(self):
@@ -159,9 +281,8 @@ class Identification:
 
 def _whirl_of(problem: Problem, z, position):
     """Whirl code (+1/-1/0) of each paired mode at z."""
-    sp = jax.tree_util.tree_map(
-        np.asarray, jax.jit(lambda zz: spectra(problem.rotor_at(zz), problem.layout))(jnp.asarray(z))
-    )
+    u = problem.parameterisation.u_from_natural(jnp.asarray(z))
+    sp = jax.tree_util.tree_map(np.asarray, problem.spectra_u(u))
     lay = problem.layout
     out = [0] * problem.n_data
     for j, i in enumerate(lay.freq_index):
@@ -201,7 +322,7 @@ def sensitivity_to_others(problem: Problem, z, data, r):
     def res(t, zz):
         rr = problem.rotor_at(zz)
         rr = replace_values(rr, {p: base[i] * jnp.exp(t[i]) for i, p in enumerate(paths)})
-        hz, _ = predict(rr, problem.layout, data["pairing"])
+        hz, _ = predict(rr, problem.layout, data["pairing"], problem.reduction)
         return (hz - data["hz"]) / problem.sigma
 
     J = np.asarray(jax.jit(jax.jacfwd(res))(jnp.zeros(len(paths)), jnp.asarray(z)))
@@ -215,15 +336,98 @@ def sensitivity_to_others(problem: Problem, z, data, r):
     return out
 
 
-def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -> Identification:
-    """Run a study (`rotorjax.identify.load_study(...)`): the fit, uncertainty, diagnosis.
+#: probability of the chi-square test that decides whether a solution fits acceptably
+ACCEPT_PROBABILITY = 0.95
+#: x/y mirror of a bearing field (x <-> y swaps kxx with kyy and kxy with kyx)
+_MIRROR_FIELD = {
+    "kxx": "kyy",
+    "kyy": "kxx",
+    "kxy": "kyx",
+    "kyx": "kxy",
+    "cxx": "cyy",
+    "cyy": "cxx",
+    "cxy": "cyx",
+    "cyx": "cxy",
+}
 
-    Multi-start: all starts run in one vmapped, compiled loop; the best (lowest loss) wins.
-    Pairing: each start pairs the measurements on its own starting model (start 0: the
-    config's initial values) and keeps that pairing fixed during its fit; if at the best
-    optimum the nearest predicted mode / critical speed of a measurement is another one,
-    the pairing is redone there and that start refitted from its optimum (at most twice,
-    with the same compiled loop); the report lists every re-pairing.
+
+def _mirror_path(path: str) -> str:
+    parts = path.split(".")
+    if parts[0] == "bearing" and parts[-1] in _MIRROR_FIELD:
+        return ".".join([*parts[:-1], _MIRROR_FIELD[parts[-1]]])
+    return path
+
+
+def mirror_permutation(parameterisation: Parameterisation):
+    """The x/y mirror as a permutation of the fitted parameters (parameter i takes the value
+    of parameter perm[i]), or None when the parameters have no such image (a fitted kxx
+    without its kyy, other bounds or scale) or the mirror moves nothing."""
+    params = parameterisation.parameters
+    key = {frozenset(p.paths): j for j, p in enumerate(params)}
+    perm = []
+    for p in params:
+        j = key.get(frozenset(_mirror_path(q) for q in p.paths))
+        if j is None:
+            return None
+        o = params[j]
+        if (o.lower, o.upper, o.scale) != (p.lower, p.upper, p.scale):
+            return None
+        perm.append(j)
+    if perm == list(range(len(params))):
+        return None
+    return np.array(perm)
+
+
+def _unit_cube(u):
+    return 1.0 / (1.0 + np.exp(-np.asarray(u, dtype=float)))
+
+
+def _start_points(problem: Problem, study, u_init, quiet=True) -> tuple:
+    """Starting points (B, P): the initial values, then the best distinct candidates of the
+    screen (see `identify`); and (candidates screened, their losses)."""
+    param = problem.parameterisation
+    P = param.size
+    n_starts = study.starts if study.starts is not None else default_starts(P)
+    n_cand = study.candidates if study.candidates is not None else default_candidates(P)
+    u_init = np.asarray(u_init, dtype=float)
+    if n_starts <= 1:
+        return u_init[None, :], 0, np.zeros(0)
+    if n_cand == 0:
+        return starting_points(param, n_starts, study.seed), 0, np.zeros(0)
+    U = design_u(n_cand, P, study.seed)
+    if not quiet:
+        PROGRESS.note(f"screening {n_cand} candidates over the bounds")
+    L = np.asarray(screen(problem.screen_loss_u, jnp.asarray(U)))
+    q = _unit_cube(U)
+    picks = distinct_best(q, L, n_starts - 1, min_distance=n_cand ** (-1.0 / P), exclude=[_unit_cube(u_init)])
+    if len(picks) < n_starts - 1:  # too few distinct ones: the next best
+        rest = [int(i) for i in np.argsort(L, kind="stable") if np.isfinite(L[i]) and int(i) not in picks]
+        picks += rest[: n_starts - 1 - len(picks)]
+    u = [u_init] + [U[i] for i in picks]
+    if len(u) < n_starts:  # the screen found too few finite candidates
+        u += list(starting_points(param, n_starts - len(u) + 1, study.seed)[1:])
+    return np.stack(u), n_cand, L
+
+
+def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -> Identification:
+    """Run a study (`rotorjax.identify.load_study(...)`): the global search, uncertainty,
+    the other solutions, diagnosis.
+
+    Global search: a Latin hypercube of `candidates` points over the bounds (uniform in the
+    natural coordinates) is screened with the self-paired loss in one compiled, vmapped
+    call; the local fit (Levenberg-Marquardt by default) then runs from the initial values
+    and the best candidates that are distinct (at least the design's spacing apart), all
+    starts in one vmapped, compiled loop; the best (lowest loss) wins. The optima of all
+    starts are clustered (`rotorjax.identify.cluster`) into distinct solutions; each is
+    acceptable when its chi-square is below the `ACCEPT_PROBABILITY` quantile (M - P degrees
+    of freedom, at least 1) and every measurement is within accept_sigma. The x/y mirror of
+    the best solution is evaluated too (`mirror_permutation`): when it fits exactly as well,
+    it is a twin the data cannot separate and is reported as such.
+    Pairing: each start pairs the measurements on its own starting model and keeps that
+    pairing fixed during its fit; if at the best optimum the nearest predicted mode /
+    critical speed of a measurement is another one, the pairing is redone there and that
+    start refitted from its optimum (at most twice, with the same compiled loop); the report
+    lists every re-pairing.
 
     Arguments:
         study: a `Study` (from `load_study` / `study_from_dict`).
@@ -238,9 +442,11 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
     param = parameterise(study.parameters, rotor)
     options = dataclasses.replace(options or study.options, quiet=quiet)
     problem = make_problem(rotor, param, study.measurements)
-    u_starts = starting_points(param, study.starts, study.seed)
     u_init = np.asarray(param.init())
     start_pairing, _ = problem.pair_at(u_init)
+    t_screen = time.perf_counter()
+    u_starts, n_screened, _screen_losses = _start_points(problem, study, u_init, quiet)
+    t_screen = time.perf_counter() - t_screen
     # every start pairs the measurements on its own starting model (start 0: the config's
     # initial values), so that multi-start also explores the pairings
     pairings = [start_pairing]
@@ -257,18 +463,24 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
             "hz": jnp.broadcast_to(jnp.asarray(problem.measured), (len(pairings), problem.n_data)),
             "pairing": jax.tree_util.tree_map(jnp.asarray, stacked),
         }
-        res = fit(problem.residuals_u, jnp.asarray(u_starts), batch, problem.n_data, options)
+        if not options.quiet:
+            PROGRESS.start(f"local fits from {len(pairings)} starts", options.max_iterations)
+        try:
+            res = fit(problem.residuals_u, jnp.asarray(u_starts), batch, problem.n_data, options)
+            jax.block_until_ready(res)
+        finally:
+            PROGRESS.close()
         losses = np.asarray(res.loss)
         conv = np.isin(np.asarray(res.reason), CONVERGED_REASONS)
         best = int(np.argmin(np.where(np.isfinite(losses), losses, np.inf)))
         if previous is not None and not losses[best] < previous[0]:
             # the refit found nothing better: keep the previous optimum
-            _, res, losses, conv, best, u_best, pairing = previous
+            _, res, losses, conv, best, u_best, pairing, pairings = previous
             repaired.append("the refit did not lower the loss; the previous optimum is kept")
             break
         u_best = np.asarray(res.u[best])
         pairing = pairings[best]
-        previous = (losses[best], res, losses, conv, best, u_best, pairing)
+        previous = (losses[best], res, losses, conv, best, u_best, pairing, list(pairings))
         # would nearest pairing at the optimum choose other modes than the fit tracked?
         z_best = param.natural_from_u(jnp.asarray(u_best))
         again, _ = problem.pair_at(u_best)
@@ -300,26 +512,51 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
                     f"{m.name}: {describe_pairing(m, int(a))} ({fa:.4g} Hz) -> "
                     f"{describe_pairing(m, int(b))} ({fb:.4g} Hz), refitted"
                 )
-        # refit: the best start from its optimum with the new pairing, the others as before
+        # refit: the best start from its optimum with the new pairing, the others from their optima
         pairings[best] = again
-        u_starts = np.array(u_starts)
+        u_starts = np.array(res.u)
         u_starts[best] = u_best
 
     data = problem.data(pairing)
+    reason_code = int(np.asarray(res.reason)[best])
+    # the optimum on the full model: predictions, residuals and the Jacobian of the covariance
+    full = problem.full_model
     z = np.asarray(param.natural_from_u(jnp.asarray(u_best)))
+    hz, pos, r, J = (np.asarray(a) for a in full.evaluate_and_jacobian_z(jnp.asarray(z), data))
+    if full is not problem:
+        hz_reduced = np.asarray(problem.evaluate_z(jnp.asarray(z), data)[0])
+        off = float(np.max(np.abs(hz - hz_reduced) / problem.sigma))
+        if not off <= FIT_BASIS_TOLERANCE_SIGMA:
+            one = jax.tree_util.tree_map(lambda a: jnp.asarray(a)[None], data)
+            if not options.quiet:
+                PROGRESS.start("finishing on the full model", options.max_iterations)
+            try:
+                rf = jax.block_until_ready(
+                    fit(full.residuals_u, jnp.asarray(u_best)[None], one, problem.n_data, options)
+                )
+            finally:
+                PROGRESS.close()
+            if float(rf.loss[0]) <= float(r @ r):
+                u_best = np.asarray(rf.u[0])
+                reason_code = int(rf.reason[0])
+                z = np.asarray(param.natural_from_u(jnp.asarray(u_best)))
+                hz, pos, r, J = (np.asarray(a) for a in full.evaluate_and_jacobian_z(jnp.asarray(z), data))
+            repaired.append(
+                f"the reduced model (basis {problem.reduction}) was {off:.2g} sigma off at the optimum; "
+                "finished on the full model"
+            )
     values = np.asarray(param.values_from_natural(jnp.asarray(z)))
-    hz, pos, r = (np.asarray(a) for a in problem.evaluate_z(jnp.asarray(z), data))
     hz0, _, _ = problem.evaluate_z(param.natural_from_u(jnp.asarray(u_init)), problem.data(start_pairing))
-    J = np.asarray(problem.jacobian_z(jnp.asarray(z), data))
     unc = analyse(J, problem.n_data, param.column_scales)
     bounds = param.at_bound(z)
     loss = float(r @ r)
     measured = problem.measured
-    reason_code = int(np.asarray(res.reason)[best])
     optimiser_ok = reason_code in CONVERGED_REASONS
     within = np.abs(hz - measured) <= study.accept_sigma * problem.sigma
     reached = bool(np.all(within))
     whirl = _whirl_of(problem, z, pos)
+    threshold = chi2_quantile(ACCEPT_PROBABILITY, max(problem.n_data - param.size, 1))
+    solutions = _solutions(problem, study, res, pairings, best, z, J, loss, hz, optimiser_ok, threshold, within)
 
     binding, helpers = [], []
     grad_z = 2.0 * J.T @ r
@@ -345,7 +582,11 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
         within,
         binding,
         helpers,
+        len(u_starts),
     )
+    n_ok = sum(s["acceptable"] for s in solutions)
+    if n_ok > 1:
+        message += f"; the data admit {n_ok} solutions (best first in the report)"
     return Identification(
         study=study,
         problem=problem,
@@ -373,10 +614,118 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
         binding=binding,
         wall_s=time.perf_counter() - t0,
         pairing=pairing,
+        solutions=solutions,
+        threshold=threshold,
+        candidates=n_screened,
+        screen_s=t_screen,
     )
 
 
-def _message(study, problem, converged, optimiser_ok, reached, code, iters, hz, measured, within, binding, helpers):
+MIRROR_NOTE = (
+    "the x/y mirror of solution 1 (kxx <-> kyy, kxy <-> kyx, cxx <-> cyy on every bearing): it mirrors "
+    "the rotor, so natural frequencies, critical speeds and orbit-major peaks are identical; to separate "
+    "the twins, measure in one direction (a y-only sensor, a mode shape or response read in x or y), a "
+    "phase, or a cross-coupled term"
+)
+
+
+def _solutions(problem, study, res, pairings, best, z_best, J_best, loss_best, hz_best, ok_best, threshold, within):
+    """The distinct solutions, best first: dicts with z, values, loss, converged, predicted,
+    acceptable, note (see `identify`)."""
+    param = problem.parameterisation
+    scales = param.column_scales
+    B = len(pairings)
+    zs = np.asarray(jax.vmap(param.natural_from_u)(res.u))
+    zs[best] = z_best
+    losses = np.array(res.loss, dtype=float)
+    losses[best] = loss_best
+    conv = np.isin(np.asarray(res.reason), CONVERGED_REASONS)
+    Js, preds = [], []
+    for b in range(B):
+        d = problem.data(pairings[b])
+        if b == best:
+            Js.append(J_best)
+            preds.append(hz_best)
+            continue
+        if not np.isfinite(losses[b]):
+            Js.append(np.full_like(J_best, np.nan))
+            preds.append(np.full(problem.n_data, np.nan))
+            continue
+        Js.append(np.asarray(problem.jacobian_z(jnp.asarray(zs[b]), d)))
+        preds.append(np.asarray(problem.evaluate_z(jnp.asarray(zs[b]), d)[0]))
+    order = np.argsort(np.where(np.isfinite(losses), losses, np.inf), kind="stable")
+    order = np.concatenate([[best], [i for i in order if i != best]])
+    groups = cluster(zs[order], losses[order], [Js[i] for i in order], scales=scales)
+    groups = [[int(order[i]) for i in g] for g in groups]
+
+    def acceptable(loss, pred):
+        return bool(loss <= threshold and np.all(np.abs(pred - problem.measured) <= study.accept_sigma * problem.sigma))
+
+    out = []
+    for g in groups:
+        h = g[0]
+        out.append(
+            {
+                "z": zs[h],
+                "values": np.asarray(param.values_from_natural(jnp.asarray(zs[h]))),
+                "loss": float(losses[h]),
+                "converged": bool(ok_best if h == best else conv[h]),
+                "predicted": preds[h],
+                "acceptable": acceptable(losses[h], preds[h]),
+                "starts": len(g),
+                "note": "",
+            }
+        )
+    perm = mirror_permutation(param)
+    if perm is not None:
+        zm = np.asarray(z_best)[perm]
+        um = np.asarray(param.u_from_natural(jnp.asarray(zm)))
+        try:
+            pm, _ = problem.pair_at(um)
+            hm, _, rm = (np.asarray(a) for a in problem.evaluate_z(jnp.asarray(zm), problem.data(pm)))
+            lm = float(rm @ rm)
+        except PairingError:
+            lm = np.inf
+        distinct = np.max(np.abs(zm - z_best) / scales) > 1e-6
+        if distinct and np.isfinite(lm) and abs(lm - loss_best) <= 1e-6 * loss_best + 1e-9:
+            twin = None
+            for k, s in enumerate(out[1:], start=1):
+                d = zm - s["z"]
+                if np.max(np.abs(d / scales)) <= 1e-4 or float(np.sum((J_best[:, perm] @ d) ** 2)) <= 1.0:
+                    twin = k
+                    break
+            if twin is None:
+                out.append(
+                    {
+                        "z": zm,
+                        "values": np.asarray(param.values_from_natural(jnp.asarray(zm))),
+                        "loss": lm,
+                        "converged": bool(ok_best),
+                        "predicted": hm,
+                        "acceptable": acceptable(lm, hm),
+                        "starts": 0,
+                        "note": MIRROR_NOTE + " (constructed from solution 1; no start ended there)",
+                    }
+                )
+                twin = len(out) - 1
+            else:
+                out[twin]["note"] = MIRROR_NOTE
+            out[0]["note"] = f"best; solution {twin + 1} is its x/y mirror"
+    if not out[0]["note"]:
+        out[0]["note"] = "best" + ("" if out[0]["acceptable"] else " (its fit is not acceptable)")
+    for s in out[1:]:
+        if not s["note"]:
+            s["note"] = f"another optimum that fits acceptably (chi-square {s['loss']:.3g} <= {threshold:.3g})"
+    kept = [out[0]] + [s for s in out[1:] if s["acceptable"]]
+    twin = next((j for j, t in enumerate(kept) if t["note"].startswith(MIRROR_NOTE)), None)
+    if out[0]["note"].startswith("best; solution"):  # renumbered after dropping unacceptable optima
+        out[0]["note"] = f"best; solution {twin + 1} is its x/y mirror" if twin is not None else "best"
+    return kept
+
+
+def _message(
+    study, problem, converged, optimiser_ok, reached, code, iters, hz, measured, within, binding, helpers, n_starts
+):
     n = len(measured)
     worst = np.max(np.abs(hz - measured) / problem.sigma)
     if converged:
@@ -389,7 +738,7 @@ def _message(study, problem, converged, optimiser_ok, reached, code, iters, hz, 
         if reached:
             return head
     else:
-        head = f"not converged: the targets were not reached inside the bounds (best of {study.starts} starts)"
+        head = f"not converged: the targets were not reached inside the bounds (best of {n_starts} starts)"
     missed = [
         f"{m.name!r} {p:.4g} {m.unit} vs measured {m.hz:.4g} {m.unit} ({(p - m.hz) / m.sigma_hz:+.1f} sigma)"
         for m, p, ok in zip(study.measurements, hz, within)
@@ -409,4 +758,15 @@ def _message(study, problem, converged, optimiser_ok, reached, code, iters, hz, 
     return "; ".join(parts)
 
 
-__all__ = ["Identification", "Problem", "identify", "make_problem", "sensitivity_to_others"]
+__all__ = [
+    "ACCEPT_PROBABILITY",
+    "FIT_BASIS_MIN_DOF",
+    "FIT_BASIS_TOLERANCE_SIGMA",
+    "Identification",
+    "Problem",
+    "fit_basis",
+    "identify",
+    "make_problem",
+    "mirror_permutation",
+    "sensitivity_to_others",
+]
