@@ -382,80 +382,47 @@ def _unit_cube(u):
     return 1.0 / (1.0 + np.exp(-np.asarray(u, dtype=float)))
 
 
-def _start_points(problem: Problem, study, u_init, quiet=True) -> tuple:
-    """Starting points (B, P): the initial values, then the best distinct candidates of the
-    screen (see `identify`); and (candidates screened, their losses)."""
+#: at most this many rounds of local fits (each from the next best distinct candidates) until
+#: the best optimum fits acceptably
+MAX_ROUNDS = 4
+
+
+def _start_rounds(problem: Problem, study, u_init, quiet=True) -> tuple:
+    """Rounds of starting points, each (B, P): the initial values and the best distinct
+    candidates of the screen first, then the next best distinct ones (see `identify`); and the
+    number of candidates screened."""
     param = problem.parameterisation
     P = param.size
-    n_starts = study.starts if study.starts is not None else default_starts(P)
+    B = study.starts if study.starts is not None else default_starts(P)
     n_cand = study.candidates if study.candidates is not None else default_candidates(P)
     u_init = np.asarray(u_init, dtype=float)
-    if n_starts <= 1:
-        return u_init[None, :], 0, np.zeros(0)
+    if B <= 1:
+        return [u_init[None, :]], 0
     if n_cand == 0:
-        return starting_points(param, n_starts, study.seed), 0, np.zeros(0)
+        return [starting_points(param, B, study.seed)], 0
     U = design_u(n_cand, P, study.seed)
     if not quiet:
         PROGRESS.note(f"screening {n_cand} candidates over the bounds")
     L = np.asarray(screen(problem.screen_loss_u, jnp.asarray(U)))
     q = _unit_cube(U)
-    picks = distinct_best(q, L, n_starts - 1, min_distance=n_cand ** (-1.0 / P), exclude=[_unit_cube(u_init)])
-    if len(picks) < n_starts - 1:  # too few distinct ones: the next best
-        rest = [int(i) for i in np.argsort(L, kind="stable") if np.isfinite(L[i]) and int(i) not in picks]
-        picks += rest[: n_starts - 1 - len(picks)]
-    u = [u_init] + [U[i] for i in picks]
-    if len(u) < n_starts:  # the screen found too few finite candidates
-        u += list(starting_points(param, n_starts - len(u) + 1, study.seed)[1:])
-    return np.stack(u), n_cand, L
+    ranked = distinct_best(q, L, n_cand, min_distance=n_cand ** (-1.0 / P), exclude=[_unit_cube(u_init)])
+    rest = [int(i) for i in np.argsort(L, kind="stable") if np.isfinite(L[i]) and int(i) not in set(ranked)]
+    order = ranked + rest  # the distinct ones first, then the others by loss
+    rounds = [np.stack([u_init] + [U[i] for i in order[: B - 1]])] if len(order) >= B - 1 else []
+    k = B - 1
+    while len(rounds) < MAX_ROUNDS and k + B <= len(order) and k < len(ranked):
+        rounds.append(np.stack([U[i] for i in order[k : k + B]]))
+        k += B
+    if not rounds:  # the screen found too few finite candidates
+        rounds = [starting_points(param, B, study.seed)]
+    return rounds, n_cand
 
 
-def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -> Identification:
-    """Run a study (`rotorjax.identify.load_study(...)`): the global search, uncertainty,
-    the other solutions, diagnosis.
-
-    Global search: a Latin hypercube of `candidates` points over the bounds (uniform in the
-    natural coordinates) is screened with the self-paired loss in one compiled, vmapped
-    call; the local fit (Levenberg-Marquardt by default) then runs from the initial values
-    and the best candidates that are distinct (at least the design's spacing apart), all
-    starts in one vmapped, compiled loop; the best (lowest loss) wins. The optima of all
-    starts are clustered (`rotorjax.identify.cluster`) into distinct solutions; each is
-    acceptable when its chi-square is below the `ACCEPT_PROBABILITY` quantile (M - P degrees
-    of freedom, at least 1) and every measurement is within accept_sigma. The x/y mirror of
-    the best solution is evaluated too (`mirror_permutation`): when it fits exactly as well,
-    it is a twin the data cannot separate and is reported as such.
-    Pairing: each start pairs the measurements on its own starting model and keeps that
-    pairing fixed during its fit; if at the best optimum the nearest predicted mode /
-    critical speed of a measurement is another one, the pairing is redone there and that
-    start refitted from its optimum (at most twice, with the same compiled loop); the report
-    lists every re-pairing.
-
-    Arguments:
-        study: a `Study` (from `load_study` / `study_from_dict`).
-        quiet: no progress line.
-        options: override the study's `FitOptions`.
-
-    Returns:
-        An `Identification`.
-    """
-    t0 = time.perf_counter()
-    rotor = study.rotor
-    param = parameterise(study.parameters, rotor)
-    options = dataclasses.replace(options or study.options, quiet=quiet)
-    problem = make_problem(rotor, param, study.measurements)
-    u_init = np.asarray(param.init())
-    start_pairing, _ = problem.pair_at(u_init)
-    t_screen = time.perf_counter()
-    u_starts, n_screened, _screen_losses = _start_points(problem, study, u_init, quiet)
-    t_screen = time.perf_counter() - t_screen
-    # every start pairs the measurements on its own starting model (start 0: the config's
-    # initial values), so that multi-start also explores the pairings
-    pairings = [start_pairing]
-    for u in u_starts[1:]:
-        try:
-            pairings.append(problem.pair_at(u)[0])
-        except PairingError:
-            pairings.append(start_pairing)
-    repaired = []
+def _local_round(problem: Problem, study, u_starts, pairings, options, repaired):
+    """One vmapped local fit from `u_starts` (one pairing each), with the re-pairing and
+    bound-release refits of its best start; returns (res, losses, conv, best, u_best,
+    pairing, pairings)."""
+    param = problem.parameterisation
     previous = None
     for _round in range(3):
         stacked = jax.tree_util.tree_map(lambda *a: np.stack(a), *pairings)
@@ -513,9 +480,95 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
                     f"{describe_pairing(m, int(b))} ({fb:.4g} Hz), refitted"
                 )
         # refit: the best start from its optimum with the new pairing, the others from their optima
+        pairings = list(pairings)
         pairings[best] = again
         u_starts = np.array(res.u)
         u_starts[best] = u_best
+    return res, losses, conv, best, u_best, pairing, pairings
+
+
+def _concat_results(results):
+    """One `FitResult` (numpy) of several rounds' results, starts side by side."""
+    n = max(r.history.shape[0] for r in results)
+    pad = lambda h: np.concatenate([np.asarray(h), np.full((n - h.shape[0], h.shape[1]), np.nan)])
+    return type(results[0])(
+        u=np.concatenate([np.asarray(r.u) for r in results]),
+        loss=np.concatenate([np.asarray(r.loss) for r in results]),
+        residuals=np.concatenate([np.asarray(r.residuals) for r in results]),
+        iterations=np.concatenate([np.asarray(r.iterations) for r in results]),
+        reason=np.concatenate([np.asarray(r.reason) for r in results]),
+        history=np.concatenate([pad(r.history) for r in results], axis=1),
+    )
+
+
+def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -> Identification:
+    """Run a study (`rotorjax.identify.load_study(...)`): the global search, uncertainty,
+    the other solutions, diagnosis.
+
+    Global search: a Latin hypercube of `candidates` points over the bounds (uniform in the
+    natural coordinates) is screened with the self-paired loss in one compiled, vmapped
+    call; the local fit (Levenberg-Marquardt by default) then runs from the initial values
+    and the best candidates that are distinct (at least the design's spacing apart), all
+    starts in one vmapped, compiled loop; the best (lowest loss) wins. The optima of all
+    starts are clustered (`rotorjax.identify.cluster`) into distinct solutions; each is
+    acceptable when its chi-square is below the `ACCEPT_PROBABILITY` quantile (M - P degrees
+    of freedom, at least 1) and every measurement is within accept_sigma. The x/y mirror of
+    the best solution is evaluated too (`mirror_permutation`): when it fits exactly as well,
+    it is a twin the data cannot separate and is reported as such.
+    Pairing: each start pairs the measurements on its own starting model and keeps that
+    pairing fixed during its fit; if at the best optimum the nearest predicted mode /
+    critical speed of a measurement is another one, the pairing is redone there and that
+    start refitted from its optimum (at most twice, with the same compiled loop); the report
+    lists every re-pairing.
+
+    Arguments:
+        study: a `Study` (from `load_study` / `study_from_dict`).
+        quiet: no progress line.
+        options: override the study's `FitOptions`.
+
+    Returns:
+        An `Identification`.
+    """
+    t0 = time.perf_counter()
+    rotor = study.rotor
+    param = parameterise(study.parameters, rotor)
+    options = dataclasses.replace(options or study.options, quiet=quiet)
+    problem = make_problem(rotor, param, study.measurements)
+    u_init = np.asarray(param.init())
+    start_pairing, _ = problem.pair_at(u_init)
+    threshold = chi2_quantile(ACCEPT_PROBABILITY, max(problem.n_data - param.size, 1))
+    t_screen = time.perf_counter()
+    rounds, n_screened = _start_rounds(problem, study, u_init, quiet)
+    t_screen = time.perf_counter() - t_screen
+    repaired = []
+    done = []  # (res, pairings) per round
+    best_round = None
+    for k, u_starts in enumerate(rounds):
+        # every start pairs the measurements on its own starting model (start 0: the config's
+        # initial values), so that multi-start also explores the pairings
+        pairings = []
+        for u in u_starts:
+            try:
+                pairings.append(problem.pair_at(u)[0])
+            except PairingError:
+                pairings.append(start_pairing)
+        if k == 0:
+            pairings[0] = start_pairing
+        out = _local_round(problem, study, u_starts, pairings, options, repaired)
+        res_k, losses_k, _conv, best_k, _u, _p, pairings_k = out
+        done.append((res_k, pairings_k))
+        if best_round is None or losses_k[best_k] < best_round[1][1][best_round[1][3]]:
+            best_round = (k, out)
+        r_best = np.asarray(res_k.residuals)[best_k, : problem.n_data]
+        if losses_k[best_k] <= threshold and np.all(np.abs(r_best) <= study.accept_sigma):
+            break
+    k_best, (_res, _losses, _conv, best_in_round, u_best, pairing, _pairings) = best_round
+    B = len(rounds[0])
+    best = k_best * B + best_in_round
+    res = _concat_results([d[0] for d in done])
+    pairings = [p for d in done for p in d[1]]
+    losses = np.asarray(res.loss)
+    conv = np.isin(np.asarray(res.reason), CONVERGED_REASONS)
 
     data = problem.data(pairing)
     reason_code = int(np.asarray(res.reason)[best])
@@ -555,7 +608,6 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
     within = np.abs(hz - measured) <= study.accept_sigma * problem.sigma
     reached = bool(np.all(within))
     whirl = _whirl_of(problem, z, pos)
-    threshold = chi2_quantile(ACCEPT_PROBABILITY, max(problem.n_data - param.size, 1))
     solutions = _solutions(problem, study, res, pairings, best, z, J, loss, hz, optimiser_ok, threshold, within)
 
     binding, helpers = [], []
@@ -582,7 +634,7 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
         within,
         binding,
         helpers,
-        len(u_starts),
+        len(losses),
     )
     n_ok = sum(s["acceptable"] for s in solutions)
     if n_ok > 1:
@@ -635,7 +687,7 @@ def _solutions(problem, study, res, pairings, best, z_best, J_best, loss_best, h
     param = problem.parameterisation
     scales = param.column_scales
     B = len(pairings)
-    zs = np.asarray(jax.vmap(param.natural_from_u)(res.u))
+    zs = np.array(jax.vmap(param.natural_from_u)(res.u))
     zs[best] = z_best
     losses = np.array(res.loss, dtype=float)
     losses[best] = loss_best
