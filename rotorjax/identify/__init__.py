@@ -10,6 +10,10 @@ Pieces (each usable alone):
   `rotorjax.identify._peaks`);
 * the loop: `fit` (jit-compiled, multi-start vmapped, tolerance-based stopping) with
   `levenberg_marquardt` (an optax transformation) or `optax.lbfgs`;
+* the global search (any residual): `design_u` / `latin_hypercube` (a space-filling design
+  over the bounds), `screen` (one vmapped, chunked evaluation of a loss), `distinct_best`
+  (starts), `cluster` (optima into solutions), `chi2_quantile` (acceptance),
+  `mirror_permutation` (the x/y mirror twin);
 * uncertainty: `analyse` (Laplace covariance, correlations, SVD identifiability);
 * studies: `load_study` (TOML config), `identify`, reports `text`, `to_json`, `plots`.
 
@@ -24,14 +28,23 @@ Example::
 from ._config import ConfigError, Study, load_study, study_from_dict
 from ._fit import (
     CONVERGED_REASONS,
+    EDGE,
     OPTIMIZERS,
     REASONS,
     FitOptions,
     FitResult,
     LevenbergMarquardtState,
     batch_map,
+    chi2_quantile,
+    cluster,
+    default_candidates,
+    default_starts,
+    design_u,
+    distinct_best,
     fit,
+    latin_hypercube,
     levenberg_marquardt,
+    screen,
     starting_points,
 )
 from ._measurements import (
@@ -64,12 +77,23 @@ from ._parameters import (
 )
 from ._peaks import PeakSpec, peak_speed
 from ._report import PLOT_FILES, plot_files, plots, text, to_json
-from ._study import Identification, Problem, identify, make_problem, sensitivity_to_others
+from ._study import (
+    ACCEPT_PROBABILITY,
+    Identification,
+    Problem,
+    fit_basis,
+    identify,
+    make_problem,
+    mirror_permutation,
+    sensitivity_to_others,
+)
 from ._uncertainty import Uncertainty, analyse, covariance_from_jacobian, jacobian
 
 __all__ = [
+    "ACCEPT_PROBABILITY",
     "AMPLITUDE",
     "CONVERGED_REASONS",
+    "EDGE",
     "KINDS",
     "OPTIMIZERS",
     "PLOT_FILES",
@@ -94,18 +118,27 @@ __all__ = [
     "batch_map",
     "chain",
     "check_measurements",
+    "chi2_quantile",
+    "cluster",
     "covariance_from_jacobian",
     "critical_speed",
+    "default_candidates",
+    "default_starts",
     "describe_pairing",
+    "design_u",
+    "distinct_best",
     "exp_transform",
     "fit",
+    "fit_basis",
     "identify",
     "interval",
     "jacobian",
+    "latin_hypercube",
     "layout",
     "levenberg_marquardt",
     "load_study",
     "make_problem",
+    "mirror_permutation",
     "natural_frequency",
     "natural_transform",
     "pair",
@@ -116,6 +149,7 @@ __all__ = [
     "plots",
     "predict",
     "response_peak",
+    "screen",
     "sensitivity_to_others",
     "spectra",
     "starting_points",

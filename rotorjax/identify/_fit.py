@@ -66,6 +66,7 @@ REASONS = {
     4: "no step reduces the loss further (a minimum to machine precision)",
     5: "iteration limit reached before the tolerances were met",
     6: "the loss became non-finite",
+    7: "abandoned: another start converged to an acceptable loss while this one was 10 x above it",
 }
 CONVERGED_REASONS = (1, 2, 3, 4)
 
@@ -159,12 +160,16 @@ class FitOptions:
             tolerance.
         max_iterations: safeguard; reaching it means not converged.
         quiet: no progress line.
+        acceptable_loss: once a start has converged at or below this loss, the starts still
+            running above 10 x this loss are abandoned (reason 7; the global search's
+            acceptance threshold; inf: never).
     """
 
     optimizer: str = "levenberg-marquardt"
     tolerance: float = 1e-10
     max_iterations: int = 200
     quiet: bool = False
+    acceptable_loss: float = math.inf
 
 
 class FitResult(NamedTuple):
@@ -352,6 +357,13 @@ def fit(residual_fn, u0, data, n_data: int, options: FitOptions = FitOptions()) 
                 ),
             ),
         )
+        if math.isfinite(options.acceptable_loss):
+            ok_before = (reason > 0) & (reason < 5) & (loss <= options.acceptable_loss)
+            ok_now = running & (new_reason > 0) & (new_reason < 5) & (loss_new <= options.acceptable_loss)
+            good = jnp.any(ok_before | ok_now)
+            new_reason = jnp.where(
+                good & (new_reason == 0) & (loss_new > 10.0 * options.acceptable_loss), 7, new_reason
+            )
         keep = lambda new, old: jnp.where(running.reshape(running.shape + (1,) * (new.ndim - 1)), new, old)
         u = keep(u_new, u)
         r = keep(r_new, r)

@@ -383,7 +383,7 @@ def _unit_cube(u):
 
 
 #: at most this many rounds of local fits (each from the next best distinct candidates) until
-#: the best optimum fits acceptably
+#: the best optimum fits acceptably, or a round finds nothing better
 MAX_ROUNDS = 4
 
 
@@ -537,6 +537,8 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
     u_init = np.asarray(param.init())
     start_pairing, _ = problem.pair_at(u_init)
     threshold = chi2_quantile(ACCEPT_PROBABILITY, max(problem.n_data - param.size, 1))
+    if len(study.parameters) and (study.starts is None or study.starts > 1):
+        options = dataclasses.replace(options, acceptable_loss=float(threshold))
     t_screen = time.perf_counter()
     rounds, n_screened = _start_rounds(problem, study, u_init, quiet)
     t_screen = time.perf_counter() - t_screen
@@ -557,8 +559,11 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
         out = _local_round(problem, study, u_starts, pairings, options, repaired)
         res_k, losses_k, _conv, best_k, _u, _p, pairings_k = out
         done.append((res_k, pairings_k))
-        if best_round is None or losses_k[best_k] < best_round[1][1][best_round[1][3]]:
+        before = np.inf if best_round is None else best_round[1][1][best_round[1][3]]
+        if losses_k[best_k] < before:
             best_round = (k, out)
+        elif k > 0 and not losses_k[best_k] < 0.99 * before:
+            break  # a round that found nothing better: the search has settled
         r_best = np.asarray(res_k.residuals)[best_k, : problem.n_data]
         if losses_k[best_k] <= threshold and np.all(np.abs(r_best) <= study.accept_sigma):
             break
