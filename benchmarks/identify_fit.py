@@ -1,17 +1,22 @@
 #!/usr/bin/env python3
-"""Timing of the project's main job, the default ACWW identification (not a test).
+"""Timing of identification (not a test): every shipped study cold and warm, and the cost of
+one fit iteration against the number of elements.
 
-    python benchmarks/identify_fit.py [CONFIG] [--warm]
+    python benchmarks/identify_fit.py [--studies NAME ...] [--elements 24 96 400] [--out FILE]
 
-Prints, on whatever machine runs it:
+Prints, on whatever machine runs it (with its load average, since the machine may be shared):
 
-* the wall time of `python identify/fit.py CONFIG --quiet --json FILE` as a whole process
-  (interpreter start, imports, tracing, compilation, fit, uncertainty, report), with the
-  persistent compilation cache off (`ROTORJAX_CACHE_DIR=off`), so that it compiles;
-* with `--warm`: the same process twice more sharing a fresh cache directory (what a repeated
-  `rotorjax identify` costs; the CLI caches compiled programs by default);
-* inside one process: `identify()` (compilation included), then the compiled fit loop alone,
-  rerun on the same problem, starts, pairing and data (the time after compilation).
+* per study under identify/ (every *.toml with [[measurement]] tables): the wall time of
+  `python identify/fit.py STUDY --quiet --json FILE` as a whole process (interpreter start,
+  imports, tracing, compilation, global search, fit, uncertainty, report) with the
+  persistent compilation cache off (`ROTORJAX_CACHE_DIR=off`, "cold"), and the second of two
+  runs sharing a fresh cache directory ("warm"), with the exit code and the loss;
+* per element count: the six-parameter problem (identify/six_parameter_anisotropic.toml's
+  measurements and parameters on the ACWW model with that many shaft elements), its compiled
+  fit loop run for a fixed number of iterations over 8 starts, timed after compilation: the
+  cost per iteration (all starts together), and the compile time of that loop.
+
+Writes benchmarks/results/identify_fit.json.
 """
 
 from __future__ import annotations
@@ -27,6 +32,16 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+
+def studies():
+    out = []
+    for p in sorted((ROOT / "identify").glob("*.toml")):
+        if "[[measurement]]" in p.read_text():
+            out.append(p)
+    return out
 
 
 def whole_process(config, cache_dir):
@@ -45,56 +60,98 @@ def whole_process(config, cache_dir):
     return wall, rc, doc
 
 
-def in_process(config):
+def per_iteration(elements: int, iterations: int = 5, starts: int = 8):
     import jax
     import jax.numpy as jnp
 
     import rotorjax.identify as rid
+    from rotorjax.model import load_model
 
-    study = rid.load_study(config)
-    t = time.perf_counter()
-    res = rid.identify(study, quiet=True)
-    first = time.perf_counter() - t
-    prob = res.problem
-    u0 = jnp.asarray(rid.starting_points(prob.parameterisation, study.starts, study.seed))
-    B = u0.shape[0]
-    pairing = prob.data(res.pairing)["pairing"]
+    text = (
+        (ROOT / "rotorjax" / "examples" / "acww1000.toml")
+        .read_text()
+        .replace("elements = 24", f"elements = {elements}")
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "acww.toml"
+        path.write_text(text)
+        rotor = load_model(str(path))
+    study = rid.load_study(ROOT / "identify" / "six_parameter_anisotropic.toml")
+    param = rid.parameterise(study.parameters, rotor)
+    prob = rid.make_problem(rotor, param, study.measurements)
+    u0 = jnp.asarray(rid.design_u(starts, param.size, 0))
+    pairing = prob.data(prob.pair_at(u0[0])[0])["pairing"]
     batch = {
-        "hz": jnp.broadcast_to(jnp.asarray(prob.measured), (B, prob.n_data)),
-        "pairing": jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (B, *a.shape)), pairing),
+        "hz": jnp.broadcast_to(jnp.asarray(prob.measured), (starts, prob.n_data)),
+        "pairing": jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (starts, *a.shape)), pairing),
     }
-    opts = dataclasses.replace(study.options, quiet=True)
-    jax.block_until_ready(rid.fit(prob.residuals_u, u0, batch, prob.n_data, opts))  # compiles
+    # tolerance 0: the loop runs exactly `iterations` iterations
+    opts = dataclasses.replace(rid.FitOptions(), quiet=True, tolerance=1e-300, max_iterations=iterations)
+    t = time.perf_counter()
+    jax.block_until_ready(rid.fit(prob.residuals_u, u0, batch, prob.n_data, opts))
+    first = time.perf_counter() - t
     t = time.perf_counter()
     r = jax.block_until_ready(rid.fit(prob.residuals_u, u0, batch, prob.n_data, opts))
     loop = time.perf_counter() - t
-    return res, first, loop, int(max(r.iterations)), B
+    n = int(max(r.iterations))
+    return {
+        "elements": elements,
+        "dof": rotor.n_dof,
+        "basis": prob.reduction,
+        "starts": starts,
+        "iterations": n,
+        "per_iteration_s": loop / max(n, 1),
+        "compile_s": first - loop,
+    }
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("config", nargs="?", default=str(ROOT / "identify" / "acww1000.toml"))
-    ap.add_argument("--warm", action="store_true", help="also time two runs sharing a compilation cache")
+    ap.add_argument("--studies", nargs="*", help="study file names under identify/ (default: all)")
+    ap.add_argument("--elements", nargs="*", type=int, default=[24, 96, 400])
+    ap.add_argument("--no-warm", action="store_true", help="cold runs only")
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "identify_fit.json"))
     a = ap.parse_args()
     import jax
 
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    print(f"jax {jax.__version__}, {os.cpu_count()} CPUs, load average {load:.1f}, config {a.config}")
-    wall, rc, doc = whole_process(a.config, "off")
-    print(
-        f"python identify/fit.py, whole process, no compilation cache: {wall:.1f} s (exit {rc}; "
-        f"loss {doc.get('loss')}, {doc.get('iterations')} iterations)"
-    )
-    if a.warm:
-        with tempfile.TemporaryDirectory() as cache:
-            whole_process(a.config, cache)
-            wall, rc, _ = whole_process(a.config, cache)
-        print(f"python identify/fit.py, whole process, warm compilation cache: {wall:.1f} s (exit {rc})")
-    _res, first, loop, iters, B = in_process(a.config)
-    print(
-        f"in one process: identify() {first:.1f} s with compilation; the compiled fit loop alone "
-        f"{loop:.2f} s ({B} starts, {iters} iterations for the slowest start)"
-    )
+    load = os.getloadavg()[0]
+    print(f"jax {jax.__version__}, {os.cpu_count()} CPUs, load average {load:.1f}")
+    rows = []
+    chosen = studies() if not a.studies else [ROOT / "identify" / s for s in a.studies]
+    for config in chosen:
+        cold, rc, doc = whole_process(config, "off")
+        warm = None
+        if not a.no_warm:
+            with tempfile.TemporaryDirectory() as cache:
+                whole_process(config, cache)
+                warm, _, _ = whole_process(config, cache)
+        row = {
+            "study": config.name,
+            "cold_s": cold,
+            "warm_s": warm,
+            "exit": rc,
+            "loss": doc.get("loss"),
+            "solutions": len(doc.get("solutions", [])),
+            "load_average": os.getloadavg()[0],
+        }
+        rows.append(row)
+        print(
+            f"{config.name:34s} cold {cold:6.1f} s  warm {warm if warm is None else round(warm, 1)} s  "
+            f"exit {rc}  loss {row['loss']}  solutions {row['solutions']}  (load {row['load_average']:.1f})",
+            flush=True,
+        )
+    costs = []
+    for n in a.elements:
+        c = per_iteration(n)
+        costs.append(c)
+        print(
+            f"{n:4d} elements ({c['dof']} DOF, basis {c['basis']}): {1e3 * c['per_iteration_s']:.1f} ms per iteration "
+            f"({c['starts']} starts), compile {c['compile_s']:.1f} s",
+            flush=True,
+        )
+    doc = {"load_average_start": load, "cpus": os.cpu_count(), "studies": rows, "per_iteration": costs}
+    Path(a.out).write_text(json.dumps(doc, indent=1) + "\n")
+    print(f"-> {a.out}")
 
 
 if __name__ == "__main__":
