@@ -36,7 +36,6 @@ from ._fit import (
 )
 from ._measurements import (
     AMPLITUDE,
-    KINDS,
     Layout,
     Measurement,
     PairingError,
@@ -66,6 +65,7 @@ from ._peaks import PeakSpec, peak_speed
 from ._report import PLOT_FILES, plot_files, plots, text, to_json
 from ._study import Identification, Problem, identify, make_problem, sensitivity_to_others
 from ._uncertainty import Uncertainty, analyse, covariance_from_jacobian, jacobian
+from .kinds import KINDS, REGISTRY
 
 __all__ = [
     "AMPLITUDE",
@@ -74,6 +74,7 @@ __all__ = [
     "OPTIMIZERS",
     "PLOT_FILES",
     "REASONS",
+    "REGISTRY",
     "SCALES",
     "ConfigError",
     "FitOptions",

@@ -8,48 +8,20 @@ documented in the README ("Identification config format").
 from __future__ import annotations
 
 import dataclasses
-import math
 import tomllib
 from pathlib import Path
 
 from .._errors import RotorjaxError
-from .._validate import check_keys, number
-from ..analyses._response import node_index
-from ..model import check_path, get_value, load_model
+from ..model import check_path, load_model
 from ..model._rotor import Rotor
 from ._fit import OPTIMIZERS, FitOptions
-from ._measurements import KINDS, WHIRLS, Measurement, peak_amplitude
-from ._parameters import SCALES, Parameter
-from ._peaks import DEFAULT_WINDOW, OFS
+from ._parameters import SCALES, UNBALANCE, UNBALANCE_FIELDS, Parameter, base_value, unbalance_path
+from ._tables import ConfigError, Context, integer, keys, num, on_node, string
+from .kinds import KINDS, REGISTRY, allowed_keys, check_table_keys
 
-
-class ConfigError(RotorjaxError):
-    """An identification config is malformed (one line naming the field and value)."""
-
-
-_TOP = ("title", "description", "model", "fit", "measurement", "parameter")
+_TOP = ("title", "description", "model", "fit", "measurement", "parameter", "unbalance")
 _FIT = ("optimizer", "starts", "seed", "tolerance", "max_iterations", "accept_sigma")
-_MEAS = (
-    "name",
-    "kind",
-    "hz",
-    "sigma_hz",
-    "rpm",
-    "order",
-    "whirl",
-    "mode",
-    "unbalance",
-    "probe",
-    "of",
-    "window_hz",
-    "amplitude",
-    "sigma_amplitude",
-    "note",
-)
-_FREQ_ONLY = ("rpm", "mode")
-_CRIT_ONLY = ("order",)
-_PEAK_ONLY = ("unbalance", "probe", "of", "window_hz", "amplitude", "sigma_amplitude")
-_UNBALANCE = ("at", "kg_m", "phase_deg")
+_UNBALANCE = ("name", "at", "kg_m", "phase_deg", "note")
 _PARAM = ("path", "lower", "upper", "scale", "initial", "prior_sigma", "link", "note")
 
 #: lowest physically meaningful value per field: (bound, strict)
@@ -67,6 +39,7 @@ _FIELD_MIN = {
     "cxx": (0.0, False),
     "cyy": (0.0, False),
     "nu": (-1.0, True),
+    "kg_m": (0.0, True),
 }
 _FIELD_MAX = {"nu": 0.5}
 
@@ -84,6 +57,9 @@ class Study:
         starts, seed: multi-start count and seed.
         accept_sigma: a target counts as reached when |predicted - measured| <= this x sigma.
         title: optional title.
+        unbalances: the [[unbalance]] entries, ((name, at m, kg_m kg m, phase_deg), ...);
+            they act in every response measurement (run-up curves, and response peaks
+            without their own unbalance).
     """
 
     source: str
@@ -96,142 +72,69 @@ class Study:
     seed: int = 0
     accept_sigma: float = 3.0
     title: str = ""
+    unbalances: tuple = ()
 
 
-def _keys(table, allowed, where):
-    check_keys(table, allowed, where, ConfigError)
+_keys = keys
+_num = num
+_int = integer
+_str = string
 
 
-def _num(table, key, where, *, required=False, **kw):
-    return number(table, key, where, ConfigError, required=required, **kw)
-
-
-def _int(table, key, where, *, default, low=1, high=None):
-    if key not in table:
-        return default
-    v = table[key]
-    if isinstance(v, bool) or not isinstance(v, int) or v < low or (high is not None and v > high):
-        rng = f"from {low} to {high}" if high is not None else f">= {low}"
-        raise ConfigError(f"{where}.{key}: must be an integer {rng}, got {v!r}")
-    return v
-
-
-def _str(table, key, where, *, choices=None, default=None, required=False):
-    if key not in table:
-        if required:
-            raise ConfigError(f"{where}.{key}: missing required key")
-        return default
-    v = table[key]
-    if not isinstance(v, str):
-        raise ConfigError(f"{where}.{key}: expected a string, got {v!r}")
-    if choices is not None and v not in choices:
-        raise ConfigError(f"{where}.{key}: must be one of {', '.join(choices)}, got {v!r}")
-    return v
-
-
-def _path(rotor, value, where):
+def _path(rotor, value, where, unbalances=()):
     if not isinstance(value, str):
         raise ConfigError(f"{where}: expected a model value path (a string), got {value!r}")
+    hit = unbalance_path(value) if value.startswith(UNBALANCE + ".") else None
+    if value.startswith(UNBALANCE + "."):
+        names = [u[0] for u in unbalances]
+        if hit is None or hit[0] not in names:
+            name = value.split(".")[1] if value.count(".") >= 1 else value
+            have = ", ".join(names) if names else "none: add [[unbalance]] name, at, kg_m, phase_deg"
+            raise ConfigError(f"{where}: no unbalance named {name!r} for {value!r} (unbalances: {have})")
+        if hit[1] not in UNBALANCE_FIELDS:
+            raise ConfigError(
+                f"{where}: {value!r}: an unbalance has the values {', '.join(UNBALANCE_FIELDS)}, got {hit[1]!r}"
+            )
+        return value
     try:
         return check_path(rotor, value)
     except RotorjaxError as exc:
         raise ConfigError(f"{where}: {exc}") from None
 
 
-def _only(table, where, keys, kind):
-    for key in keys:
-        if key in table:
-            raise ConfigError(f'{where}.{key}: only for kind = "{kind}", got {table[key]!r}')
-
-
-def _on_node(positions, value, where):
-    try:
-        node_index(positions, value, where)
-    except RotorjaxError as exc:
-        raise ConfigError(str(exc)) from None
-
-
-def _response_peak(table, where, name, hz, sigma, rotor) -> list:
-    _only(table, where, _FREQ_ONLY, "natural_frequency")
-    _only(table, where, _CRIT_ONLY, "critical_speed")
-    if "whirl" in table:
-        raise ConfigError(
-            f'{where}.whirl: not for kind = "response_peak" (the peak '
-            f"nearest hz in window_hz is used), got {table['whirl']!r}"
-        )
-    positions = rotor.node_positions()
-    if "unbalance" not in table:
-        raise ConfigError(
-            f'{where}.unbalance: missing required key (kind = "response_peak" needs at least one '
-            f"{{at = m, kg_m = kg m, phase_deg = deg}})"
-        )
-    ub = table["unbalance"]
+def _unbalances(data, w, rotor) -> tuple:
+    """The study's [[unbalance]] entries: ((name, at, kg_m, phase_deg), ...)."""
+    ub = data.get("unbalance", [])
     if isinstance(ub, dict):
         ub = [ub]
-    if not isinstance(ub, list) or not ub:
-        raise ConfigError(
-            f"{where}.unbalance: expected a list of tables {{at, kg_m[, phase_deg]}} (at least one), got {ub!r}"
-        )
-    unbalance = []
-    for j, u in enumerate(ub):
-        w = f"{where}.unbalance[{j}]"
-        _keys(u, _UNBALANCE, w)
-        at = _num(u, "at", w, required=True)
-        _on_node(positions, at, f"{w}.at")
-        kg = _num(u, "kg_m", w, required=True, positive=True)
-        ph = _num(u, "phase_deg", w, default=0.0)
-        unbalance.append((at, kg, ph))
-    probe = _num(table, "probe", where, required=True)
-    _on_node(positions, probe, f"{where}.probe")
-    of = _str(table, "of", where, choices=OFS, default="major")
-    if "window_hz" in table:
-        win = table["window_hz"]
-        if (
-            not isinstance(win, list)
-            or len(win) != 2
-            or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in win)
-        ):
-            raise ConfigError(f"{where}.window_hz: expected [low, high] (Hz of rotation, finite numbers), got {win!r}")
-        lo, hi = float(win[0]), float(win[1])
-        if not 0 < lo < hz < hi:
-            raise ConfigError(f"{where}.window_hz: must satisfy 0 < low < hz ({hz:g}) < high, got [{lo:g}, {hi:g}]")
-    else:
-        lo, hi = hz * (1.0 - DEFAULT_WINDOW), hz * (1.0 + DEFAULT_WINDOW)
-    peak = Measurement(
-        "response_peak", hz, sigma, name, unbalance=tuple(unbalance), probe=probe, of=of, window_hz=(lo, hi)
-    )
-    amp = _num(table, "amplitude", where, positive=True)
-    sig = _num(table, "sigma_amplitude", where, positive=True)
-    if (amp is None) != (sig is None):
-        have, need = ("amplitude", "sigma_amplitude") if sig is None else ("sigma_amplitude", "amplitude")
-        raise ConfigError(f"{where}.{need}: missing required key (given {have} = {table[have]!r}; both or neither)")
-    if amp is None:
-        return [peak]
-    return [peak, peak_amplitude(peak, amp, sig)]
+    if not isinstance(ub, list):
+        raise ConfigError(f"{w}.unbalance: expected an array of tables [[unbalance]], got {ub!r}")
+    out = []
+    positions = rotor.node_positions()
+    for i, t in enumerate(ub):
+        where = f"{w}.unbalance[{i}]"
+        _keys(t, _UNBALANCE, where)
+        name = _str(t, "name", where, default=f"u{i + 1}")
+        if "." in name or not name:
+            raise ConfigError(f"{where}.name: must be a non-empty name without dots, got {name!r}")
+        if name in [u[0] for u in out]:
+            raise ConfigError(f"{where}.name: two unbalances named {name!r}")
+        at = _num(t, "at", where, required=True)
+        on_node(positions, at, f"{where}.at")
+        kg = _num(t, "kg_m", where, required=True, positive=True)
+        ph = _num(t, "phase_deg", where, default=0.0)
+        out.append((name, at, kg, ph))
+    return tuple(out)
 
 
-def _measurement(table, where, i, rotor) -> list:
-    """The measurements of one [[measurement]] table (two for a response peak with its
-    amplitude: the speed, then the amplitude named "<name> amplitude")."""
-    _keys(table, _MEAS, where)
-    kind = _str(table, "kind", where, choices=KINDS, required=True)
-    hz = _num(table, "hz", where, required=True, positive=True)
-    sigma = _num(table, "sigma_hz", where, required=True, positive=True)
-    name = _str(table, "name", where, default=f"measurement {i + 1}")
-    if kind == "response_peak":
-        return _response_peak(table, where, name, hz, sigma, rotor)
-    _only(table, where, _PEAK_ONLY, "response_peak")
-    whirl = _str(table, "whirl", where, choices=tuple(WHIRLS))
-    if kind == "natural_frequency":
-        _only(table, where, _CRIT_ONLY, "critical_speed")
-        rpm = _num(table, "rpm", where, default=0.0, nonnegative=True)
-        mode = _int(table, "mode", where, default=None)
-        if whirl is not None and rpm == 0.0:
-            raise ConfigError(f"{where}.whirl: a mode at rest (rpm = 0) has no whirl direction, got {whirl!r}")
-        return [Measurement(kind, hz, sigma, name, rpm=rpm, whirl=whirl, mode=mode)]
-    _only(table, where, _FREQ_ONLY, "natural_frequency")
-    order = _num(table, "order", where, default=1.0, positive=True)
-    return [Measurement(kind, hz, sigma, name, order=order, whirl=whirl)]
+def _measurement(table, where, i, ctx) -> list:
+    """The measurements of one [[measurement]] table (a kind may give several: a response
+    peak with its amplitude gives the speed, then the amplitude named "<name> amplitude")."""
+    _keys(table, allowed_keys(), where)
+    kind = REGISTRY[_str(table, "kind", where, choices=KINDS, required=True)]
+    check_table_keys(kind, table, where)
+    table = dict(table, name=_str(table, "name", where, default=f"measurement {i + 1}"))
+    return kind.from_table(table, where, ctx)
 
 
 def _check_physical(path, value, where, what):
@@ -244,11 +147,11 @@ def _check_physical(path, value, where, what):
         raise ConfigError(f"{where}.{what}: {field} must be < {_FIELD_MAX[field]:g}, got {value:g}")
 
 
-def _parameter(table, where, rotor) -> Parameter:
+def _parameter(table, where, rotor, unbalances=()) -> Parameter:
     _keys(table, _PARAM, where)
     if "path" not in table:
         raise ConfigError(f"{where}.path: missing required key")
-    path = _path(rotor, table["path"], f"{where}.path")
+    path = _path(rotor, table["path"], f"{where}.path", unbalances)
     lower = _num(table, "lower", where, required=True)
     upper = _num(table, "upper", where, required=True)
     if not lower < upper:
@@ -262,7 +165,7 @@ def _parameter(table, where, rotor) -> Parameter:
         initial = _num(table, "initial", where)
         what = "initial"
     else:
-        initial = float(get_value(rotor, path))
+        initial = base_value(rotor, unbalances, path)
         what = f"initial (the model's value of {path})"
     if not lower < initial < upper:
         raise ConfigError(
@@ -276,7 +179,7 @@ def _parameter(table, where, rotor) -> Parameter:
         raise ConfigError(f"{where}.link: expected a list of model value paths, got {link!r}")
     seen = {path}
     for j, other in enumerate(link):
-        _path(rotor, other, f"{where}.link[{j}]")
+        _path(rotor, other, f"{where}.link[{j}]", unbalances)
         if other == path:
             raise ConfigError(f"{where}.link[{j}]: a parameter cannot be linked to itself, got {other!r}")
         if other in seen:
@@ -332,7 +235,9 @@ def study_from_dict(data: dict, *, source: str = "config", base: Path | None = N
         raise ConfigError(f"{w}.measurement: missing required array of tables [[measurement]] (at least one)")
     if not isinstance(meas_in, list):
         raise ConfigError(f"{w}.measurement: expected an array of tables [[measurement]], got {meas_in!r}")
-    rows = [(i, m) for i, t in enumerate(meas_in) for m in _measurement(t, f"{w}.measurement[{i}]", i, rotor)]
+    unbalances = _unbalances(data, w, rotor)
+    ctx = Context(rotor=rotor, base=base, unbalances=unbalances)
+    rows = [(i, m) for i, t in enumerate(meas_in) for m in _measurement(t, f"{w}.measurement[{i}]", i, ctx)]
     measurements = tuple(m for _, m in rows)
     names = [m.name for m in measurements]
     for k, (i, m) in enumerate(rows):
@@ -348,7 +253,7 @@ def study_from_dict(data: dict, *, source: str = "config", base: Path | None = N
     owner = {}
     for i, t in enumerate(par_in):
         where = f"{w}.parameter[{i}]"
-        p = _parameter(t, where, rotor)
+        p = _parameter(t, where, rotor, unbalances)
         for j, path in enumerate(p.paths):
             field = "path" if j == 0 else f"link[{j - 1}]"
             if path in owner:
@@ -368,6 +273,7 @@ def study_from_dict(data: dict, *, source: str = "config", base: Path | None = N
         seed=seed,
         accept_sigma=accept,
         title=title,
+        unbalances=unbalances,
     )
 
 

@@ -43,7 +43,6 @@ from ..analyses._response import node_index
 from ._fit import batch_map
 from ._peaks import DEFAULT_WINDOW, OFS, PeakSpec, peak_speed
 
-KINDS = ("natural_frequency", "critical_speed", "response_peak")
 #: the amplitude of a response peak (made by `peak_amplitude`, or `amplitude` in a config)
 AMPLITUDE = "response_amplitude"
 PEAK_KINDS = ("response_peak", AMPLITUDE)
@@ -81,6 +80,12 @@ class Measurement:
         of: response peaks only: "major" (orbit major semi-axis), "x" or "y" amplitude.
         window_hz: response peaks only: (low, high) search window, Hz of rotation.
         peak_hz: response amplitudes only: the measured speed of their peak (Hz).
+        study_unbalance: response peaks only: `unbalance` is the study's `[[unbalance]]`
+            (its amounts and phases follow the fitted values).
+
+    `value` and `sigma` name the measured number and its std in its `unit` (`hz` and
+    `sigma_hz` are the same numbers under their historical names: a response amplitude holds
+    metres there).
     """
 
     kind: str
@@ -96,21 +101,30 @@ class Measurement:
     of: str = "major"
     window_hz: tuple | None = None
     peak_hz: float | None = None
+    study_unbalance: bool = False
+
+    @property
+    def value(self) -> float:
+        return self.hz
+
+    @property
+    def sigma(self) -> float:
+        return self.sigma_hz
+
+    @property
+    def size(self) -> int:
+        return 1
 
     @property
     def unit(self) -> str:
-        return "m" if self.kind == AMPLITUDE else "Hz"
+        from .kinds import kind_of
+
+        return kind_of(self).unit
 
     def describe(self) -> str:
-        w = f", {self.whirl}" if self.whirl else ""
-        if self.kind == "critical_speed":
-            return f"{self.order:g}X critical speed{w}"
-        if self.kind == "response_peak":
-            return f"response peak ({self.of} at z = {self.probe:g} m)"
-        if self.kind == AMPLITUDE:
-            return f"response peak amplitude ({self.of} at z = {self.probe:g} m)"
-        m = f", mode {self.mode}" if self.mode else ""
-        return f"natural frequency at {self.rpm:g} rpm{w}{m}"
+        from .kinds import kind_of
+
+        return kind_of(self).describe(self)
 
 
 def natural_frequency(hz, sigma_hz, *, rpm=0.0, whirl=None, mode=None, name="") -> Measurement:
@@ -222,7 +236,14 @@ def check_measurements(measurements, rotor) -> None:
 
 def peak_spec(m: Measurement) -> PeakSpec:
     near = m.hz if m.kind == "response_peak" else m.peak_hz
-    return PeakSpec(unbalance=m.unbalance, probe=m.probe, of=m.of, window_hz=m.window_hz, near_hz=float(near))
+    return PeakSpec(
+        unbalance=m.unbalance,
+        probe=m.probe,
+        of=m.of,
+        window_hz=m.window_hz,
+        near_hz=float(near),
+        study_unbalance=m.study_unbalance,
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -290,12 +311,13 @@ def mode_count(measurements, n_dof: int) -> int:
     return int(min(n_dof, max(8, 2 * len(freq) + 6, top + 4)))
 
 
-def spectra(rotor, lay: Layout):
+def spectra(rotor, lay: Layout, unbalance=None):
     """All predicted modes at the distinct speeds (frequency Hz, whirl, shape) and critical
     speeds (Hz of rotation, whirl) at the distinct orders, each kind in one batched call
     (`batch_map`: vmap, or lax.map where batched LAPACK can deadlock); the response peaks
     (Hz of rotation, amplitude, position in the window, whirl), one `peak_speed` per distinct
-    peak."""
+    peak; a peak driven by the study's unbalances uses `unbalance` = (kg_m (U,), phase_deg
+    (U,)) when given (traced welcome)."""
     out = {}
     if lay.speeds:
         # the full model: exact values for the fit (the models are small)
@@ -307,7 +329,10 @@ def spectra(rotor, lay: Layout):
         c = batch_map(lambda n: critical_speeds(rotor, n, reduction="full"), jnp.asarray(lay.orders, dtype=float))
         out["crit"] = (c.rpm / 60.0, c.whirl)
     if lay.peak_specs:
-        pk = [peak_speed(rotor, spec, spec.near_hz) for spec in lay.peak_specs]
+        pk = [
+            peak_speed(rotor, spec, spec.near_hz, unbalance=unbalance if spec.study_unbalance else None)
+            for spec in lay.peak_specs
+        ]
         out["peak"] = tuple(jnp.stack([p[k] for p in pk]) for k in range(4))
     return out
 
@@ -319,7 +344,7 @@ def _mac(reference, shapes):
     return num / den
 
 
-def predict(rotor, lay: Layout, pairing: dict):
+def predict(rotor, lay: Layout, pairing: dict, unbalance=None):
     """Predicted values (Hz) of the paired modes, and their 0-based positions.
 
     Arguments:
@@ -328,6 +353,8 @@ def predict(rotor, lay: Layout, pairing: dict):
         pairing: arrays from `pair` (traced welcome): "reference" (Mf, N) mode shapes,
             "freq_mode" (Mf,) fixed 0-based positions or -1 (track by MAC), "crit_rank"
             (Mc,) rank among the critical speeds of the measurement's whirl.
+        unbalance: (kg_m, phase_deg) of the study's unbalances, for the response peaks they
+            drive (None: the values in the measurements).
 
     Positions: in the ascending list of modes at the measurement's speed (natural
     frequencies), of the finite critical speeds of that order (critical speeds) or of the
@@ -339,7 +366,7 @@ def predict(rotor, lay: Layout, pairing: dict):
         (hz, position), arrays of shape (number of measurements,).
     """
     M = len(lay.freq_index) + len(lay.crit_index) + len(lay.peak_index)
-    sp = spectra(rotor, lay)
+    sp = spectra(rotor, lay, unbalance)
     hz = jnp.zeros(M)
     pos = jnp.zeros(M, jnp.int32)
     if lay.freq_index:
@@ -517,18 +544,13 @@ def pair(sp, measurements, lay: Layout) -> tuple:
 
 def describe_pairing(measurement: Measurement, position: int, whirl_code: int | None = None) -> str:
     """'mode 3 (forward) at 1800 rpm' / 'critical speed 2 (backward), 1X' for reports."""
-    w = f" ({WHIRL_NAMES[int(whirl_code)]})" if whirl_code is not None else ""
-    if measurement.kind == "natural_frequency":
-        return f"mode {position + 1}{w} at {measurement.rpm:g} rpm"
-    if measurement.kind in PEAK_KINDS:
-        lo, hi = measurement.window_hz
-        return f"response peak {position + 1}{w} in {lo:.4g}..{hi:.4g} Hz"
-    return f"critical speed {position + 1}{w}, {measurement.order:g}X"
+    from .kinds import kind_of
+
+    return kind_of(measurement).describe_pairing(measurement, position, whirl_code)
 
 
 __all__ = [
     "AMPLITUDE",
-    "KINDS",
     "Layout",
     "Measurement",
     "PairingError",

@@ -14,6 +14,10 @@ Coordinates used throughout identification, per parameter:
 * `z`, natural: `ln x` for `scale = "log"`, `x` for `scale = "linear"` (priors, covariances
   and standard deviations live here);
 * `x`, the physical value in SI units.
+
+Paths are model value paths (`rotorjax.value_paths`) or the study's unbalances,
+`unbalance.<name>.kg_m` (kg m) and `unbalance.<name>.phase_deg` (degrees): those are not in
+the rotor; `unbalance_values` gives them to the response predictions.
 """
 
 from __future__ import annotations
@@ -29,6 +33,17 @@ import numpy as np
 from ..model import get_value, replace_values
 
 SCALES = ("log", "linear")
+#: prefix of the paths of the study's unbalances, and their fields
+UNBALANCE = "unbalance"
+UNBALANCE_FIELDS = ("kg_m", "phase_deg")
+
+
+def unbalance_path(path: str):
+    """(name, field) of an `unbalance.<name>.<field>` path, else None."""
+    parts = path.split(".")
+    if len(parts) == 3 and parts[0] == UNBALANCE:
+        return parts[1], parts[2]
+    return None
 
 
 class Transform(NamedTuple):
@@ -150,6 +165,7 @@ class Parameterisation:
 
     parameters: tuple
     initial: tuple  # physical starting values, one per parameter
+    unbalances: tuple = ()  # the study's ((name, at, kg_m, phase_deg), ...)
 
     @property
     def size(self) -> int:
@@ -202,8 +218,25 @@ class Parameterisation:
         for i, p in enumerate(self.parameters):
             xi = x[i]
             for path in p.paths:
-                values[path] = xi
-        return replace_values(rotor, values)
+                if unbalance_path(path) is None:
+                    values[path] = xi
+        return replace_values(rotor, values) if values else rotor
+
+    def unbalance_values(self, x):
+        """(kg_m (U,), phase_deg (U,)) of the study's unbalances at values `x` (the fitted
+        ones replaced; traceable), or None when the study has none."""
+        if not self.unbalances:
+            return None
+        names = [u[0] for u in self.unbalances]
+        kg = [jnp.asarray(u[2], dtype=float) for u in self.unbalances]
+        ph = [jnp.asarray(u[3], dtype=float) for u in self.unbalances]
+        for i, p in enumerate(self.parameters):
+            for path in p.paths:
+                hit = unbalance_path(path)
+                if hit is not None:
+                    k = names.index(hit[0])
+                    (kg if hit[1] == "kg_m" else ph)[k] = x[i]
+        return jnp.stack(kg), jnp.stack(ph)
 
     def apply(self, rotor, u):
         """`rotor` with the values of the unconstrained vector u."""
@@ -229,17 +262,29 @@ class Parameterisation:
         return ["lower" if ti < fraction else "upper" if ti > 1 - fraction else None for ti in t]
 
 
-def parameterise(parameters, rotor) -> Parameterisation:
-    """A `Parameterisation` of `parameters` on `rotor` (initial: given, else the model's)."""
+def base_value(rotor, unbalances, path: str) -> float:
+    """The model's (or the study unbalance's) value at `path`."""
+    hit = unbalance_path(path)
+    if hit is None:
+        return float(np.asarray(get_value(rotor, path)))
+    u = next(u for u in unbalances if u[0] == hit[0])
+    return float(u[2] if hit[1] == "kg_m" else u[3])
+
+
+def parameterise(parameters, rotor, unbalances=()) -> Parameterisation:
+    """A `Parameterisation` of `parameters` on `rotor` (initial: given, else the model's, or
+    the value of the study's unbalance in `unbalances`, ((name, at, kg_m, phase_deg), ...))."""
     parameters = tuple(parameters)
+    unbalances = tuple(tuple(u) for u in unbalances)
     initial = tuple(
-        float(p.initial) if p.initial is not None else float(np.asarray(get_value(rotor, p.path))) for p in parameters
+        float(p.initial) if p.initial is not None else base_value(rotor, unbalances, p.path) for p in parameters
     )
-    return Parameterisation(parameters=parameters, initial=initial)
+    return Parameterisation(parameters=parameters, initial=initial, unbalances=unbalances)
 
 
 __all__ = [
     "SCALES",
+    "UNBALANCE_FIELDS",
     "Parameter",
     "Parameterisation",
     "Transform",
@@ -249,4 +294,5 @@ __all__ = [
     "interval",
     "natural_transform",
     "parameterise",
+    "unbalance_path",
 ]

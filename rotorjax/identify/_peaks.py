@@ -34,7 +34,7 @@ import jax
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 
-from ..analyses._response import CIRCLE_TOLERANCE, node_index, unbalance_force, unbalance_response
+from ..analyses._response import CIRCLE_TOLERANCE, _response, node_index, unbalance_force
 from ..assembly import assemble
 
 #: speeds on the locating grid, per search window
@@ -61,6 +61,8 @@ class PeakSpec:
         of: "major" (orbit major semi-axis), "x" or "y" (amplitude of that displacement).
         window_hz: (low, high) search window, Hz of rotation.
         near_hz: the measured value: of several peaks in the window, the nearest is used.
+        study_unbalance: the unbalance is the study's (amounts and phases passed to
+            `peak_speed`, which may be fitted).
     """
 
     unbalance: tuple
@@ -68,13 +70,21 @@ class PeakSpec:
     of: str
     window_hz: tuple
     near_hz: float
+    study_unbalance: bool = False
 
 
-def _curve_derivatives(rotor, spec: PeakSpec, omega):
+def _unbalance_arrays(spec: PeakSpec, unbalance):
+    at = jnp.asarray([u[0] for u in spec.unbalance], dtype=float)
+    if unbalance is None:
+        return at, *(jnp.asarray([u[k] for u in spec.unbalance], dtype=float) for k in (1, 2))
+    return at, jnp.asarray(unbalance[0], dtype=float), jnp.asarray(unbalance[1], dtype=float)
+
+
+def _curve_derivatives(rotor, spec: PeakSpec, omega, unbalance=None):
     """p, p', p'' (d/dOmega) of the squared run-up curve at the probe, and (X, Y)."""
     s = assemble(rotor)
     M, C, G, K = (x.astype(complex) for x in (s.M, s.C, s.G, s.K))
-    at, kg, ph = (jnp.asarray([u[k] for u in spec.unbalance], dtype=float) for k in range(3))
+    at, kg, ph = _unbalance_arrays(spec, unbalance)
     U = unbalance_force(rotor, at, kg, ph)
     w = omega
     D = K - w**2 * M + 1j * w * (C + w * G)
@@ -122,9 +132,9 @@ def _curve_derivatives(rotor, spec: PeakSpec, omega):
     return (m * m, 2.0 * m * m1, 2.0 * (m1 * m1 + m * m2)), (X, Y)
 
 
-def _newton_step(rotor, spec, omega):
+def _newton_step(rotor, spec, omega, unbalance=None):
     """Newton step on h' = 0, h = 1/p; returns (step, h'' > 0, p, (X, Y))."""
-    (p, p1, p2), xy = _curve_derivatives(rotor, spec, omega)
+    (p, p1, p2), xy = _curve_derivatives(rotor, spec, omega, unbalance)
     p = jnp.maximum(p, 1e-300)
     h1 = -p1 / p**2
     h2 = -p2 / p**2 + 2.0 * p1**2 / p**3
@@ -132,7 +142,7 @@ def _newton_step(rotor, spec, omega):
     return jnp.where(ok, -h1 / jnp.where(ok, h2, 1.0), 0.0), ok, p, xy
 
 
-def peak_speed(rotor, spec: PeakSpec, measured_hz):
+def peak_speed(rotor, spec: PeakSpec, measured_hz, unbalance=None):
     """The response peak nearest `measured_hz` in `spec.window_hz` (see the module docstring).
 
     Arguments:
@@ -140,6 +150,8 @@ def peak_speed(rotor, spec: PeakSpec, measured_hz):
         spec: a `PeakSpec` (static).
         measured_hz: the measured peak (Hz of rotation; traced welcome): picks among the
             peaks found in the window.
+        unbalance: (kg_m (U,), phase_deg (U,)) replacing the amounts and phases of
+            `spec.unbalance` (traced welcome), or None.
 
     Returns:
         (hz, amplitude, position, whirl): the peak (Hz of rotation; NaN when none),
@@ -150,7 +162,9 @@ def peak_speed(rotor, spec: PeakSpec, measured_hz):
     lo, hi = spec.window_hz
     rpm = jnp.linspace(60.0 * lo, 60.0 * hi, GRID_POINTS)
     fixed = jax.lax.stop_gradient(rotor)
-    r = unbalance_response(fixed, list(spec.unbalance), rpm)
+    fixed_ub = None if unbalance is None else jax.lax.stop_gradient(tuple(unbalance))
+    at, kg, ph = _unbalance_arrays(spec, fixed_ub)
+    r = _response(fixed, at, kg, ph, rpm)
     pk = r.peaks(spec.probe, of=spec.of, count=16)
     top = jnp.max(jnp.where(pk.valid, pk.amplitude, 0.0))
     usable = pk.valid & (pk.amplitude >= MIN_RELATIVE * top)
@@ -163,15 +177,15 @@ def peak_speed(rotor, spec: PeakSpec, measured_hz):
 
     def body(_, carry):
         w, _last = carry
-        step, _, _, _ = _newton_step(fixed, spec, w)
+        step, _, _, _ = _newton_step(fixed, spec, w, fixed_ub)
         step = jnp.clip(step, -2.0 * h, 2.0 * h)
         return w + step, step
 
     w, _last = jax.lax.fori_loop(0, NEWTON_STEPS, body, (w0, jnp.asarray(jnp.inf)))
     w = jax.lax.stop_gradient(w)
-    step, maximum, _, _ = _newton_step(rotor, spec, w)
+    step, maximum, _, _ = _newton_step(rotor, spec, w, unbalance)
     w_star = w + step
-    _, _, p, (X, Y) = _newton_step(rotor, spec, jax.lax.stop_gradient(w_star))
+    _, _, p, (X, Y) = _newton_step(rotor, spec, jax.lax.stop_gradient(w_star), unbalance)
     # amplitude at the peak: evaluated at the (stopped) peak speed, so its derivative is the
     # partial one, which is the total one at a maximum (dp/dOmega = 0 there)
     amplitude = jnp.sqrt(p)

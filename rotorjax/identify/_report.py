@@ -41,7 +41,23 @@ def to_json(result) -> dict:
             "at_bound": result.at_bound[i] is not None,
         }
     meas = []
-    for m, p, k in zip(prob.measurements, result.predicted, result.position):
+    r_fit = prob.weighted_rows(result.predicted)
+    for m, sl, k in zip(prob.measurements, prob.plan.slices, result.position):
+        if m.size != 1:
+            rr = r_fit[sl]
+            meas.append(
+                {
+                    "name": m.name,
+                    "kind": m.kind,
+                    "unit": m.unit,
+                    "points": int(m.points),
+                    "rows": int(m.size),
+                    "rms_residual_sigma": _num(np.sqrt(np.mean(rr**2))),
+                    "worst_residual_sigma": _num(np.max(np.abs(rr))),
+                }
+            )
+            continue
+        p = result.predicted[sl][0]
         entry = {
             "name": m.name,
             "measured_hz": float(m.hz),
@@ -98,8 +114,25 @@ def text(result) -> str:
     L.append("")
     L.append("Measurements (predicted at the start and at the fit; pairing at the fit):")
     rows = []
+    r_start = prob.weighted_rows(result.predicted_start)
+    r_fit = prob.weighted_rows(result.predicted)
     for i, m in enumerate(prob.measurements):
-        r = result.predicted[i] - m.hz
+        sl = prob.plan.slices[i]
+        if m.size != 1:
+            rms = lambda r, sl=sl: f"rms {np.sqrt(np.mean(r[sl] ** 2)):.3g} sigma"
+            rows.append(
+                [
+                    m.name,
+                    m.describe(),
+                    f"{m.file} ({m.sigma_text})",
+                    rms(r_start),
+                    rms(r_fit),
+                    f"worst {np.max(np.abs(r_fit[sl])):.3g} sigma",
+                    "-",
+                ]
+            )
+            continue
+        r = result.predicted[sl][0] - m.hz
         # Hz, or micrometres for a response amplitude (marked "um")
         f, u = (1e6, " um") if m.kind == AMPLITUDE else (1.0, "")
         rows.append(
@@ -107,8 +140,8 @@ def text(result) -> str:
                 m.name,
                 m.describe(),
                 f"{f * m.hz:.4f} +- {f * m.sigma_hz:g}{u}",
-                f"{f * result.predicted_start[i]:.4f}{u}",
-                f"{f * result.predicted[i]:.4f}{u}",
+                f"{f * result.predicted_start[sl][0]:.4f}{u}",
+                f"{f * result.predicted[sl][0]:.4f}{u}",
                 f"{f * r:+.4f}{u} ({r / m.sigma_hz:+.2f} sigma)",
                 describe_pairing(m, int(result.position[i]), result.whirl[i]),
             ]
@@ -212,7 +245,8 @@ def plots(result, directory, *, max_rpm=None, count=6):
 
     prob = result.problem
     par = prob.parameterisation
-    ms = [m for m in prob.measurements if m.kind != AMPLITUDE]  # speeds and frequencies only
+    # speeds and frequencies only (the curves have their own figures)
+    ms = [m for m in prob.measurements if m.kind != AMPLITUDE and m.size == 1]
     top = max(
         [m.rpm for m in ms if m.kind == "natural_frequency"]
         + [60.0 * m.hz / 1.0 for m in ms if m.kind != "natural_frequency"]

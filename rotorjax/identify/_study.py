@@ -12,8 +12,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..model import get_value, replace_values, value_paths
+from . import kinds
 from ._fit import CONVERGED_REASONS, REASONS, FitOptions, fit, starting_points
-from ._measurements import Layout, PairingError, check_measurements, describe_pairing, layout, pair, predict, spectra
+from ._measurements import Layout, PairingError, check_measurements, describe_pairing, pair, spectra
 from ._parameters import Parameterisation, parameterise
 from ._uncertainty import Uncertainty, analyse
 
@@ -23,53 +24,74 @@ class Problem:
     """Weighted residuals of one study as pure functions (hashable by identity, so the
     compiled fit loop is reused for every pairing and every data set of the problem).
 
-    The data argument is a dict: "hz" (measured values, shape (M,)) and "pairing" (the
-    arrays of `rotorjax.identify.pair`). `residuals_z(z, data)` takes natural coordinates,
-    `residuals_u(u, data)` unconstrained ones. The first `n_data` residuals are
-    (predicted - measured) / sigma, then the priors.
+    Every measurement contributes residual rows (`rotorjax.identify.kinds`: one for a
+    frequency or a peak, one or two per point of a curve). The data argument is a dict: "hz"
+    (measured rows, shape (R,): Hz, m, ln amplitude, phase in radians, as the kinds lay them
+    out) and "pairing" (the arrays of `rotorjax.identify.pair`). `residuals_z(z, data)` takes
+    natural coordinates, `residuals_u(u, data)` unconstrained ones. The first `n_data`
+    residuals are (predicted - measured) / sigma (angle rows wrapped), then the priors.
     """
 
     rotor: object
     parameterisation: Parameterisation
     measurements: tuple
-    layout: Layout
+    plan: kinds.Plan
+
+    @property
+    def layout(self) -> Layout:
+        """The spectral measurements' `Layout` (indices relative to `plan.spectral`)."""
+        return self.plan.layout
 
     @property
     def n_data(self) -> int:
-        return len(self.measurements)
+        """Number of measurement residual rows."""
+        return int(self.plan.measured.shape[0])
 
     @property
     def sigma(self) -> np.ndarray:
-        return np.array([m.sigma_hz for m in self.measurements], dtype=float)
+        return self.plan.sigma
 
     @property
     def measured(self) -> np.ndarray:
-        return np.array([m.hz for m in self.measurements], dtype=float)
+        return self.plan.measured
 
     def rotor_at(self, z):
         p = self.parameterisation
         return p.apply_values(self.rotor, p.values_from_natural(z))
 
+    def unbalance_at(self, z):
+        p = self.parameterisation
+        return p.unbalance_values(p.values_from_natural(z))
+
     def predict_z(self, z, pairing):
-        """(predicted Hz, 0-based paired positions) at natural coordinates z."""
-        return predict(self.rotor_at(z), self.layout, pairing)
+        """(predicted rows, 0-based paired positions per measurement) at natural coordinates z."""
+        return kinds.predict(self.plan, self.rotor_at(z), self.unbalance_at(z), pairing)
 
     def residuals_z(self, z, data):
-        hz, _ = self.predict_z(z, data["pairing"])
-        r = (hz - data["hz"]) / self.sigma
+        rows, _ = self.predict_z(z, data["pairing"])
+        r = kinds.weighted(self.plan, rows, data["hz"])
         return jnp.concatenate([r, self.parameterisation.prior_residuals(z)])
 
     def residuals_u(self, u, data):
         return self.residuals_z(self.parameterisation.natural_from_u(u), data)
 
+    def weighted_rows(self, rows) -> np.ndarray:
+        """(predicted - measured) / sigma of predicted rows (numpy)."""
+        return np.asarray(kinds.weighted(self.plan, jnp.asarray(rows), jnp.asarray(self.measured)))
+
+    def spectral_at_u(self, u):
+        p = self.parameterisation
+        x = p.values(u)
+        return spectra(p.apply_values(self.rotor, x), self.layout, p.unbalance_values(x))
+
     # compiled helpers (one compilation per problem)
     @functools.cached_property
     def spectra_u(self):
-        return jax.jit(lambda u: spectra(self.parameterisation.apply(self.rotor, u), self.layout))
+        return jax.jit(self.spectral_at_u)
 
     @functools.cached_property
     def evaluate_z(self):
-        """jit: (z, data) -> (predicted Hz, positions, residuals)."""
+        """jit: (z, data) -> (predicted rows, positions, residuals)."""
 
         def ev(z, data):
             hz, pos = self.predict_z(z, data["pairing"])
@@ -83,21 +105,27 @@ class Problem:
         return jax.jit(jax.jacfwd(self.residuals_z))
 
     def pair_at(self, u):
-        """Pairing arrays and start positions on the model at unconstrained u.
+        """Pairing arrays and start positions (per measurement) on the model at unconstrained u.
 
-        Raises PairingError also for a response peak on a model without damping (every
-        bearing c = 0 there): its run-up peaks are infinite (use critical speeds)."""
-        if self.layout.peak_index:
+        Raises PairingError also for a response peak or curve on a model without damping
+        (every bearing c = 0 there): its run-up peaks are infinite (use critical speeds)."""
+        responses = [self.plan.spectral[i] for i in self.layout.peak_index]
+        responses += [self.measurements[i] for i in self.plan.response_index]
+        if responses:
             rotor = self.parameterisation.apply(self.rotor, jnp.asarray(u, dtype=float))
             c = [float(np.asarray(getattr(b, f))) for b in rotor.bearings for f in ("cxx", "cyy", "cxy", "cyx")]
             if not any(c):
-                m = self.measurements[self.layout.peak_index[0]]
+                m = responses[0]
                 raise PairingError(
                     f"measurement {m.name!r}: the model has no damping (every bearing cxx, cyy, cxy, cyx is 0), "
                     "so its unbalance response peaks are infinite; give "
                     'the bearings damping or use kind = "critical_speed"'
                 )
-        return pair(self.spectra_u(jnp.asarray(u, dtype=float)), self.measurements, self.layout)
+        pairing, start = pair(self.spectra_u(jnp.asarray(u, dtype=float)), self.plan.spectral, self.layout)
+        full = [0] * len(self.measurements)
+        for j, i in enumerate(self.plan.spectral_index):
+            full[i] = start[j]
+        return pairing, tuple(full)
 
     def data(self, pairing, hz=None):
         return {
@@ -107,10 +135,13 @@ class Problem:
 
 
 def make_problem(rotor, parameterisation, measurements) -> Problem:
-    """The `Problem` of fitting `parameterisation` on `rotor` to `measurements`."""
+    """The `Problem` of fitting `parameterisation` on `rotor` to `measurements` (the study's
+    unbalances come with the parameterisation: `parameterise(..., unbalances)`)."""
     measurements = tuple(measurements)
     check_measurements(measurements, rotor)
-    return Problem(rotor, parameterisation, measurements, layout(measurements, rotor.n_dof))
+    return Problem(
+        rotor, parameterisation, measurements, kinds.make_plan(measurements, rotor, parameterisation.unbalances)
+    )
 
 
 @dataclasses.dataclass
@@ -158,23 +189,26 @@ class Identification:
 
 
 def _whirl_of(problem: Problem, z, position):
-    """Whirl code (+1/-1/0) of each paired mode at z."""
-    sp = jax.tree_util.tree_map(
-        np.asarray, jax.jit(lambda zz: spectra(problem.rotor_at(zz), problem.layout))(jnp.asarray(z))
-    )
+    """Whirl code (+1/-1/0) of each paired mode at z (0 for kinds that pair no mode)."""
+    sp = jax.tree_util.tree_map(np.asarray, jax.jit(problem.spectral_at_u)(param_u(problem, z)))
     lay = problem.layout
-    out = [0] * problem.n_data
+    sub = problem.plan.spectral_index
+    out = [0] * len(problem.measurements)
     for j, i in enumerate(lay.freq_index):
-        out[i] = int(sp["freq"][1][lay.freq_group[j], position[i]])
+        out[sub[i]] = int(sp["freq"][1][lay.freq_group[j], position[sub[i]]])
     for j, i in enumerate(lay.crit_index):
         c, w = sp["crit"]
         g = lay.crit_group[j]
         finite = np.isfinite(c[g])
         wf = w[g][finite][np.argsort(c[g][finite])]
-        out[i] = int(wf[position[i]]) if position[i] < len(wf) else 0
+        out[sub[i]] = int(wf[position[sub[i]]]) if position[sub[i]] < len(wf) else 0
     for j, i in enumerate(lay.peak_index):
-        out[i] = int(sp["peak"][3][lay.peak_group[j]])
+        out[sub[i]] = int(sp["peak"][3][lay.peak_group[j]])
     return out
+
+
+def param_u(problem: Problem, z):
+    return problem.parameterisation.u_from_natural(jnp.asarray(z))
 
 
 def sensitivity_to_others(problem: Problem, z, data, r):
@@ -201,8 +235,8 @@ def sensitivity_to_others(problem: Problem, z, data, r):
     def res(t, zz):
         rr = problem.rotor_at(zz)
         rr = replace_values(rr, {p: base[i] * jnp.exp(t[i]) for i, p in enumerate(paths)})
-        hz, _ = predict(rr, problem.layout, data["pairing"])
-        return (hz - data["hz"]) / problem.sigma
+        hz, _ = kinds.predict(problem.plan, rr, problem.unbalance_at(zz), data["pairing"])
+        return kinds.weighted(problem.plan, hz, data["hz"])
 
     J = np.asarray(jax.jit(jax.jacfwd(res))(jnp.zeros(len(paths)), jnp.asarray(z)))
     rd = np.asarray(r)[: problem.n_data]
@@ -235,7 +269,7 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
     """
     t0 = time.perf_counter()
     rotor = study.rotor
-    param = parameterise(study.parameters, rotor)
+    param = parameterise(study.parameters, rotor, getattr(study, "unbalances", ()))
     options = dataclasses.replace(options or study.options, quiet=quiet)
     problem = make_problem(rotor, param, study.measurements)
     u_starts = starting_points(param, study.starts, study.seed)
@@ -294,8 +328,11 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
                 "released from a bound and refitted: " + ", ".join(param.parameters[i].path for i in trapped)
             )
             again = pairing if same else again
-        for m, a, b, fa, fb in zip(study.measurements, pos_old, pos_new, hz_old, hz_new):
-            if not np.isclose(fa, fb, rtol=1e-9, atol=0.0):
+        for k, m in enumerate(study.measurements):
+            a, b = pos_old[k], pos_new[k]
+            s_ = problem.plan.slices[k]
+            fa, fb = hz_old[s_][0], hz_new[s_][0]
+            if not np.allclose(hz_old[s_], hz_new[s_], rtol=1e-9, atol=0.0):
                 repaired.append(
                     f"{m.name}: {describe_pairing(m, int(a))} ({fa:.4g} Hz) -> "
                     f"{describe_pairing(m, int(b))} ({fb:.4g} Hz), refitted"
@@ -317,7 +354,7 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
     measured = problem.measured
     reason_code = int(np.asarray(res.reason)[best])
     optimiser_ok = reason_code in CONVERGED_REASONS
-    within = np.abs(hz - measured) <= study.accept_sigma * problem.sigma
+    within = np.abs(r[: problem.n_data]) <= study.accept_sigma
     reached = bool(np.all(within))
     whirl = _whirl_of(problem, z, pos)
 
@@ -377,8 +414,9 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
 
 
 def _message(study, problem, converged, optimiser_ok, reached, code, iters, hz, measured, within, binding, helpers):
-    n = len(measured)
-    worst = np.max(np.abs(hz - measured) / problem.sigma)
+    n = len(problem.measurements)
+    r = problem.weighted_rows(hz)
+    worst = np.max(np.abs(r))
     if converged:
         return (
             f"converged: {REASONS[code]} after {iters} iterations; all {n} measurements within "
@@ -390,11 +428,21 @@ def _message(study, problem, converged, optimiser_ok, reached, code, iters, hz, 
             return head
     else:
         head = f"not converged: the targets were not reached inside the bounds (best of {study.starts} starts)"
-    missed = [
-        f"{m.name!r} {p:.4g} {m.unit} vs measured {m.hz:.4g} {m.unit} ({(p - m.hz) / m.sigma_hz:+.1f} sigma)"
-        for m, p, ok in zip(study.measurements, hz, within)
-        if not ok
-    ]
+    missed = []
+    for m, s in zip(problem.measurements, problem.plan.slices):
+        if np.all(within[s]):
+            continue
+        if m.size == 1:
+            p = hz[s][0]
+            missed.append(
+                f"{m.name!r} {p:.4g} {m.unit} vs measured {m.hz:.4g} {m.unit} ({(p - m.hz) / m.sigma_hz:+.1f} sigma)"
+            )
+        else:
+            bad = int(np.sum(~within[s]))
+            missed.append(
+                f"{m.name!r} {bad} of {m.size} rows beyond {study.accept_sigma:g} sigma "
+                f"(worst {np.max(np.abs(r[s])):.3g} sigma)"
+            )
     parts = [head, "missed: " + "; ".join(missed)]
     if binding:
         parts.append(

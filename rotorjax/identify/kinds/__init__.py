@@ -1,0 +1,169 @@
+"""Measurement kinds: one module per kind and a registry.
+
+Each kind (a `Kind`, see `_base`) reads its [[measurement]] table (`from_table`), describes
+itself for reports (`describe`, `describe_pairing`, `unit`) and belongs to a family that
+predicts it:
+
+* "spectral": natural frequencies, critical speeds, run-up peaks (and their amplitudes), one
+  number each, batched across measurements in `rotorjax.identify._measurements`;
+* "response": run-up curves, from one forced-response solve over all their speeds
+  (`_response`).
+
+Every measurement contributes residual *rows*: `size` of them, with measured values, standard
+deviations and a flag for rows that are angles (their difference is wrapped). `make_plan`
+lays the rows of a list of measurements out once; `predict` gives the predicted rows and the
+paired positions. The config loader, the fit and the reports iterate over these; adding a
+kind means one module here and one line in `REGISTRY`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax.numpy as jnp
+import numpy as np
+
+from .. import _measurements as _spectral
+from .._tables import ConfigError
+from . import _response, critical_speed, natural_frequency, response_curve, response_peak
+from ._base import COMMON_KEYS, Kind
+
+REGISTRY = {
+    k.name: k
+    for k in (
+        natural_frequency.KIND,
+        critical_speed.KIND,
+        response_peak.KIND,
+        response_peak.AMPLITUDE_KIND,
+        response_curve.KIND,
+    )
+}
+#: the kinds a config can name
+KINDS = tuple(name for name, k in REGISTRY.items() if getattr(k, "loadable", True))
+
+
+def kind_of(m) -> Kind:
+    return REGISTRY[m.kind]
+
+
+def check_table_keys(kind: Kind, table, where):
+    """Every key of `table` belongs to `kind` (a key of another kind says which)."""
+    own = set(COMMON_KEYS) | set(kind.keys)
+    for key in table:
+        if key in own:
+            continue
+        owner = next((k.name for k in REGISTRY.values() if key in k.keys and getattr(k, "loadable", True)), None)
+        if owner is not None:
+            raise ConfigError(f'{where}.{key}: only for kind = "{owner}", got {table[key]!r}')
+
+
+def allowed_keys() -> tuple:
+    out = list(COMMON_KEYS)
+    for k in REGISTRY.values():
+        out += [key for key in k.keys if key not in out]
+    return tuple(out)
+
+
+def rows_of(m):
+    """(measured, sigma, wrap) rows of one measurement."""
+    if hasattr(m, "rows_measured"):
+        return m.rows_measured, m.rows_sigma, m.rows_wrap
+    return np.array([m.hz]), np.array([m.sigma_hz]), np.array([False])
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Plan:
+    """The rows of a list of measurements (static).
+
+    Fields:
+        measurements: the measurements.
+        slices: per measurement, its rows.
+        spectral_index: positions of the spectral-family measurements; layout: their
+            `Layout` (indices relative to that sub-list).
+        response_index: positions of the response-family measurements; response: their
+            `ResponsePlan` (None when there are none).
+        measured, sigma, wrap: per row.
+    """
+
+    measurements: tuple
+    slices: tuple
+    spectral_index: tuple
+    layout: object
+    response_index: tuple
+    response: object
+    measured: np.ndarray
+    sigma: np.ndarray
+    wrap: np.ndarray
+
+    @property
+    def spectral(self) -> tuple:
+        return tuple(self.measurements[i] for i in self.spectral_index)
+
+    @property
+    def response_slices(self) -> tuple:
+        return tuple(self.slices[i] for i in self.response_index)
+
+    @property
+    def spectral_rows(self) -> np.ndarray:
+        return np.array([self.slices[i].start for i in self.spectral_index], dtype=int)
+
+
+def make_plan(measurements, rotor, unbalances=()) -> Plan:
+    ms = tuple(measurements)
+    slices, parts, start = [], [], 0
+    for m in ms:
+        meas, sig, wrap = rows_of(m)
+        slices.append(slice(start, start + meas.shape[0]))
+        parts.append((meas, sig, wrap))
+        start += meas.shape[0]
+    fam = [kind_of(m).family for m in ms]
+    si = tuple(i for i, f in enumerate(fam) if f == "spectral")
+    ri = tuple(i for i, f in enumerate(fam) if f == "response")
+    spectral = tuple(ms[i] for i in si)
+    cat = lambda k, dtype: np.concatenate([p[k] for p in parts]).astype(dtype) if parts else np.zeros(0, dtype)
+    return Plan(
+        measurements=ms,
+        slices=tuple(slices),
+        spectral_index=si,
+        layout=_spectral.layout(spectral, rotor.n_dof),
+        response_index=ri,
+        response=_response.plan([ms[i] for i in ri], rotor, unbalances) if ri else None,
+        measured=cat(0, float),
+        sigma=cat(1, float),
+        wrap=cat(2, bool),
+    )
+
+
+def predict(plan: Plan, rotor, unbalance, pairing):
+    """Predicted rows (R,) and paired positions (M,: 0 where a kind pairs nothing).
+
+    Arguments:
+        plan: from `make_plan`.
+        rotor: the model (traced welcome).
+        unbalance: (kg_m (U,), phase_deg (U,)) of the study's unbalances (traced welcome), or
+            None when the study has none.
+        pairing: arrays of `rotorjax.identify.pair` for the spectral measurements.
+    """
+    R = plan.measured.shape[0]
+    rows = jnp.zeros(R)
+    pos = jnp.zeros(len(plan.measurements), jnp.int32)
+    if plan.spectral_index:
+        hz, p = _spectral.predict(rotor, plan.layout, pairing, unbalance=unbalance)
+        rows = rows.at[plan.spectral_rows].set(hz)
+        pos = pos.at[np.asarray(plan.spectral_index)].set(p)
+    if plan.response is not None:
+        c = _response.complex_unbalance(*unbalance)
+        bs = _response.bases(rotor, plan.response)
+        for curve, (HX, HY), s in zip(plan.response.curves, bs, plan.response_slices):
+            rows = rows.at[s].set(_response.rows(curve, _response.predicted(curve, HX, HY, c)))
+    return rows, pos
+
+
+def weighted(plan: Plan, predicted_rows, measured_rows):
+    """(predicted - measured) / sigma per row, angle rows wrapped into (-pi, pi]."""
+    d = predicted_rows - measured_rows
+    d = jnp.where(jnp.asarray(plan.wrap), jnp.angle(jnp.exp(1j * d)), d)
+    return d / jnp.asarray(plan.sigma)
+
+
+__all__ = ["KINDS", "REGISTRY", "Kind", "Plan", "allowed_keys", "check_table_keys", "kind_of", "make_plan", "predict"]

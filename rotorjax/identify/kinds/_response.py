@@ -1,0 +1,147 @@
+"""The response family: measurements predicted from forced responses (run-up curves; one
+solve for all of them over the union of their speeds).
+
+Every `[[unbalance]]` of the study acts in every run-up curve. The response is linear in the
+complex unbalances c_u = kg_m e^{i phase}: at each speed the probe's complex amplitude is
+P = sum_u H_u(Omega) c_u, with H_u the response to a unit unbalance at u's node. `bases`
+returns the H_u of every curve; `rows` turns P into the residual rows of a curve (see
+`rotorjax.identify.kinds.response_curve`); `linear_unbalance` solves for the c_u that best
+explain the phased curves given the model (variable projection: the linearised residuals
+(P - Y) / Y are linear in c).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax.numpy as jnp
+import numpy as np
+
+from ...analyses._response import _abs, _angle
+from ._solve import is_block_tridiagonal, solve
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class ResponsePlan:
+    """Static structure of the response measurements of a problem.
+
+    Fields:
+        curves: the run-up curves (in problem order).
+        omega: the distinct speeds of all curves (rad/s), (S,).
+        index: per curve, its points' positions in `omega`.
+        probe_node: per curve, the probed node.
+        unbalance_node: per study unbalance, its node, (U,).
+        banded: the block-tridiagonal solve applies (`_solve.is_block_tridiagonal`).
+    """
+
+    curves: tuple
+    omega: np.ndarray
+    index: tuple
+    probe_node: tuple
+    unbalance_node: np.ndarray
+    banded: bool
+    n_nodes: int
+
+    @property
+    def phased(self) -> tuple:
+        """Positions (in `curves`) of the curves with a phase."""
+        return tuple(k for k, c in enumerate(self.curves) if c.phase_deg is not None)
+
+
+def plan(curves, rotor, unbalances) -> ResponsePlan:
+    pos = np.asarray(rotor.node_positions())
+    omega, inverse = np.unique(np.concatenate([c.omega for c in curves]), return_inverse=True)
+    index, start = [], 0
+    for c in curves:
+        index.append(inverse[start : start + c.points])
+        start += c.points
+    return ResponsePlan(
+        curves=tuple(curves),
+        omega=omega,
+        index=tuple(index),
+        probe_node=tuple(int(np.argmin(np.abs(pos - c.probe))) for c in curves),
+        unbalance_node=np.array([int(np.argmin(np.abs(pos - u[1]))) for u in unbalances], dtype=int),
+        banded=is_block_tridiagonal(rotor),
+        n_nodes=rotor.n_nodes,
+    )
+
+
+def bases(rotor, p: ResponsePlan):
+    """Per curve: (HX, HY), the x and y response of the quantity per unit complex unbalance,
+    each (points, U) complex."""
+    w = jnp.asarray(p.omega)
+    n1 = 2 * p.n_nodes
+    U = len(p.unbalance_node)
+    cols = np.arange(U)
+    unit = jnp.zeros((rotor.n_dof, U), complex).at[2 * p.unbalance_node, cols].set(1.0)
+    unit = unit.at[n1 + 2 * p.unbalance_node, cols].set(-1j)
+    F = (w**2)[:, None, None] * unit[None]
+    Q = solve(rotor, w, w, F, banded=p.banded)  # (S, N, U)
+    out = []
+    for c, idx, node in zip(p.curves, p.index, p.probe_node):
+        f = (1j * w[idx]) ** c.power
+        out.append((f[:, None] * Q[idx, 2 * node, :], f[:, None] * Q[idx, n1 + 2 * node, :]))
+    return out
+
+
+def complex_unbalance(kg_m, phase_deg):
+    return jnp.asarray(kg_m) * jnp.exp(1j * jnp.radians(jnp.asarray(phase_deg)))
+
+
+def predicted(curve, HX, HY, c):
+    """The predicted complex amplitude (x, y) or the major semi-axis (real) of `curve`."""
+    X, Y = HX @ c, HY @ c
+    if curve.direction == "x":
+        return X
+    if curve.direction == "y":
+        return Y
+    F = 0.5 * (X + 1j * Y)
+    B = 0.5 * jnp.conj(X - 1j * Y)
+    return _abs(F) + _abs(B)
+
+
+def rows(curve, P):
+    """Predicted residual rows of `curve`: ln|P| (and arg P, radians)."""
+    out = [jnp.log(jnp.maximum(_abs(P), 1e-300))]
+    if curve.phase_deg is not None:
+        out.append(_angle(P))
+    return jnp.concatenate(out)
+
+
+def linear_unbalance(p: ResponsePlan, bs, measured_rows, sigma_rows, slices):
+    """The complex unbalances (U,) minimising the linearised weighted residuals of the phased
+    curves, sum |Re e| / sigma_log)^2 + (Im e / sigma_phase)^2 with e = (P - Y) / Y, given the
+    model (`bs` from `bases`); least squares in (Re c, Im c), differentiable."""
+    A_rows, b_rows = [], []
+    for k in p.phased:
+        curve = p.curves[k]
+        HX, HY = bs[k]
+        H = HX if curve.direction == "x" else HY
+        s = slices[k]
+        n = curve.points
+        lnA = measured_rows[s][:n]
+        ph = measured_rows[s][n:]
+        y = jnp.exp(lnA + 1j * ph)
+        sl, sp = sigma_rows[s][:n], sigma_rows[s][n:]
+        a = H / y[:, None]  # e = a c - 1
+        for part, sig, target in ((jnp.real, sl, 1.0), (jnp.imag, sp, 0.0)):
+            # part(a c) = part(a) Re c + part(i a) Im c
+            A_rows.append(jnp.concatenate([part(a), part(1j * a)], axis=1) / sig[:, None])
+            b_rows.append(jnp.full(n, target) / sig)
+    A = jnp.concatenate(A_rows, axis=0)
+    b = jnp.concatenate(b_rows)
+    # normal equations on a column-scaled system (2U unknowns: tiny)
+    scale = jnp.sqrt(jnp.sum(A**2, axis=0))
+    scale = jnp.where(scale > 0, scale, 1.0)
+    As = A / scale
+    x = jnp.linalg.solve(As.T @ As, As.T @ b) / scale
+    U = A.shape[1] // 2
+    return x[:U] + 1j * x[U:]
+
+
+def unbalance_values(c):
+    """(kg_m, phase_deg) of complex unbalances."""
+    return jnp.abs(c), jnp.degrees(jnp.angle(c))
+
+
+__all__ = ["ResponsePlan", "bases", "complex_unbalance", "linear_unbalance", "plan", "predicted", "rows"]

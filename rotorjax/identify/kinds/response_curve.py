@@ -1,0 +1,206 @@
+"""kind = "response_curve": a measured 1X run-up (or coast-down) curve at a probe, read from
+a CSV file: `rpm,amplitude[,phase_deg]`, the zero-to-peak amplitude in the SI unit of the
+quantity (m, m/s or m/s^2) and the phase in the convention of `rotorjax response`
+(x(t) = |X| cos(Omega t + phase)).
+
+Residuals, per point: the complex logarithm of predicted / measured,
+
+    log(P / Y) = ln|P| - ln|Y|  +  i (arg P - arg Y),
+
+its real part (the log-amplitude ratio) divided by the relative amplitude error `sigma_rel`,
+its imaginary part (the phase difference, wrapped into (-pi, pi]) divided by `sigma_phase_deg`
+(in radians). Why this form:
+
+* it is smooth across a phase wrap: only the difference of the phases is wrapped, and it
+  reaches +-180 degrees only for a model that is half a cycle off, far from any optimum
+  (the raw phase jumps by 360 degrees wherever it crosses 180, often at a resonance);
+* it is smooth across resonance and weights every point alike: the relative error of a
+  velocity pickup or a proximity probe is what a calibration states, a resonance peak and the
+  flanks a decade lower count the same, and an amplitude difference would let the peak alone
+  decide;
+* it is exactly the noise model of a sensor with a relative gain error and a timing (phase)
+  error, so the chi-square and the Laplace intervals mean what they say;
+* for small errors it equals the relative complex error (P - Y) / Y, linear in the unbalance,
+  which lets the fit eliminate the unbalance by linear least squares (variable projection,
+  `rotorjax.identify.kinds._response`).
+
+An absolute amplitude error `sigma` (in the quantity's unit) becomes sigma / |Y| per point.
+Direction "major" (the orbit's major semi-axis) has no phase. The curve is predicted with
+every `[[unbalance]]` of the study acting at once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .._tables import ConfigError, num, number_pair, on_node, string
+from ._base import Kind
+from ._csv import MIN_ROWS, read_columns
+
+DIRECTIONS = ("x", "y", "major")
+QUANTITIES = {"displacement": ("m", 0), "velocity": ("m/s", 1), "acceleration": ("m/s^2", 2)}
+DEFAULT_SIGMA_REL = 0.05
+DEFAULT_SIGMA_PHASE_DEG = 5.0
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Curve:
+    """A measured response curve (one of the response family: see
+    `rotorjax.identify.kinds._response`).
+
+    Fields:
+        kind, name, file: as in the config.
+        probe: axial position of the probed node (m); direction: "x", "y" or "major".
+        quantity: "displacement", "velocity" or "acceleration".
+        rpm: rotor speeds (rpm), (S,); amplitude: measured zero-to-peak amplitudes (SI unit
+            of the quantity), (S,); phase_deg: measured phases (degrees) or None.
+        sigma_log: std of ln(amplitude) per point (sigma_rel, or sigma / amplitude).
+        sigma_phase_deg: std of the phase (degrees).
+    """
+
+    kind: str
+    name: str
+    file: str
+    probe: float
+    direction: str
+    quantity: str
+    rpm: np.ndarray
+    amplitude: np.ndarray
+    phase_deg: np.ndarray | None
+    sigma_log: np.ndarray
+    sigma_phase_deg: float
+    sigma_text: str = ""
+
+    @property
+    def unit(self) -> str:
+        return QUANTITIES[self.quantity][0]
+
+    @property
+    def power(self) -> int:
+        """(i Omega)^power turns a displacement into the quantity."""
+        return QUANTITIES[self.quantity][1]
+
+    @property
+    def points(self) -> int:
+        return int(self.rpm.shape[0])
+
+    @property
+    def size(self) -> int:
+        return self.points * (1 if self.phase_deg is None else 2)
+
+    @property
+    def rows_measured(self) -> np.ndarray:
+        rows = [np.log(self.amplitude)]
+        if self.phase_deg is not None:
+            rows.append(np.radians(self.phase_deg))
+        return np.concatenate(rows)
+
+    @property
+    def rows_sigma(self) -> np.ndarray:
+        rows = [self.sigma_log]
+        if self.phase_deg is not None:
+            rows.append(np.full(self.points, math.radians(self.sigma_phase_deg)))
+        return np.concatenate(rows)
+
+    @property
+    def rows_wrap(self) -> np.ndarray:
+        rows = [np.zeros(self.points, bool)]
+        if self.phase_deg is not None:
+            rows.append(np.ones(self.points, bool))
+        return np.concatenate(rows)
+
+    @property
+    def omega(self) -> np.ndarray:
+        """Rotor speeds (rad/s) = excitation frequencies of the 1X unbalance response."""
+        return self.rpm * (math.pi / 30.0)
+
+    def describe(self) -> str:
+        return KIND.describe(self)
+
+
+class ResponseCurve(Kind):
+    name = "response_curve"
+    unit = "ln ratio"
+    keys = ("file", "probe", "direction", "quantity", "sigma_rel", "sigma", "sigma_phase_deg", "rpm_range")
+    family = "response"
+
+    def from_table(self, table, where, ctx):
+        if not ctx.unbalances:
+            raise ConfigError(
+                f'{where}.kind: "response_curve" needs the study\'s [[unbalance]] (name, at, kg_m, phase_deg), '
+                "which drives it; none is given"
+            )
+        if "file" not in table:
+            raise ConfigError(f"{where}.file: missing required key (a CSV file rpm,amplitude[,phase_deg])")
+        probe = num(table, "probe", where, required=True)
+        on_node(ctx.rotor.node_positions(), probe, f"{where}.probe")
+        direction = string(table, "direction", where, choices=DIRECTIONS, required=True)
+        quantity = string(table, "quantity", where, choices=tuple(QUANTITIES), default="displacement")
+        cols = read_columns(ctx.base, table["file"], where, required=("rpm", "amplitude"), optional=("phase_deg",))
+        name = table["file"]
+        rpm, amp = cols["rpm"], cols["amplitude"]
+        phase = cols.get("phase_deg")
+        if phase is not None and direction == "major":
+            raise ConfigError(
+                f'{where}.direction: "major" (the orbit\'s major semi-axis) has no phase, but {name!r} has a '
+                'phase_deg column; use direction = "x" or "y", or drop the column'
+            )
+        for label, v in (("rpm", rpm), ("amplitude", amp)):
+            bad = np.nonzero(v <= 0)[0]
+            if bad.size:
+                raise ConfigError(
+                    f"{where}.file: {name!r} line {int(bad[0]) + 2}, column {label!r}: must be > 0, got {v[bad[0]]:g}"
+                )
+        rng = number_pair(table, "rpm_range", where, "rpm")
+        if rng is not None:
+            keep = (rpm >= rng[0]) & (rpm <= rng[1])
+            if int(keep.sum()) < MIN_ROWS:
+                raise ConfigError(
+                    f"{where}.rpm_range: keeps {int(keep.sum())} of the {rpm.size} points of {name!r}; "
+                    f"at least {MIN_ROWS} are needed, got [{rng[0]:g}, {rng[1]:g}]"
+                )
+            rpm, amp = rpm[keep], amp[keep]
+            phase = phase[keep] if phase is not None else None
+        if "sigma_rel" in table and "sigma" in table:
+            raise ConfigError(
+                f"{where}.sigma: give sigma_rel (relative) or sigma (absolute), not both, got {table['sigma']!r}"
+            )
+        sigma = num(table, "sigma", where, positive=True)
+        if sigma is not None:
+            sigma_log = sigma / amp
+            text = f"{sigma:g} {QUANTITIES[quantity][0]}"
+        else:
+            rel = num(table, "sigma_rel", where, default=DEFAULT_SIGMA_REL, positive=True)
+            sigma_log = np.full(rpm.shape, rel)
+            text = f"{100 * rel:g} %"
+        sph = num(table, "sigma_phase_deg", where, default=DEFAULT_SIGMA_PHASE_DEG, positive=True)
+        if phase is None and "sigma_phase_deg" in table:
+            raise ConfigError(f"{where}.sigma_phase_deg: {name!r} has no phase_deg column, got {sph:g}")
+        if phase is not None:
+            text += f", {sph:g} deg"
+        return [
+            Curve(
+                self.name,
+                table["name"],
+                name,
+                probe,
+                direction,
+                quantity,
+                rpm,
+                amp,
+                phase,
+                sigma_log,
+                sph,
+                text,
+            )
+        ]
+
+    def describe(self, m):
+        ph = " and phase" if m.phase_deg is not None else ""
+        return f"run-up {m.quantity} {m.direction}{ph} at z = {m.probe:g} m, {m.points} points"
+
+
+KIND = ResponseCurve()
