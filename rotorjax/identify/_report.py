@@ -224,7 +224,10 @@ def _table(headers, rows):
 
 
 def plot_files(directory) -> list:
-    return [Path(directory) / name for name in PLOT_FILES]
+    """Every figure `plots` may write into `directory` (the kinds' figures too)."""
+    from .kinds._plots import BODE_FILE
+
+    return [Path(directory) / name for name in (*PLOT_FILES, BODE_FILE)]
 
 
 def plots(result, directory, *, max_rpm=None, count=6):
@@ -250,11 +253,12 @@ def plots(result, directory, *, max_rpm=None, count=6):
     top = max(
         [m.rpm for m in ms if m.kind == "natural_frequency"]
         + [60.0 * m.hz / 1.0 for m in ms if m.kind != "natural_frequency"]
+        + [float(np.max(m.rpm)) for m in prob.measurements if m.size != 1]
         + [100.0]
     )
     max_rpm = max_rpm or 1.25 * top
     rpm = np.linspace(0.0, max_rpm, 121)
-    out = plot_files(directory)
+    out = plot_files(directory)[: len(PLOT_FILES)]
     z0 = np.asarray(par.natural_from_u(par.init()))
     fig, axes = plt.subplots(1, 2, figsize=(14, 5.5), dpi=100, sharey=True)
     fmax = 0.0
@@ -280,9 +284,9 @@ def plots(result, directory, *, max_rpm=None, count=6):
             )
         ax.plot([], [], "s", color="k", label="measured (2 sigma)")
         ax.legend(loc="upper left", fontsize=8)
-    top_hz = max(fmax, max(m.hz for m in ms)) * 1.1
+    top_hz = max([fmax] + [m.hz for m in ms]) * 1.1
     for ax in axes:
-        ax.set_ylim(0, min(top_hz, 3 * max(m.hz for m in ms) + 10))
+        ax.set_ylim(0, min(top_hz, 3 * max([m.hz for m in ms] + [fmax / 3]) + 10))
     fig.suptitle(f"{result.study.title or result.study.source}: {'converged' if result.converged else 'NOT converged'}")
     fig.tight_layout()
     fig.savefig(out[0])
@@ -338,7 +342,9 @@ def plots(result, directory, *, max_rpm=None, count=6):
     fig.tight_layout()
     fig.savefig(out[2])
     plt.close(fig)
-    return [str(p) for p in out]
+    from .kinds._plots import plots as kind_plots
+
+    return [str(p) for p in out] + kind_plots(result, directory)
 
 
 __all__ = ["PLOT_FILES", "plot_files", "plots", "text", "to_json"]

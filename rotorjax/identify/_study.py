@@ -275,6 +275,11 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
     u_starts = starting_points(param, study.starts, study.seed)
     u_init = np.asarray(param.init())
     start_pairing, _ = problem.pair_at(u_init)
+    # a kind's own search (run-up curves: the unbalance solved linearly, a screening, local
+    # fits) replaces the random starts when it applies
+    proposed = kinds.search_starts(problem, problem.data(start_pairing), make_problem, seed=study.seed, quiet=quiet)
+    if proposed is not None:
+        u_starts = np.asarray(proposed)
     # every start pairs the measurements on its own starting model (start 0: the config's
     # initial values), so that multi-start also explores the pairings
     pairings = [start_pairing]
@@ -354,7 +359,7 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
     measured = problem.measured
     reason_code = int(np.asarray(res.reason)[best])
     optimiser_ok = reason_code in CONVERGED_REASONS
-    within = np.abs(r[: problem.n_data]) <= study.accept_sigma
+    within = kinds.within(problem.plan, r, study.accept_sigma)
     reached = bool(np.all(within))
     whirl = _whirl_of(problem, z, pos)
 
@@ -438,10 +443,9 @@ def _message(study, problem, converged, optimiser_ok, reached, code, iters, hz, 
                 f"{m.name!r} {p:.4g} {m.unit} vs measured {m.hz:.4g} {m.unit} ({(p - m.hz) / m.sigma_hz:+.1f} sigma)"
             )
         else:
-            bad = int(np.sum(~within[s]))
             missed.append(
-                f"{m.name!r} {bad} of {m.size} rows beyond {study.accept_sigma:g} sigma "
-                f"(worst {np.max(np.abs(r[s])):.3g} sigma)"
+                f"{m.name!r} chi-square {np.sum(r[s] ** 2):.4g} for {m.size} rows "
+                f"(rms {np.sqrt(np.mean(r[s] ** 2)):.3g} sigma)"
             )
     parts = [head, "missed: " + "; ".join(missed)]
     if binding:

@@ -166,4 +166,26 @@ def weighted(plan: Plan, predicted_rows, measured_rows):
     return d / jnp.asarray(plan.sigma)
 
 
+def within(plan: Plan, r, accept_sigma: float) -> np.ndarray:
+    """Per row: is its measurement reached? A one-row measurement when |r| <= accept_sigma; a
+    curve (n rows) when its chi-square is consistent with its rows, sum r^2 / n <= 1 +
+    accept_sigma sqrt(2 / n) (accept_sigma standard deviations of the chi-square with n
+    degrees of freedom: a per-point rule would fail a good fit of 500 points by chance)."""
+    r = np.asarray(r)[: plan.measured.shape[0]]
+    ok = np.abs(r) <= accept_sigma
+    for s in plan.slices:
+        n = s.stop - s.start
+        if n > 1:
+            ok[s] = np.mean(r[s] ** 2) <= 1.0 + accept_sigma * np.sqrt(2.0 / n)
+    return ok
+
+
+def search_starts(problem, data, make_problem, *, seed=0, quiet=True):
+    """Starting points (K, P) that the kinds' own search proposes for `problem` (best first),
+    or None: run-up curves eliminate the unbalance, screen and fit locally (`_search`)."""
+    from ._search import starts
+
+    return starts(problem, data, make_problem, seed=seed, quiet=quiet)
+
+
 __all__ = ["KINDS", "REGISTRY", "Kind", "Plan", "allowed_keys", "check_table_keys", "kind_of", "make_plan", "predict"]

@@ -1,0 +1,178 @@
+"""Starting points for fits to run-up curves: the unbalance eliminated, a screening, local fits.
+
+A curve fit from a nominal model is strongly non-convex in the stiffnesses and damping (a
+predicted peak a few percent off the measured one leaves the residuals of the whole
+resonance flat), and the unbalance multiplies everything. What this search does, before the
+ordinary fit:
+
+1. variable projection: the response is linear in the complex unbalances c = kg_m e^{i phase},
+   so at every model (stiffness, damping, ...) the c that best explain the phased curves
+   follow from a small linear least-squares problem (`_response.linear_unbalance`, on the
+   linearised residuals (P - Y) / Y). The remaining problem has only the other parameters,
+   and its residuals never suffer from a wrong unbalance;
+2. screening: a Latin-hypercube design over the bounds of the other parameters (natural
+   coordinates, `SCREEN_PER_PARAMETER` x P candidates), evaluated in one vmapped call on
+   every `THIN`-th point of the curves;
+3. local fits: Levenberg-Marquardt on the projected problem (thinned curves) from the
+   `LOCAL_STARTS` best distinct candidates, all in one vmapped loop;
+4. the best of them, with its projected unbalance, becomes a starting point of the ordinary
+   fit of every parameter on the full curves (which then ends at the optimum of the stated
+   residuals, and gives the Laplace intervals).
+
+It applies when every study unbalance has both its amount and its phase fitted (and no link
+ties them to other values) and at least one curve has a phase.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .._fit import FitOptions, batch_map, fit
+from .._parameters import unbalance_path
+from . import _response
+
+#: screening candidates per projected parameter (at least MIN_SCREEN)
+SCREEN_PER_PARAMETER = 64
+MIN_SCREEN = 128
+#: every THIN-th point of each curve in the screening and the projected fits
+THIN = 3
+#: local fits of the projected problem
+LOCAL_STARTS = 6
+
+
+def _unbalance_columns(problem):
+    """(projected-away indices, kept indices, per unbalance (kg index, phase index)) or None."""
+    par = problem.parameterisation
+    if not par.unbalances:
+        return None
+    where = {}
+    for i, p in enumerate(par.parameters):
+        hits = [unbalance_path(q) for q in p.paths]
+        if any(h is not None for h in hits):
+            if len(p.paths) != 1:
+                return None
+            where[hits[0]] = i
+    cols = []
+    for u in par.unbalances:
+        if (u[0], "kg_m") not in where or (u[0], "phase_deg") not in where:
+            return None
+        cols.append((where[(u[0], "kg_m")], where[(u[0], "phase_deg")]))
+    gone = sorted(i for pair in cols for i in pair)
+    kept = [i for i in range(par.size) if i not in gone]
+    return gone, kept, cols
+
+
+def _thinned(problem, make_problem):
+    """The problem on every THIN-th point of each curve (the spectral measurements kept)."""
+    ms = []
+    for m in problem.measurements:
+        if hasattr(m, "rpm") and m.points >= 3 * THIN:
+            keep = slice(None, None, THIN)
+            m = dataclasses.replace(
+                m,
+                rpm=m.rpm[keep],
+                amplitude=m.amplitude[keep],
+                phase_deg=None if m.phase_deg is None else m.phase_deg[keep],
+                sigma_log=m.sigma_log[keep],
+            )
+        ms.append(m)
+    return make_problem(problem.rotor, problem.parameterisation, ms)
+
+
+def _projected(problem, cols, kept):
+    """residuals(u_kept, data) with the unbalances solved linearly, and the unbalance map."""
+    from . import predict, weighted
+
+    par = problem.parameterisation
+    plan = problem.plan
+    kept = np.asarray(kept)
+    u_base = jnp.asarray(par.init())
+    lo = np.array([p.lower for p in par.parameters])
+    hi = np.array([p.upper for p in par.parameters])
+
+    def unbalance(u_kept, data):
+        u = u_base.at[kept].set(u_kept)
+        x = par.values(u)
+        rotor = par.apply_values(problem.rotor, x)
+        bs = _response.bases(rotor, plan.response)
+        c = _response.linear_unbalance(plan.response, bs, data["hz"], plan.sigma, plan.response_slices)
+        kg, ph = _response.unbalance_values(c)
+        ik = np.array([a for a, _ in cols])
+        kg = jnp.clip(kg, lo[ik] * (1 + 1e-9), hi[ik] * (1 - 1e-9))
+        return rotor, x, kg, ph
+
+    def residuals(u_kept, data):
+        rotor, _, kg, ph = unbalance(u_kept, data)
+        rows, _ = predict(plan, rotor, (kg, ph), data["pairing"])
+        return weighted(plan, rows, data["hz"])
+
+    return residuals, unbalance
+
+
+def _latin_hypercube(n, d, rng):
+    q = (np.argsort(rng.random((n, d)), axis=0) + rng.random((n, d))) / n
+    return 0.02 + 0.96 * q
+
+
+def starts(problem, data, make_problem, *, seed=0, quiet=True, tolerance=1e-8):
+    """Starting points u (K, P) of the full problem from the search above, best first, or None
+    where it does not apply."""
+    plan = problem.plan
+    if plan.response is None or not plan.response.phased:
+        return None
+    found = _unbalance_columns(problem)
+    if found is None:
+        return None
+    _gone, kept, cols = found
+    par = problem.parameterisation
+    thin = _thinned(problem, make_problem)
+    tdata = thin.data(data["pairing"])
+    res_thin, _ = _projected(thin, cols, kept)
+    k = len(kept)
+    if k == 0:
+        u_cands = np.zeros((1, 0))
+    else:
+        rng = np.random.default_rng(seed)
+        n = max(MIN_SCREEN, SCREEN_PER_PARAMETER * k)
+        q = _latin_hypercube(n, k, rng)
+        u_cands = np.log(q) - np.log1p(-q)
+        u_cands = np.concatenate([np.asarray(par.init())[kept][None], u_cands], axis=0)
+    loss = jax.jit(lambda U: batch_map(lambda u: jnp.sum(res_thin(u, tdata) ** 2), U))(jnp.asarray(u_cands))
+    loss = np.where(np.isfinite(np.asarray(loss)), np.asarray(loss), np.inf)
+    order = np.argsort(loss)
+    chosen = []
+    for i in order:  # distinct: at least 10 % of the range apart in some coordinate
+        q = 1.0 / (1.0 + np.exp(-u_cands[i]))
+        if all(np.max(np.abs(q - 1.0 / (1.0 + np.exp(-u_cands[j])))) > 0.1 for j in chosen):
+            chosen.append(i)
+        if len(chosen) == LOCAL_STARTS:
+            break
+    u0 = jnp.asarray(u_cands[np.array(chosen)])
+    B = u0.shape[0]
+    batch = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (B, *a.shape)), tdata)
+    options = FitOptions(tolerance=tolerance, max_iterations=100, quiet=quiet)
+    if k:
+        res = fit(res_thin, u0, batch, thin.n_data, options)
+        u_loc, l_loc = np.asarray(res.u), np.asarray(res.loss)
+    else:
+        u_loc, l_loc = np.asarray(u0), np.zeros(1)
+    best = np.argsort(np.where(np.isfinite(l_loc), l_loc, np.inf))
+    _, full_unb = _projected(problem, cols, kept)
+    out = []
+    for i in best[:2]:
+        _, x, kg, ph = full_unb(jnp.asarray(u_loc[i]), data)
+        x = np.array(x)
+        for (a, b), g, p in zip(cols, np.asarray(kg), np.asarray(ph)):
+            lo, hi = par.parameters[b].lower, par.parameters[b].upper
+            turns = np.ceil((lo - p) / 360.0)  # the phase moved by whole turns into its bounds
+            p = p + 360.0 * max(turns, 0.0) - 360.0 * max(np.ceil((p - hi) / 360.0), 0.0)
+            x[a], x[b] = g, min(max(p, lo + 1e-9 * (hi - lo)), hi - 1e-9 * (hi - lo))
+        out.append(np.asarray(par.init(x)))
+    return np.stack(out)
+
+
+__all__ = ["starts"]

@@ -1,0 +1,352 @@
+"""Measured curves as measurements: kind = "response_curve" (run-up Bode data from CSV) and the
+study's [[unbalance]].
+
+* the block-tridiagonal forced-response solve against a dense numpy solve;
+* curve residuals and their derivatives (central differences, per entry);
+* noiseless run-up curves of a hidden truth (supports, damping, unbalance amount and phase)
+  recovered to 1e-4 from the nominal model with default settings through
+  `rotorjax identify --json` (the 24-element damped ACWW study of identify/);
+* coverage: with 2 % amplitude and 2 degree phase noise the 95 % intervals cover the truth in
+  90-99 % of 100 seeded trials (pooled over the six parameters; all trials in one vmapped fit);
+* bad input: one line naming the field and the value, exit 2, nothing written.
+
+The data always come from `rotorjax.unbalance_response` (a dense solve per speed), not from
+the solver the fit uses.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from test_identify import model_toml, small_model_dict
+
+import rotorjax as rj
+import rotorjax.identify as rid
+from rotorjax.cli import main
+from rotorjax.identify._parameters import parameterise
+from rotorjax.identify.kinds import _solve
+
+ROOT = Path(__file__).resolve().parent.parent
+STUDY = ROOT / "identify" / "acww1000_runup.toml"
+TRUTH = {
+    "bearing.upper.kxx": 3.0e7,
+    "bearing.upper.kyy": 1.0e8,
+    "bearing.lower.kxx": 5.0e7,
+    "bearing.upper.cxx": 3.0e3,
+    "unbalance.separator.kg_m": 0.01,
+    "unbalance.separator.phase_deg": 40.0,
+}
+LINKS = {
+    "bearing.lower.kxx": ["bearing.lower.kyy"],
+    "bearing.upper.cxx": ["bearing.upper.cyy", "bearing.lower.cxx", "bearing.lower.cyy"],
+}
+
+
+def model_values(truth):
+    out = {}
+    for path, v in truth.items():
+        if path.startswith("unbalance."):
+            continue
+        for p in [path, *LINKS.get(path, [])]:
+            out[p] = v
+    return out
+
+
+def write_curve(path, rpm, amplitude, phase=None):
+    header = "rpm,amplitude" + (",phase_deg" if phase is not None else "")
+    cols = [rpm, amplitude] + ([phase] if phase is not None else [])
+    np.savetxt(path, np.column_stack(cols), delimiter=",", header=header, comments="", fmt="%.17g")
+
+
+def curves(rotor, truth, rpm, probe=0.15, quantity="displacement"):
+    r = rj.unbalance_response(
+        rj.replace_values(rotor, model_values(truth)),
+        [(1.2, truth["unbalance.separator.kg_m"], truth["unbalance.separator.phase_deg"])],
+        rpm,
+    )
+    return {d: (np.asarray(r.amplitude(probe, d, quantity)), np.asarray(r.phase_deg(probe, d, quantity))) for d in "xy"}
+
+
+def test_block_tridiagonal_solve_matches_dense():
+    """Anisotropic, cross-coupled, damped supports, spinning: the node-by-node Thomas solve
+    against numpy's dense solve at 7 speeds (agreement 1e-12 relative reached)."""
+    rotor = rj.replace_values(
+        rj.load_model("acww1000"),
+        {
+            "bearing.upper.kxx": 3e7,
+            "bearing.upper.kxy": 2e6,
+            "bearing.upper.kyx": -1e6,
+            "bearing.upper.cxx": 2e3,
+            "bearing.lower.cyy": 5e3,
+            "bearing.lower.cxy": 7e2,
+        },
+    )
+    assert _solve.is_block_tridiagonal(rotor)
+    w = np.linspace(5.0, 300.0, 7)
+    spin = 0.5 * w
+    rng = np.random.default_rng(1)
+    F = rng.standard_normal((7, rotor.n_dof, 2)) + 1j * rng.standard_normal((7, rotor.n_dof, 2))
+    Q = np.asarray(_solve.solve(rotor, jnp.asarray(w), jnp.asarray(spin), jnp.asarray(F)))
+    s = rj.assemble(rotor)
+    K, M, C, G = (np.asarray(x) for x in (s.K, s.M, s.C, s.G))
+    for k in range(7):
+        D = K - w[k] ** 2 * M + 1j * w[k] * C + 1j * spin[k] * w[k] * G
+        ref = np.linalg.solve(D, F[k])
+        np.testing.assert_allclose(Q[k], ref, rtol=0, atol=1e-10 * np.max(np.abs(ref)))
+
+
+# ---------------------------------------------------------------------------------------
+# the small model: cheap studies
+SMALL_TRUTH = {
+    "bearing.upper.kxx": 3.0e7,
+    "bearing.upper.kyy": 1.0e8,
+    "bearing.lower.kxx": 5.0e7,
+    "bearing.upper.cxx": 3.0e3,
+    "unbalance.separator.kg_m": 0.01,
+    "unbalance.separator.phase_deg": 40.0,
+}
+SMALL_RPM = np.arange(100.0, 2801.0, 30.0)  # 91 speeds
+
+
+def small_rotor():
+    d = small_model_dict(kxx=1e8, kyy=1e8)
+    for b in d["bearing"]:
+        b["cxx"] = b["cyy"] = 1e3
+    return rj.rotor_from_dict(d), d
+
+
+def config(model, files, *, extra_meas="", extra_param="", direction=("x", "y")):
+    lines = [f'model = "{model}"', "[[unbalance]]", 'name = "separator"', "at = 1.2", "kg_m = 0.005", "phase_deg = 0.0"]
+    for f, d in zip(files, direction):
+        lines += [
+            "[[measurement]]",
+            f'name = "probe {d}"',
+            'kind = "response_curve"',
+            f'file = "{f}"',
+            "probe = 0.15",
+            f'direction = "{d}"',
+            "sigma_rel = 0.02",
+            "sigma_phase_deg = 2.0",
+        ]
+    lines.append(extra_meas)
+    for path, (lo, hi, scale) in {
+        "bearing.upper.kxx": (1e6, 1e10, "log"),
+        "bearing.upper.kyy": (1e6, 1e10, "log"),
+        "bearing.lower.kxx": (1e6, 1e10, "log"),
+        "bearing.upper.cxx": (10.0, 1e6, "log"),
+        "unbalance.separator.kg_m": (1e-5, 1.0, "log"),
+        "unbalance.separator.phase_deg": (-360.0, 360.0, "linear"),
+    }.items():
+        lines += ["[[parameter]]", f'path = "{path}"', f"lower = {lo!r}", f"upper = {hi!r}", f'scale = "{scale}"']
+        if path in LINKS:
+            lines.append("link = [" + ", ".join(f'"{p}"' for p in LINKS[path]) + "]")
+    lines.append(extra_param)
+    return "\n".join(lines) + "\n"
+
+
+@pytest.fixture(scope="module")
+def small_study(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("curves")
+    rotor, d = small_rotor()
+    (tmp / "rotor.toml").write_text(model_toml(d), encoding="utf-8")
+    c = curves(rotor, SMALL_TRUTH, SMALL_RPM)
+    for k in "xy":
+        write_curve(tmp / f"{k}.csv", SMALL_RPM, *c[k])
+    cfg = tmp / "study.toml"
+    cfg.write_text(config("rotor.toml", ["x.csv", "y.csv"]), encoding="utf-8")
+    return tmp, rid.load_study(cfg), c
+
+
+def test_curve_rows_match_the_library_response(small_study):
+    """At the truth the predicted rows are the measured ones (ln amplitude, phase) to 1e-9."""
+    _, study, _ = small_study
+    param = parameterise(study.parameters, study.rotor, study.unbalances)
+    prob = rid.make_problem(study.rotor, param, study.measurements)
+    x = np.array([SMALL_TRUTH[p.path] for p in study.parameters])
+    z = jnp.asarray(param.natural_from_values(x))
+    pairing, _ = prob.pair_at(param.init())
+    _, _, r = prob.evaluate_z(z, prob.data(pairing))
+    r = np.asarray(r)
+    assert prob.n_data == 4 * SMALL_RPM.size
+    # residuals in sigma: 1e-9 relative amplitude / 0.02, 1e-9 rad / 0.035
+    assert np.max(np.abs(r)) < 1e-7, np.max(np.abs(r))
+
+
+def test_curve_residual_derivatives_match_central_differences(small_study):
+    """d residuals / dz (jacfwd through the block solve, log ratio and wrapped phase) against
+    central differences at a point away from the truth, per entry."""
+    _, study, _ = small_study
+    param = parameterise(study.parameters, study.rotor, study.unbalances)
+    prob = rid.make_problem(study.rotor, param, study.measurements)
+    pairing, _ = prob.pair_at(param.init())
+    data = prob.data(pairing)
+    x = np.array([4e7, 8e7, 6e7, 2e3, 0.007, 25.0])
+    z = param.natural_from_values(x)
+    J = np.asarray(prob.jacobian_z(jnp.asarray(z), data))
+    f = jax.jit(lambda zz: prob.residuals_z(zz, data))
+    for i in range(len(z)):
+        h = 1e-6 * max(1.0, abs(z[i]))
+        e = np.zeros_like(z)
+        e[i] = h
+        fd = (np.asarray(f(jnp.asarray(z + e))) - np.asarray(f(jnp.asarray(z - e)))) / (2 * h)
+        np.testing.assert_allclose(J[:, i], fd, rtol=1e-5, atol=1e-5 * np.max(np.abs(fd)) + 1e-8)
+
+
+def test_two_unbalances_act_together(tmp_path):
+    """Two [[unbalance]]: the prediction is the library's response to both at once."""
+    rotor, d = small_rotor()
+    (tmp_path / "rotor.toml").write_text(model_toml(d), encoding="utf-8")
+    r = rj.unbalance_response(rotor, [(1.2, 0.01, 40.0), (0.0, 0.004, -70.0)], SMALL_RPM)
+    write_curve(tmp_path / "x.csv", SMALL_RPM, np.asarray(r.amplitude(0.15, "x")), np.asarray(r.phase_deg(0.15, "x")))
+    text = config("rotor.toml", ["x.csv"], direction=("x",)).replace(
+        "phase_deg = 0.0\n",
+        'phase_deg = 40.0\n[[unbalance]]\nname = "coupling"\nat = 0.0\nkg_m = 0.004\nphase_deg = -70.0\n',
+        1,
+    )
+    text = text.replace("kg_m = 0.005", "kg_m = 0.01")
+    (tmp_path / "s.toml").write_text(text, encoding="utf-8")
+    study = rid.load_study(tmp_path / "s.toml")
+    assert [u[0] for u in study.unbalances] == ["separator", "coupling"]
+    param = parameterise(study.parameters, study.rotor, study.unbalances)
+    prob = rid.make_problem(study.rotor, param, study.measurements)
+    pairing, _ = prob.pair_at(param.init())
+    x = np.array([1e8, 1e8, 1e8, 1e3, 0.01, 40.0])
+    _, _, res = prob.evaluate_z(jnp.asarray(param.natural_from_values(x)), prob.data(pairing))
+    assert np.max(np.abs(np.asarray(res))) < 1e-7
+
+
+def _fitted(doc):
+    return {p: v["value"] for p, v in doc["parameters"].items()}
+
+
+def test_noiseless_runup_recovered_from_nominal_through_cli(tmp_path):
+    """The shipped run-up study's setup (24 elements, 271 speeds, x and y), noiseless data of
+    the truth, default [fit]: every parameter to 1e-4 relative, converged, exit 0."""
+    rotor = rj.load_model(str(ROOT / "identify" / "data" / "acww1000_damped.toml"))
+    rpm = np.arange(100.0, 2801.0, 10.0)
+    c = curves(rotor, TRUTH, rpm)
+    (tmp_path / "data").mkdir()
+    for k in "xy":
+        write_curve(tmp_path / "data" / f"runup_disp_{k}.csv", rpm, *c[k])
+    (tmp_path / "data" / "acww1000_damped.toml").write_text(
+        (ROOT / "identify" / "data" / "acww1000_damped.toml").read_text(), encoding="utf-8"
+    )
+    cfg = tmp_path / "study.toml"
+    cfg.write_text(STUDY.read_text(), encoding="utf-8")
+    out = tmp_path / "fit.json"
+    assert main(["identify", str(cfg), "--json", str(out), "--quiet"]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["converged"] is True
+    got = _fitted(doc)
+    for path, v in TRUTH.items():
+        assert got[path] == pytest.approx(v, rel=1e-4), (path, got[path], v)
+    assert doc["loss"] < 1e-6
+    # the start really is far: the nominal chi-square
+    assert {m["name"] for m in doc["measurements"]} == {"probe x", "probe y"}
+
+
+def test_coverage_of_95_percent_intervals(small_study):
+    """100 seeded noisy data sets (amplitude x exp(0.02 e), phase + 2 e degrees), fitted in one
+    vmapped loop from the truth's neighbourhood; the Laplace 95 % intervals cover the truth in
+    90-99 % of the 600 (trial, parameter) cases, and every parameter in at least 85 %."""
+    _, study, c = small_study
+    param = parameterise(study.parameters, study.rotor, study.unbalances)
+    prob = rid.make_problem(study.rotor, param, study.measurements)
+    pairing, _ = prob.pair_at(param.init())
+    x_true = np.array([SMALL_TRUTH[p.path] for p in study.parameters])
+    z_true = param.natural_from_values(x_true)
+    rng = np.random.default_rng(7)
+    trials = 100
+    rows = []
+    for _ in range(trials):
+        parts = []
+        for k in "xy":
+            a, p = c[k]
+            parts.append(np.log(a) + 0.02 * rng.standard_normal(a.shape))
+            parts.append(np.radians(p + 2.0 * rng.standard_normal(p.shape)))
+        rows.append(np.concatenate(parts))
+    rows = np.stack(rows)
+    batch = {
+        "hz": jnp.asarray(rows),
+        "pairing": jax.tree_util.tree_map(lambda a: jnp.broadcast_to(jnp.asarray(a), (trials, *np.shape(a))), pairing),
+    }
+    u0 = jnp.broadcast_to(param.u_from_natural(jnp.asarray(z_true)), (trials, param.size))
+    res = rid.fit(prob.residuals_u, u0, batch, prob.n_data, rid.FitOptions(quiet=True, tolerance=1e-10))
+    assert bool(np.all(np.asarray(res.converged)))
+    z = np.asarray(jax.vmap(param.natural_from_u)(res.u))
+    J = np.asarray(jax.jit(jax.vmap(prob.jacobian_z))(jnp.asarray(z), batch))
+    std = np.sqrt(np.stack([np.diag(np.linalg.inv(j.T @ j)) for j in J]))
+    covered = np.abs(z - z_true[None]) <= 1.96 * std
+    rate = covered.mean()
+    assert 0.90 <= rate <= 0.99, (rate, covered.mean(axis=0))
+    assert np.all(covered.mean(axis=0) >= 0.85), covered.mean(axis=0)
+
+
+# ---------------------------------------------------------------------------------------
+BAD = [
+    ("file", lambda t, d: t.replace('file = "x.csv"', 'file = "nope.csv"'), "measurement[0].file", "nope.csv"),
+    (
+        "unreadable",
+        lambda t, d: (d / "x.csv").write_bytes(b"rpm,amplitude\n\xff\xfe\x00") and t,
+        "measurement[0].file",
+        "cannot read",
+    ),
+    ("column", lambda t, d: (d / "x.csv").write_text("rpm,amp\n1,2\n") and t, "measurement[0].file", "'amplitude'"),
+    (
+        "cell",
+        lambda t, d: (
+            (d / "x.csv").write_text("rpm,amplitude\n100,1e-6\n200,2e-6\n300,abc\n400,1e-6\n500,1e-6\n600,1e-6\n") and t
+        ),
+        "line 4",
+        "'abc'",
+    ),
+    (
+        "rows",
+        lambda t, d: (d / "x.csv").write_text("rpm,amplitude\n100,1e-6\n200,2e-6\n300,1e-6\n") and t,
+        "measurement[0].file",
+        "3 data rows",
+    ),
+    (
+        "probe",
+        lambda t, d: t.replace("probe = 0.15", "probe = 2.5", 1),
+        "measurement[0].probe",
+        "2.5 m is off the shaft",
+    ),
+    ("major", lambda t, d: t.replace('direction = "x"', 'direction = "major"', 1), "measurement[0].direction", "major"),
+    (
+        "unbalance",
+        lambda t, d: t.replace('path = "unbalance.separator.kg_m"', 'path = "unbalance.rotor.kg_m"'),
+        "parameter[4].path",
+        "'rotor'",
+    ),
+    (
+        "quantity",
+        lambda t, d: t.replace('direction = "x"', 'direction = "x"\nquantity = "jerk"', 1),
+        "measurement[0].quantity",
+        "jerk",
+    ),
+    ("sigma", lambda t, d: t.replace("sigma_rel = 0.02", "sigma_rel = -0.02", 1), "measurement[0].sigma_rel", "-0.02"),
+]
+
+
+@pytest.mark.parametrize("case,edit,field,value", BAD, ids=[b[0] for b in BAD])
+def test_bad_curve_input_is_one_line(small_study, tmp_path, capsys, case, edit, field, value):
+    src, _, _ = small_study
+    for f in ("rotor.toml", "x.csv", "y.csv"):
+        (tmp_path / f).write_bytes((src / f).read_bytes())
+    text = (src / "study.toml").read_text()
+    text = edit(text, tmp_path)
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(text, encoding="utf-8")
+    out = tmp_path / "out.json"
+    assert main(["identify", str(cfg), "--json", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert field in err and value in err, err
+    assert "Traceback" not in err
+    assert not out.exists()  # nothing partially fitted or written
