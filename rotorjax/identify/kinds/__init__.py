@@ -134,7 +134,7 @@ def make_plan(measurements, rotor, unbalances=()) -> Plan:
     )
 
 
-def predict(plan: Plan, rotor, unbalance, pairing):
+def predict(plan: Plan, rotor, unbalance, pairing, reduction="full", *, spectral=True):
     """Predicted rows (R,) and paired positions (M,: 0 where a kind pairs nothing).
 
     Arguments:
@@ -143,12 +143,14 @@ def predict(plan: Plan, rotor, unbalance, pairing):
         unbalance: (kg_m (U,), phase_deg (U,)) of the study's unbalances (traced welcome), or
             None when the study has none.
         pairing: arrays of `rotorjax.identify.pair` for the spectral measurements.
+        reduction: of the modes and critical speeds ("full" or a basis size).
+        spectral: False: the spectral rows are left at 0 (their caller fills them).
     """
     R = plan.measured.shape[0]
     rows = jnp.zeros(R)
     pos = jnp.zeros(len(plan.measurements), jnp.int32)
-    if plan.spectral_index:
-        hz, p = _spectral.predict(rotor, plan.layout, pairing, unbalance=unbalance)
+    if plan.spectral_index and spectral:
+        hz, p = _spectral.predict(rotor, plan.layout, pairing, unbalance=unbalance, reduction=reduction)
         rows = rows.at[plan.spectral_rows].set(hz)
         pos = pos.at[np.asarray(plan.spectral_index)].set(p)
     if plan.response is not None:
@@ -178,6 +180,13 @@ def within(plan: Plan, r, accept_sigma: float) -> np.ndarray:
         if n > 1:
             ok[s] = np.mean(r[s] ** 2) <= 1.0 + accept_sigma * np.sqrt(2.0 / n)
     return ok
+
+
+def screened(problem) -> int:
+    """Candidates the kinds' own search screens for `problem` (0 when it does not apply)."""
+    from ._search import screen_size
+
+    return screen_size(problem)
 
 
 def search_starts(problem, data, make_problem, *, seed=0, quiet=True):

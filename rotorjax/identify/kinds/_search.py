@@ -113,6 +113,14 @@ def _projected(problem, cols, kept):
     return residuals, unbalance
 
 
+def screen_size(problem) -> int:
+    found = _unbalance_columns(problem)
+    if found is None or problem.plan.response is None or not problem.plan.response.phased:
+        return 0
+    k = len(found[1])
+    return max(MIN_SCREEN, SCREEN_PER_PARAMETER * k) if k else 0
+
+
 def _latin_hypercube(n, d, rng):
     q = (np.argsort(rng.random((n, d)), axis=0) + rng.random((n, d))) / n
     return 0.02 + 0.96 * q
@@ -137,7 +145,7 @@ def starts(problem, data, make_problem, *, seed=0, quiet=True, tolerance=1e-8):
         u_cands = np.zeros((1, 0))
     else:
         rng = np.random.default_rng(seed)
-        n = max(MIN_SCREEN, SCREEN_PER_PARAMETER * k)
+        n = screen_size(problem)
         q = _latin_hypercube(n, k, rng)
         u_cands = np.log(q) - np.log1p(-q)
         u_cands = np.concatenate([np.asarray(par.init())[kept][None], u_cands], axis=0)
