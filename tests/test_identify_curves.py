@@ -350,3 +350,41 @@ def test_bad_curve_input_is_one_line(small_study, tmp_path, capsys, case, edit, 
     assert field in err and value in err, err
     assert "Traceback" not in err
     assert not out.exists()  # nothing partially fitted or written
+
+
+def test_frf_rows_match_dense_receptance(tmp_path):
+    """kind = "frf": predicted rows (ln|A|, arg A of the accelerance, spinning at 600 rpm)
+    against numpy's dense receptance -w^2 (K - w^2 M + i w (C + Omega G))^-1, to 1e-9."""
+    rotor, d = small_rotor()
+    rotor = rj.replace_values(rotor, {"bearing.upper.kxx": 3e7, "bearing.upper.cyy": 2e3})
+    d["bearing"][0]["kxx"] = 3e7
+    d["bearing"][0]["cyy"] = 2e3
+    (tmp_path / "rotor.toml").write_text(model_toml(d), encoding="utf-8")
+    s = rj.assemble(rotor)
+    K, M, C, G = (np.asarray(x) for x in (s.K, s.M, s.C, s.G))
+    hz = np.linspace(2.0, 40.0, 20)
+    spin = 600 * np.pi / 30
+    n1 = 2 * rotor.n_nodes
+    i, j = 2 * 4, n1 + 2 * 1  # force x at the separator (node 4), response y at z = 0.15 (node 1)
+    A = []
+    for w in 2 * np.pi * hz:
+        e = np.zeros(rotor.n_dof, complex)
+        e[i] = 1.0
+        A.append(-(w**2) * np.linalg.solve(K - w**2 * M + 1j * w * (C + spin * G), e)[j])
+    A = np.asarray(A)
+    np.savetxt(
+        tmp_path / "f.csv", np.column_stack([hz, A.real, A.imag]), delimiter=",", header="hz,real,imag", comments=""
+    )
+    (tmp_path / "s.toml").write_text(
+        'model = "rotor.toml"\n[[measurement]]\nkind = "frf"\nfile = "f.csv"\ninput = {at = 1.2, direction = "x"}\n'
+        'output = {at = 0.15, direction = "y"}\nquantity = "accelerance"\nrpm = 600.0\n'
+        '[[parameter]]\npath = "bearing.upper.kxx"\nlower = 1e6\nupper = 1e10\n',
+        encoding="utf-8",
+    )
+    study = rid.load_study(tmp_path / "s.toml")
+    param = parameterise(study.parameters, study.rotor, study.unbalances)
+    prob = rid.make_problem(study.rotor, param, study.measurements)
+    pairing, _ = prob.pair_at(param.init())
+    rows, _, r = prob.evaluate_z(jnp.asarray(param.natural_from_values([3e7])), prob.data(pairing))
+    np.testing.assert_allclose(np.exp(np.asarray(rows)[:20]), np.abs(A), rtol=1e-9)
+    assert np.max(np.abs(np.asarray(r))) < 1e-7

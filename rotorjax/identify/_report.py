@@ -292,9 +292,9 @@ def _table(headers, rows):
 
 def plot_files(directory) -> list:
     """Every figure `plots` may write into `directory` (the kinds' figures too)."""
-    from .kinds._plots import BODE_FILE
+    from .kinds._plots import FILES
 
-    return [Path(directory) / name for name in (*PLOT_FILES, BODE_FILE)]
+    return [Path(directory) / name for name in (*PLOT_FILES, *FILES)]
 
 
 def plots(result, directory, *, max_rpm=None, count=6):

@@ -6,8 +6,8 @@ predicts it:
 
 * "spectral": natural frequencies, critical speeds, run-up peaks (and their amplitudes), one
   number each, batched across measurements in `rotorjax.identify._measurements`;
-* "response": run-up curves, from one forced-response solve over all their speeds
-  (`_response`).
+* "response": run-up curves, from one forced-response solve over all their speeds, and
+  transfer functions (FRFs), one solve each (`_response`).
 
 Every measurement contributes residual *rows*: `size` of them, with measured values, standard
 deviations and a flag for rows that are angles (their difference is wrapped). `make_plan`
@@ -25,7 +25,7 @@ import numpy as np
 
 from .. import _measurements as _spectral
 from .._tables import ConfigError
-from . import _response, critical_speed, natural_frequency, response_curve, response_peak
+from . import _response, critical_speed, frf, natural_frequency, response_curve, response_peak
 from ._base import COMMON_KEYS, Kind
 
 REGISTRY = {
@@ -36,6 +36,7 @@ REGISTRY = {
         response_peak.KIND,
         response_peak.AMPLITUDE_KIND,
         response_curve.KIND,
+        frf.KIND,
     )
 }
 #: the kinds a config can name
@@ -118,7 +119,8 @@ def make_plan(measurements, rotor, unbalances=()) -> Plan:
         start += meas.shape[0]
     fam = [kind_of(m).family for m in ms]
     si = tuple(i for i, f in enumerate(fam) if f == "spectral")
-    ri = tuple(i for i, f in enumerate(fam) if f == "response")
+    # the unbalance-driven curves first, then the transfer functions (`_response.plan`)
+    ri = tuple(sorted((i for i, f in enumerate(fam) if f == "response"), key=lambda i: ms[i].excitation != "unbalance"))
     spectral = tuple(ms[i] for i in si)
     cat = lambda k, dtype: np.concatenate([p[k] for p in parts]).astype(dtype) if parts else np.zeros(0, dtype)
     return Plan(
@@ -154,10 +156,7 @@ def predict(plan: Plan, rotor, unbalance, pairing, reduction="full", *, spectral
         rows = rows.at[plan.spectral_rows].set(hz)
         pos = pos.at[np.asarray(plan.spectral_index)].set(p)
     if plan.response is not None:
-        c = _response.complex_unbalance(*unbalance)
-        bs = _response.bases(rotor, plan.response)
-        for curve, (HX, HY), s in zip(plan.response.curves, bs, plan.response_slices):
-            rows = rows.at[s].set(_response.rows(curve, _response.predicted(curve, HX, HY, c)))
+        rows = _response.predict_rows(plan.response, rotor, unbalance, rows, plan.response_slices)
     return rows, pos
 
 

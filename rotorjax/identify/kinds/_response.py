@@ -26,7 +26,8 @@ class ResponsePlan:
     """Static structure of the response measurements of a problem.
 
     Fields:
-        curves: the run-up curves (in problem order).
+        curves: the run-up curves (in problem order); frfs: the transfer functions (their
+            own solves: a unit force at the input, the rotor at its test speed).
         omega: the distinct speeds of all curves (rad/s), (S,).
         index: per curve, its points' positions in `omega`.
         probe_node: per curve, the probed node.
@@ -35,12 +36,14 @@ class ResponsePlan:
     """
 
     curves: tuple
+    frfs: tuple
     omega: np.ndarray
     index: tuple
     probe_node: tuple
     unbalance_node: np.ndarray
     banded: bool
     n_nodes: int
+    frf_dofs: tuple = ()  # per transfer function: (input DOF, output DOF)
 
     @property
     def phased(self) -> tuple:
@@ -48,27 +51,40 @@ class ResponsePlan:
         return tuple(k for k, c in enumerate(self.curves) if c.phase_deg is not None)
 
 
-def plan(curves, rotor, unbalances) -> ResponsePlan:
+def plan(measurements, rotor, unbalances) -> ResponsePlan:
     pos = np.asarray(rotor.node_positions())
-    omega, inverse = np.unique(np.concatenate([c.omega for c in curves]), return_inverse=True)
+    curves = [m for m in measurements if m.excitation == "unbalance"]
+    frfs = [m for m in measurements if m.excitation == "force"]
+    speeds = [c.omega for c in curves] or [np.zeros(0)]
+    omega, inverse = np.unique(np.concatenate(speeds), return_inverse=True)
     index, start = [], 0
     for c in curves:
         index.append(inverse[start : start + c.points])
         start += c.points
     return ResponsePlan(
         curves=tuple(curves),
+        frfs=tuple(frfs),
         omega=omega,
         index=tuple(index),
         probe_node=tuple(int(np.argmin(np.abs(pos - c.probe))) for c in curves),
         unbalance_node=np.array([int(np.argmin(np.abs(pos - u[1]))) for u in unbalances], dtype=int),
         banded=is_block_tridiagonal(rotor),
         n_nodes=rotor.n_nodes,
+        frf_dofs=tuple((_dof(pos, *f.input), _dof(pos, *f.output)) for f in frfs),
     )
+
+
+def _dof(positions, at, direction):
+    """The global DOF of the displacement in `direction` at the node at `at`."""
+    node = int(np.argmin(np.abs(positions - at)))
+    return 2 * node + (0 if direction == "x" else 2 * positions.shape[0])
 
 
 def bases(rotor, p: ResponsePlan):
     """Per curve: (HX, HY), the x and y response of the quantity per unit complex unbalance,
     each (points, U) complex."""
+    if not p.curves:
+        return []
     w = jnp.asarray(p.omega)
     n1 = 2 * p.n_nodes
     U = len(p.unbalance_node)
@@ -81,6 +97,31 @@ def bases(rotor, p: ResponsePlan):
     for c, idx, node in zip(p.curves, p.index, p.probe_node):
         f = (1j * w[idx]) ** c.power
         out.append((f[:, None] * Q[idx, 2 * node, :], f[:, None] * Q[idx, n1 + 2 * node, :]))
+    return out
+
+
+def frf_rows(rotor, p: ResponsePlan, f, dofs):
+    """Predicted rows of the transfer function `f` (ln|H|, arg H); `dofs`: (input, output)."""
+    w = jnp.asarray(f.omega)
+    F = jnp.zeros((w.shape[0], rotor.n_dof, 1), complex).at[:, dofs[0], 0].set(1.0)
+    spin = jnp.full(w.shape, f.rpm * np.pi / 30.0)
+    Q = solve(rotor, w, spin, F, banded=p.banded)
+    H = (1j * w) ** f.power * Q[:, dofs[1], 0]
+    return rows(f, H)
+
+
+def predict_rows(p: ResponsePlan, rotor, unbalance, out, slices):
+    """`out` (all rows) with the rows of every response measurement set; `slices`: per
+    measurement of `p.curves + p.frfs`, its rows."""
+    k = 0
+    if p.curves:
+        c = complex_unbalance(*unbalance)
+        for curve, (HX, HY) in zip(p.curves, bases(rotor, p)):
+            out = out.at[slices[k]].set(rows(curve, predicted(curve, HX, HY, c)))
+            k += 1
+    for f, dofs in zip(p.frfs, p.frf_dofs):
+        out = out.at[slices[k]].set(frf_rows(rotor, p, f, dofs))
+        k += 1
     return out
 
 

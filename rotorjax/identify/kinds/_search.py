@@ -70,7 +70,7 @@ def _thinned(problem, make_problem):
     """The problem on every THIN-th point of each curve (the spectral measurements kept)."""
     ms = []
     for m in problem.measurements:
-        if hasattr(m, "rpm") and m.points >= 3 * THIN:
+        if getattr(m, "excitation", None) == "unbalance" and m.points >= 3 * THIN:
             keep = slice(None, None, THIN)
             m = dataclasses.replace(
                 m,

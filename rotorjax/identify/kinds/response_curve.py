@@ -74,6 +74,8 @@ class Curve:
     sigma_phase_deg: float
     sigma_text: str = ""
 
+    excitation = "unbalance"
+
     @property
     def unit(self) -> str:
         return QUANTITIES[self.quantity][0]

@@ -1,0 +1,173 @@
+"""kind = "frf": a measured frequency response function (an impact or shaker test) at a rotor
+speed (default 0, the stopped rotor), read from a CSV file with the header `hz,real,imag` or
+`hz,magnitude,phase_deg`.
+
+The prediction is the transfer function from a unit force at `input = {at, direction}` to the
+motion at `output = {at, direction}`: the receptance H(w) = [(K - w^2 M + i w (C + Omega G))^-1]
+(m/N), times i w for mobility (m/s per N) or -w^2 for accelerance (m/s^2 per N), computed
+directly from the assembled matrices by the block-tridiagonal solve of `_solve` (all
+frequencies at once; exact, no modal truncation).
+
+Residuals, per frequency: the complex logarithm of predicted / measured, as for run-up curves
+(`rotorjax.identify.kinds.response_curve`, where the reasons are given): ln|H_p| - ln|H_m|
+over `sigma_rel`, and the phase difference wrapped into (-pi, pi] over `sigma_phase_deg`. Near
+an anti-resonance a measured |H| is small and its phase noisy: trim with `hz_range` or raise
+the sigmas.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .._tables import ConfigError, keys, num, number_pair, on_node, string
+from ._base import Kind
+from ._csv import MIN_ROWS, read_columns
+from .response_curve import DEFAULT_SIGMA_PHASE_DEG, DEFAULT_SIGMA_REL
+
+QUANTITIES = {"receptance": ("m/N", 0), "mobility": ("m/s/N", 1), "accelerance": ("m/s^2/N", 2)}
+DIRECTIONS = ("x", "y")
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class TransferFunction:
+    """A measured FRF (fields as in the config; `hz` (S,), `amplitude` |H| and `phase_deg`
+    arg H per line; `input`, `output`: (at m, direction)); rows as a phased run-up curve."""
+
+    kind: str
+    name: str
+    file: str
+    input: tuple
+    output: tuple
+    quantity: str
+    rpm: float
+    hz: np.ndarray
+    amplitude: np.ndarray
+    phase_deg: np.ndarray
+    sigma_log: np.ndarray
+    sigma_phase_deg: float
+    sigma_text: str = ""
+
+    excitation = "force"
+
+    @property
+    def unit(self) -> str:
+        return QUANTITIES[self.quantity][0]
+
+    @property
+    def power(self) -> int:
+        return QUANTITIES[self.quantity][1]
+
+    @property
+    def points(self) -> int:
+        return int(self.hz.shape[0])
+
+    @property
+    def size(self) -> int:
+        return 2 * self.points
+
+    @property
+    def omega(self) -> np.ndarray:
+        return 2.0 * math.pi * self.hz
+
+    @property
+    def rows_measured(self) -> np.ndarray:
+        return np.concatenate([np.log(self.amplitude), np.radians(self.phase_deg)])
+
+    @property
+    def rows_sigma(self) -> np.ndarray:
+        return np.concatenate([self.sigma_log, np.full(self.points, math.radians(self.sigma_phase_deg))])
+
+    @property
+    def rows_wrap(self) -> np.ndarray:
+        return np.concatenate([np.zeros(self.points, bool), np.ones(self.points, bool)])
+
+    def describe(self) -> str:
+        return KIND.describe(self)
+
+
+def _point(table, key, where, positions):
+    w = f"{where}.{key}"
+    if key not in table:
+        raise ConfigError(f'{w}: missing required key (a table {{at = m, direction = "x"}})')
+    t = table[key]
+    keys(t, ("at", "direction"), w)
+    at = num(t, "at", w, required=True)
+    on_node(positions, at, f"{w}.at")
+    d = string(t, "direction", w, choices=DIRECTIONS, required=True)
+    return at, d
+
+
+class FrequencyResponse(Kind):
+    name = "frf"
+    unit = "ln ratio"
+    keys = ("file", "input", "output", "quantity", "rpm", "sigma_rel", "sigma_phase_deg", "hz_range")
+    family = "response"
+
+    def from_table(self, table, where, ctx):
+        if "file" not in table:
+            raise ConfigError(f"{where}.file: missing required key (a CSV file hz,real,imag or hz,magnitude,phase_deg)")
+        positions = ctx.rotor.node_positions()
+        inp = _point(table, "input", where, positions)
+        out = _point(table, "output", where, positions)
+        quantity = string(table, "quantity", where, choices=tuple(QUANTITIES), required=True)
+        rpm = num(table, "rpm", where, default=0.0, nonnegative=True)
+        cols = read_columns(
+            ctx.base,
+            table["file"],
+            where,
+            required=("hz",),
+            alternatives=(("real", "imag"), ("magnitude", "phase_deg")),
+        )
+        name = table["file"]
+        hz = cols["hz"]
+        if "real" in cols:
+            H = cols["real"] + 1j * cols["imag"]
+            amp, phase = np.abs(H), np.degrees(np.angle(H))
+            label = "real/imag"
+        else:
+            amp, phase = cols["magnitude"], cols["phase_deg"]
+            label = "magnitude"
+        for what, v in (("hz", hz), (label, amp)):
+            bad = np.nonzero(v <= 0)[0]
+            if bad.size:
+                raise ConfigError(
+                    f"{where}.file: {name!r} line {int(bad[0]) + 2}, column {what!r}: must be > 0, got {v[bad[0]]:g}"
+                )
+        rng = number_pair(table, "hz_range", where, "Hz")
+        if rng is not None:
+            keep = (hz >= rng[0]) & (hz <= rng[1])
+            if int(keep.sum()) < MIN_ROWS:
+                raise ConfigError(
+                    f"{where}.hz_range: keeps {int(keep.sum())} of the {hz.size} lines of {name!r}; "
+                    f"at least {MIN_ROWS} are needed, got [{rng[0]:g}, {rng[1]:g}]"
+                )
+            hz, amp, phase = hz[keep], amp[keep], phase[keep]
+        rel = num(table, "sigma_rel", where, default=DEFAULT_SIGMA_REL, positive=True)
+        sph = num(table, "sigma_phase_deg", where, default=DEFAULT_SIGMA_PHASE_DEG, positive=True)
+        return [
+            TransferFunction(
+                self.name,
+                table["name"],
+                name,
+                inp,
+                out,
+                quantity,
+                rpm,
+                hz,
+                amp,
+                phase,
+                np.full(hz.shape, rel),
+                sph,
+                f"{100 * rel:g} %, {sph:g} deg",
+            )
+        ]
+
+    def describe(self, m):
+        (ai, di), (ao, do) = m.input, m.output
+        return f"FRF {m.quantity} {do} at z = {ao:g} m / force {di} at z = {ai:g} m, {m.rpm:g} rpm, {m.points} lines"
+
+
+KIND = FrequencyResponse()
