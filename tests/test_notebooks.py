@@ -35,6 +35,7 @@ FIGURES = {
         "04_orbits_anisotropic.png",
     ],
     "05_paper_reproduction.ipynb": ["05_paper_campbell.png"],
+    "06_fit_runup_curve.ipynb": ["06_runup_nominal.png", "06_runup_fitted.png"],
 }
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
