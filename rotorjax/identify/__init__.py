@@ -49,7 +49,6 @@ from ._fit import (
 )
 from ._measurements import (
     AMPLITUDE,
-    KINDS,
     Layout,
     Measurement,
     PairingError,
@@ -88,6 +87,7 @@ from ._study import (
     sensitivity_to_others,
 )
 from ._uncertainty import Uncertainty, analyse, covariance_from_jacobian, jacobian
+from .kinds import KINDS, REGISTRY
 
 __all__ = [
     "ACCEPT_PROBABILITY",
@@ -98,6 +98,7 @@ __all__ = [
     "OPTIMIZERS",
     "PLOT_FILES",
     "REASONS",
+    "REGISTRY",
     "SCALES",
     "ConfigError",
     "FitOptions",

@@ -46,7 +46,23 @@ def to_json(result) -> dict:
             "at_bound": result.at_bound[i] is not None,
         }
     meas = []
-    for m, p, k in zip(prob.measurements, result.predicted, result.position):
+    r_fit = prob.weighted_rows(result.predicted)
+    for m, sl, k in zip(prob.measurements, prob.plan.slices, result.position):
+        if m.size != 1:
+            rr = r_fit[sl]
+            meas.append(
+                {
+                    "name": m.name,
+                    "kind": m.kind,
+                    "unit": m.unit,
+                    "points": int(m.points),
+                    "rows": int(m.size),
+                    "rms_residual_sigma": _num(np.sqrt(np.mean(rr**2))),
+                    "worst_residual_sigma": _num(np.max(np.abs(rr))),
+                }
+            )
+            continue
+        p = result.predicted[sl][0]
         entry = {
             "name": m.name,
             "measured_hz": float(m.hz),
@@ -126,8 +142,25 @@ def text(result) -> str:
     L.append("")
     L.append("Measurements (predicted at the start and at the fit; pairing at the fit):")
     rows = []
+    r_start = prob.weighted_rows(result.predicted_start)
+    r_fit = prob.weighted_rows(result.predicted)
     for i, m in enumerate(prob.measurements):
-        r = result.predicted[i] - m.hz
+        sl = prob.plan.slices[i]
+        if m.size != 1:
+            rms = lambda r, sl=sl: f"rms {np.sqrt(np.mean(r[sl] ** 2)):.3g} sigma"
+            rows.append(
+                [
+                    m.name,
+                    m.describe(),
+                    f"{m.file} ({m.sigma_text})",
+                    rms(r_start),
+                    rms(r_fit),
+                    f"worst {np.max(np.abs(r_fit[sl])):.3g} sigma",
+                    "-",
+                ]
+            )
+            continue
+        r = result.predicted[sl][0] - m.hz
         # Hz, or micrometres for a response amplitude (marked "um")
         f, u = (1e6, " um") if m.kind == AMPLITUDE else (1.0, "")
         rows.append(
@@ -135,8 +168,8 @@ def text(result) -> str:
                 m.name,
                 m.describe(),
                 f"{f * m.hz:.4f} +- {f * m.sigma_hz:g}{u}",
-                f"{f * result.predicted_start[i]:.4f}{u}",
-                f"{f * result.predicted[i]:.4f}{u}",
+                f"{f * result.predicted_start[sl][0]:.4f}{u}",
+                f"{f * result.predicted[sl][0]:.4f}{u}",
                 f"{f * r:+.4f}{u} ({r / m.sigma_hz:+.2f} sigma)",
                 describe_pairing(m, int(result.position[i]), result.whirl[i]),
             ]
@@ -258,7 +291,10 @@ def _table(headers, rows):
 
 
 def plot_files(directory) -> list:
-    return [Path(directory) / name for name in PLOT_FILES]
+    """Every figure `plots` may write into `directory` (the kinds' figures too)."""
+    from .kinds._plots import FILES
+
+    return [Path(directory) / name for name in (*PLOT_FILES, *FILES)]
 
 
 def plots(result, directory, *, max_rpm=None, count=6):
@@ -279,15 +315,17 @@ def plots(result, directory, *, max_rpm=None, count=6):
 
     prob = result.problem
     par = prob.parameterisation
-    ms = [m for m in prob.measurements if m.kind != AMPLITUDE]  # speeds and frequencies only
+    # speeds and frequencies only (the curves have their own figures)
+    ms = [m for m in prob.measurements if m.kind != AMPLITUDE and m.size == 1]
     top = max(
         [m.rpm for m in ms if m.kind == "natural_frequency"]
         + [60.0 * m.hz / 1.0 for m in ms if m.kind != "natural_frequency"]
+        + [float(np.max(m.rpm)) for m in prob.measurements if m.size != 1]
         + [100.0]
     )
     max_rpm = max_rpm or 1.25 * top
     rpm = np.linspace(0.0, max_rpm, 121)
-    out = plot_files(directory)
+    out = plot_files(directory)[: len(PLOT_FILES)]
     z0 = np.asarray(par.natural_from_u(par.init()))
     fig, axes = plt.subplots(1, 2, figsize=(14, 5.5), dpi=100, sharey=True)
     fmax = 0.0
@@ -313,9 +351,9 @@ def plots(result, directory, *, max_rpm=None, count=6):
             )
         ax.plot([], [], "s", color="k", label="measured (2 sigma)")
         ax.legend(loc="upper left", fontsize=8)
-    top_hz = max(fmax, max(m.hz for m in ms)) * 1.1
+    top_hz = max([fmax] + [m.hz for m in ms]) * 1.1
     for ax in axes:
-        ax.set_ylim(0, min(top_hz, 3 * max(m.hz for m in ms) + 10))
+        ax.set_ylim(0, min(top_hz, 3 * max([m.hz for m in ms] + [fmax / 3]) + 10))
     fig.suptitle(f"{result.study.title or result.study.source}: {'converged' if result.converged else 'NOT converged'}")
     fig.tight_layout()
     fig.savefig(out[0])
@@ -371,7 +409,9 @@ def plots(result, directory, *, max_rpm=None, count=6):
     fig.tight_layout()
     fig.savefig(out[2])
     plt.close(fig)
-    return [str(p) for p in out]
+    from .kinds._plots import plots as kind_plots
+
+    return [str(p) for p in out] + kind_plots(result, directory)
 
 
 __all__ = ["PLOT_FILES", "plot_files", "plots", "text", "to_json"]

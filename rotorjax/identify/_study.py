@@ -12,6 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..model import get_value, replace_values, value_paths
+from . import kinds
 from ._fit import (
     CONVERGED_REASONS,
     PROGRESS,
@@ -27,7 +28,7 @@ from ._fit import (
     screen,
     starting_points,
 )
-from ._measurements import Layout, PairingError, check_measurements, describe_pairing, layout, pair, predict, spectra
+from ._measurements import Layout, PairingError, check_measurements, describe_pairing, pair, spectra
 from ._parameters import Parameterisation, parameterise
 from ._uncertainty import Uncertainty, analyse
 
@@ -37,45 +38,66 @@ class Problem:
     """Weighted residuals of one study as pure functions (hashable by identity, so the
     compiled fit loop is reused for every pairing and every data set of the problem).
 
-    The data argument is a dict: "hz" (measured values, shape (M,)) and "pairing" (the
-    arrays of `rotorjax.identify.pair`). `residuals_z(z, data)` takes natural coordinates,
-    `residuals_u(u, data)` unconstrained ones. The first `n_data` residuals are
-    (predicted - measured) / sigma, then the priors.
+    Every measurement contributes residual rows (`rotorjax.identify.kinds`: one for a
+    frequency or a peak, one or two per point of a curve). The data argument is a dict: "hz"
+    (measured rows, shape (R,): Hz, m, ln amplitude, phase in radians, as the kinds lay them
+    out) and "pairing" (the arrays of `rotorjax.identify.pair`). `residuals_z(z, data)` takes
+    natural coordinates, `residuals_u(u, data)` unconstrained ones. The first `n_data`
+    residuals are (predicted - measured) / sigma (angle rows wrapped), then the priors.
     """
 
     rotor: object
     parameterisation: Parameterisation
     measurements: tuple
-    layout: Layout
+    plan: kinds.Plan
     reduction: object = "full"  # "full" or the basis size of the modes / critical speeds (`fit_basis`)
 
     @property
+    def layout(self) -> Layout:
+        """The spectral measurements' `Layout` (indices relative to `plan.spectral`)."""
+        return self.plan.layout
+
+    @property
     def n_data(self) -> int:
-        return len(self.measurements)
+        """Number of measurement residual rows."""
+        return int(self.plan.measured.shape[0])
 
     @property
     def sigma(self) -> np.ndarray:
-        return np.array([m.sigma_hz for m in self.measurements], dtype=float)
+        return self.plan.sigma
 
     @property
     def measured(self) -> np.ndarray:
-        return np.array([m.hz for m in self.measurements], dtype=float)
+        return self.plan.measured
 
     def rotor_at(self, z):
         p = self.parameterisation
         return p.apply_values(self.rotor, p.values_from_natural(z))
 
+    def unbalance_at(self, z):
+        p = self.parameterisation
+        return p.unbalance_values(p.values_from_natural(z))
+
     def predict_z(self, z, pairing):
-        """(predicted Hz, 0-based paired positions) at natural coordinates z."""
-        return predict(self.rotor_at(z), self.layout, pairing, self.reduction)
+        """(predicted rows, 0-based paired positions per measurement) at natural coordinates z."""
+        return kinds.predict(self.plan, self.rotor_at(z), self.unbalance_at(z), pairing, self.reduction)
 
     def residuals_z(self, z, data):
-        hz, _ = self.predict_z(z, data["pairing"])
-        r = (hz - data["hz"]) / self.sigma
+        rows, _ = self.predict_z(z, data["pairing"])
+        r = kinds.weighted(self.plan, rows, data["hz"])
         return jnp.concatenate([r, self.parameterisation.prior_residuals(z)])
 
     def residuals_u(self, u, data):
         return self.residuals_z(self.parameterisation.natural_from_u(u), data)
+
+    def weighted_rows(self, rows) -> np.ndarray:
+        """(predicted - measured) / sigma of predicted rows (numpy)."""
+        return np.asarray(kinds.weighted(self.plan, jnp.asarray(rows), jnp.asarray(self.measured)))
+
+    def spectral_at_u(self, u):
+        p = self.parameterisation
+        x = p.values(u)
+        return spectra(p.apply_values(self.rotor, x), self.layout, p.unbalance_values(x), self.reduction)
 
     def self_paired_residuals_z(self, z):
         """Weighted residuals at z with every measurement paired on the model at z itself
@@ -84,16 +106,15 @@ class Problem:
         bound of the paired loss); response peaks as always (searched in their window). What
         the global screen evaluates at thousands of candidates in one call."""
         lay = self.layout
-        sp = spectra(self.rotor_at(z), lay, self.reduction)
-        meas = jnp.asarray(self.measured)
-        hz = jnp.zeros(self.n_data)
+        sub = self.plan.spectral
+        sp = spectra(self.rotor_at(z), lay, self.unbalance_at(z), self.reduction)
+        meas = jnp.asarray(self.measured)[self.plan.spectral_rows]
+        hz = jnp.zeros(len(sub))
         if lay.freq_index:
             f, w, _ = sp["freq"]
             g = np.asarray(lay.freq_group)
             ii = np.asarray(lay.freq_index)
-            fixed = np.array(
-                [min(self.measurements[i].mode or 0, f.shape[1]) - 1 for i in lay.freq_index], dtype=np.int32
-            )
+            fixed = np.array([min(sub[i].mode or 0, f.shape[1]) - 1 for i in lay.freq_index], dtype=np.int32)
             fw = jnp.asarray(lay.freq_whirl)[:, None]
             allowed = (fw == 0) | (w[g] == fw)
             dist = jnp.where(allowed, jnp.abs(f[g] - meas[ii][:, None]), jnp.inf)
@@ -114,7 +135,9 @@ class Problem:
             ph, pa, _, _ = sp["peak"]
             g = np.asarray(lay.peak_group)
             hz = hz.at[np.asarray(lay.peak_index)].set(jnp.where(jnp.asarray(lay.peak_amplitude), pa[g], ph[g]))
-        r = (hz - meas) / self.sigma
+        rows, _ = kinds.predict(self.plan, self.rotor_at(z), self.unbalance_at(z), None, self.reduction, spectral=False)
+        rows = rows.at[self.plan.spectral_rows].set(hz)
+        r = kinds.weighted(self.plan, rows, jnp.asarray(self.measured))
         return jnp.concatenate([r, self.parameterisation.prior_residuals(z)])
 
     @functools.cached_property
@@ -131,7 +154,7 @@ class Problem:
     # compiled helpers (one compilation per problem)
     @functools.cached_property
     def spectra_u(self):
-        return jax.jit(lambda u: spectra(self.parameterisation.apply(self.rotor, u), self.layout, self.reduction))
+        return jax.jit(self.spectral_at_u)
 
     @functools.cached_property
     def full_model(self):
@@ -145,7 +168,9 @@ class Problem:
         def ev(z, data):
             def res(zz):
                 hz, pos = self.predict_z(zz, data["pairing"])
-                r = jnp.concatenate([(hz - data["hz"]) / self.sigma, self.parameterisation.prior_residuals(zz)])
+                r = jnp.concatenate(
+                    [kinds.weighted(self.plan, hz, data["hz"]), self.parameterisation.prior_residuals(zz)]
+                )
                 return r, (hz, pos, r)
 
             J, (hz, pos, r) = jax.jacfwd(res, has_aux=True)(z)
@@ -169,21 +194,27 @@ class Problem:
         return jax.jit(jax.jacfwd(self.residuals_z))
 
     def pair_at(self, u):
-        """Pairing arrays and start positions on the model at unconstrained u.
+        """Pairing arrays and start positions (per measurement) on the model at unconstrained u.
 
-        Raises PairingError also for a response peak on a model without damping (every
-        bearing c = 0 there): its run-up peaks are infinite (use critical speeds)."""
-        if self.layout.peak_index:
+        Raises PairingError also for a response peak or curve on a model without damping
+        (every bearing c = 0 there): its run-up peaks are infinite (use critical speeds)."""
+        responses = [self.plan.spectral[i] for i in self.layout.peak_index]
+        responses += [self.measurements[i] for i in self.plan.response_index]
+        if responses:
             rotor = self.parameterisation.apply(self.rotor, jnp.asarray(u, dtype=float))
             c = [float(np.asarray(getattr(b, f))) for b in rotor.bearings for f in ("cxx", "cyy", "cxy", "cyx")]
             if not any(c):
-                m = self.measurements[self.layout.peak_index[0]]
+                m = responses[0]
                 raise PairingError(
                     f"measurement {m.name!r}: the model has no damping (every bearing cxx, cyy, cxy, cyx is 0), "
                     "so its unbalance response peaks are infinite; give "
                     'the bearings damping or use kind = "critical_speed"'
                 )
-        return pair(self.spectra_u(jnp.asarray(u, dtype=float)), self.measurements, self.layout)
+        pairing, start = pair(self.spectra_u(jnp.asarray(u, dtype=float)), self.plan.spectral, self.layout)
+        full = [0] * len(self.measurements)
+        for j, i in enumerate(self.plan.spectral_index):
+            full[i] = start[j]
+        return pairing, tuple(full)
 
     def data(self, pairing, hz=None):
         return {
@@ -219,16 +250,18 @@ def fit_basis(rotor, lay: Layout, *, structure=None):
 
 
 def make_problem(rotor, parameterisation, measurements, *, reduction="auto") -> Problem:
-    """The `Problem` of fitting `parameterisation` on `rotor` to `measurements`; `reduction`:
+    """The `Problem` of fitting `parameterisation` on `rotor` to `measurements` (the study's
+    unbalances come with the parameterisation: `parameterise(..., unbalances)`); `reduction`:
     "auto" (`fit_basis`), "full", or a basis size."""
     measurements = tuple(measurements)
     check_measurements(measurements, rotor)
-    lay = layout(measurements, rotor.n_dof)
+    plan = kinds.make_plan(measurements, rotor, parameterisation.unbalances)
+    lay = plan.layout
     if reduction == "auto":  # sized on the model as the fit traces it (its solver path)
         seen = []
         jax.eval_shape(lambda u: seen.append(parameterisation.apply(rotor, u)) or 0.0, parameterisation.init())
         reduction = fit_basis(rotor, lay, structure=seen[0].structure)
-    return Problem(rotor, parameterisation, measurements, lay, reduction)
+    return Problem(rotor, parameterisation, measurements, plan, reduction)
 
 
 @dataclasses.dataclass
@@ -280,21 +313,22 @@ class Identification:
 
 
 def _whirl_of(problem: Problem, z, position):
-    """Whirl code (+1/-1/0) of each paired mode at z."""
+    """Whirl code (+1/-1/0) of each paired mode at z (0 for kinds that pair no mode)."""
     u = problem.parameterisation.u_from_natural(jnp.asarray(z))
     sp = jax.tree_util.tree_map(np.asarray, problem.spectra_u(u))
     lay = problem.layout
-    out = [0] * problem.n_data
+    sub = problem.plan.spectral_index
+    out = [0] * len(problem.measurements)
     for j, i in enumerate(lay.freq_index):
-        out[i] = int(sp["freq"][1][lay.freq_group[j], position[i]])
+        out[sub[i]] = int(sp["freq"][1][lay.freq_group[j], position[sub[i]]])
     for j, i in enumerate(lay.crit_index):
         c, w = sp["crit"]
         g = lay.crit_group[j]
         finite = np.isfinite(c[g])
         wf = w[g][finite][np.argsort(c[g][finite])]
-        out[i] = int(wf[position[i]]) if position[i] < len(wf) else 0
+        out[sub[i]] = int(wf[position[sub[i]]]) if position[sub[i]] < len(wf) else 0
     for j, i in enumerate(lay.peak_index):
-        out[i] = int(sp["peak"][3][lay.peak_group[j]])
+        out[sub[i]] = int(sp["peak"][3][lay.peak_group[j]])
     return out
 
 
@@ -322,8 +356,8 @@ def sensitivity_to_others(problem: Problem, z, data, r):
     def res(t, zz):
         rr = problem.rotor_at(zz)
         rr = replace_values(rr, {p: base[i] * jnp.exp(t[i]) for i, p in enumerate(paths)})
-        hz, _ = predict(rr, problem.layout, data["pairing"], problem.reduction)
-        return (hz - data["hz"]) / problem.sigma
+        hz, _ = kinds.predict(problem.plan, rr, problem.unbalance_at(zz), data["pairing"], problem.reduction)
+        return kinds.weighted(problem.plan, hz, data["hz"])
 
     J = np.asarray(jax.jit(jax.jacfwd(res))(jnp.zeros(len(paths)), jnp.asarray(z)))
     rd = np.asarray(r)[: problem.n_data]
@@ -473,8 +507,11 @@ def _local_round(problem: Problem, study, u_starts, pairings, options, repaired)
                 "released from a bound and refitted: " + ", ".join(param.parameters[i].path for i in trapped)
             )
             again = pairing if same else again
-        for m, a, b, fa, fb in zip(study.measurements, pos_old, pos_new, hz_old, hz_new):
-            if not np.isclose(fa, fb, rtol=1e-9, atol=0.0):
+        for k, m in enumerate(study.measurements):
+            a, b = pos_old[k], pos_new[k]
+            s_ = problem.plan.slices[k]
+            fa, fb = hz_old[s_][0], hz_new[s_][0]
+            if not np.allclose(hz_old[s_], hz_new[s_], rtol=1e-9, atol=0.0):
                 repaired.append(
                     f"{m.name}: {describe_pairing(m, int(a))} ({fa:.4g} Hz) -> "
                     f"{describe_pairing(m, int(b))} ({fb:.4g} Hz), refitted"
@@ -531,7 +568,7 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
     """
     t0 = time.perf_counter()
     rotor = study.rotor
-    param = parameterise(study.parameters, rotor)
+    param = parameterise(study.parameters, rotor, getattr(study, "unbalances", ()))
     options = dataclasses.replace(options or study.options, quiet=quiet)
     problem = make_problem(rotor, param, study.measurements)
     u_init = np.asarray(param.init())
@@ -540,7 +577,13 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
     if len(study.parameters) and (study.starts is None or study.starts > 1):
         options = dataclasses.replace(options, acceptable_loss=float(threshold))
     t_screen = time.perf_counter()
-    rounds, n_screened = _start_rounds(problem, study, u_init, quiet)
+    # a kind's own search (run-up curves: the unbalance solved linearly, a screening, local
+    # fits on the projected problem) gives the starts when it applies
+    proposed = kinds.search_starts(problem, problem.data(start_pairing), make_problem, seed=study.seed, quiet=quiet)
+    if proposed is not None:
+        rounds, n_screened = [np.asarray(proposed)], kinds.screened(problem)
+    else:
+        rounds, n_screened = _start_rounds(problem, study, u_init, quiet)
     t_screen = time.perf_counter() - t_screen
     repaired = []
     done = []  # (res, pairings) per round
@@ -565,7 +608,7 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
         elif k > 0 and not losses_k[best_k] < 0.99 * before:
             break  # a round that found nothing better: the search has settled
         r_best = np.asarray(res_k.residuals)[best_k, : problem.n_data]
-        if losses_k[best_k] <= threshold and np.all(np.abs(r_best) <= study.accept_sigma):
+        if losses_k[best_k] <= threshold and np.all(kinds.within(problem.plan, r_best, study.accept_sigma)):
             break
     k_best, (_res, _losses, _conv, best_in_round, u_best, pairing, _pairings) = best_round
     B = len(rounds[0])
@@ -610,7 +653,7 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
     loss = float(r @ r)
     measured = problem.measured
     optimiser_ok = reason_code in CONVERGED_REASONS
-    within = np.abs(hz - measured) <= study.accept_sigma * problem.sigma
+    within = kinds.within(problem.plan, r, study.accept_sigma)
     reached = bool(np.all(within))
     whirl = _whirl_of(problem, z, pos)
     solutions = _solutions(problem, study, res, pairings, best, z, J, loss, hz, optimiser_ok, threshold, within)
@@ -716,7 +759,9 @@ def _solutions(problem, study, res, pairings, best, z_best, J_best, loss_best, h
     groups = [[int(order[i]) for i in g] for g in groups]
 
     def acceptable(loss, pred):
-        return bool(loss <= threshold and np.all(np.abs(pred - problem.measured) <= study.accept_sigma * problem.sigma))
+        return bool(
+            loss <= threshold and np.all(kinds.within(problem.plan, problem.weighted_rows(pred), study.accept_sigma))
+        )
 
     out = []
     for g in groups:
@@ -783,8 +828,9 @@ def _solutions(problem, study, res, pairings, best, z_best, J_best, loss_best, h
 def _message(
     study, problem, converged, optimiser_ok, reached, code, iters, hz, measured, within, binding, helpers, n_starts
 ):
-    n = len(measured)
-    worst = np.max(np.abs(hz - measured) / problem.sigma)
+    n = len(problem.measurements)
+    r = problem.weighted_rows(hz)
+    worst = np.max(np.abs(r))
     if converged:
         return (
             f"converged: {REASONS[code]} after {iters} iterations; all {n} measurements within "
@@ -796,11 +842,20 @@ def _message(
             return head
     else:
         head = f"not converged: the targets were not reached inside the bounds (best of {n_starts} starts)"
-    missed = [
-        f"{m.name!r} {p:.4g} {m.unit} vs measured {m.hz:.4g} {m.unit} ({(p - m.hz) / m.sigma_hz:+.1f} sigma)"
-        for m, p, ok in zip(study.measurements, hz, within)
-        if not ok
-    ]
+    missed = []
+    for m, s in zip(problem.measurements, problem.plan.slices):
+        if np.all(within[s]):
+            continue
+        if m.size == 1:
+            p = hz[s][0]
+            missed.append(
+                f"{m.name!r} {p:.4g} {m.unit} vs measured {m.hz:.4g} {m.unit} ({(p - m.hz) / m.sigma_hz:+.1f} sigma)"
+            )
+        else:
+            missed.append(
+                f"{m.name!r} chi-square {np.sum(r[s] ** 2):.4g} for {m.size} rows "
+                f"(rms {np.sqrt(np.mean(r[s] ** 2)):.3g} sigma)"
+            )
     parts = [head, "missed: " + "; ".join(missed)]
     if binding:
         parts.append(
