@@ -116,7 +116,11 @@ def measurements(rotor_truth, mset):
     for kind, at, count, named in mset:
         if kind == "natural_frequency":
             m = rj.modes(rotor_truth, at, count=count, reduction="full")
+            previous = None
             for k, f in enumerate(np.asarray(m.frequency_hz)):
+                if not named and previous is not None and abs(f - previous) <= 1e-7 * f:
+                    continue  # a degenerate x/y pair is one measured frequency unless its modes are named
+                previous = f
                 out.append(
                     rid.natural_frequency(
                         float(f), SIGMA_HZ, rpm=at, mode=k + 1 if named else None, name=f"{at:g} rpm mode {k + 1}"

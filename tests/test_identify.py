@@ -200,7 +200,11 @@ def test_noiseless_recovery_through_cli_and_json(tmp_path, synthetic):
         "measurements",
         "identifiability",
         "correlations",
+        "solutions",
+        "acceptance",
+        "global_search",
     }
+    assert doc["solutions"][0]["parameters"] == {p: v["value"] for p, v in doc["parameters"].items()}
     assert doc["converged"] is True
     assert doc["iterations"] >= 1
     for path, want in TRUTH.items():

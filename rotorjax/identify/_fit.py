@@ -412,8 +412,8 @@ def default_candidates(n_parameters: int) -> int:
 
 def default_starts(n_parameters: int) -> int:
     """Local starts per round for P parameters (the initial values plus the best distinct
-    candidates): P + 2, between 4 and 16 (further rounds add starts where needed)."""
-    return int(min(16, max(4, n_parameters + 2)))
+    candidates): 2 P + 2, between 4 and 24 (further rounds add starts where needed)."""
+    return int(min(24, max(4, 2 * n_parameters + 2)))
 
 
 def latin_hypercube(n: int, dim: int, seed: int = 0, *, trials: int = 16) -> np.ndarray:

@@ -417,7 +417,7 @@ def _unit_cube(u):
 
 
 #: at most this many rounds of local fits (each from the next best distinct candidates) until
-#: the best optimum fits acceptably, or a round finds nothing better
+#: the best optimum fits acceptably, or a round after the second finds nothing better
 MAX_ROUNDS = 4
 
 
@@ -605,8 +605,8 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
         before = np.inf if best_round is None else best_round[1][1][best_round[1][3]]
         if losses_k[best_k] < before:
             best_round = (k, out)
-        elif k > 0 and not losses_k[best_k] < 0.99 * before:
-            break  # a round that found nothing better: the search has settled
+        elif k > 1 and not losses_k[best_k] < 0.99 * before:
+            break  # a third round that found nothing better: the search has settled
         r_best = np.asarray(res_k.residuals)[best_k, : problem.n_data]
         if losses_k[best_k] <= threshold and np.all(kinds.within(problem.plan, r_best, study.accept_sigma)):
             break
