@@ -220,6 +220,11 @@ def text(result) -> str:
             f"  the parameters are NOT determined: the data admit {n_sol} solutions (below); "
             "around each one the data fix every parameter"
         )
+    elif result.solutions and not result.solutions[0]["acceptable"]:
+        L.append(
+            "  no acceptable solution was found, so nothing is determined; around the best fit the "
+            "sensitivities would fix every parameter"
+        )
     elif result.candidates:
         L.append(
             "  every parameter is determined by the data around this solution, "
