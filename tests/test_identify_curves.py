@@ -388,3 +388,36 @@ def test_frf_rows_match_dense_receptance(tmp_path):
     rows, _, r = prob.evaluate_z(jnp.asarray(param.natural_from_values([3e7])), prob.data(pairing))
     np.testing.assert_allclose(np.exp(np.asarray(rows)[:20]), np.abs(A), rtol=1e-9)
     assert np.max(np.abs(np.asarray(r))) < 1e-7
+
+
+def test_mode_shape_rows_and_recovery(tmp_path):
+    """kind = "mode_shape": the shape of the library's mode 1 at 4 sensors (any scale and
+    sign) with its frequency is predicted at the truth, and a fit of the upper bearing's kxx
+    from a start 3x off returns it to 1e-5."""
+    rotor, d = small_rotor()
+    truth = rj.replace_values(rotor, {"bearing.upper.kxx": 3e7})
+    m = rj.modes(truth, 0.0, count=4, reduction="full")
+    k = 0  # the lowest mode: x-dominated (upper kxx 3e7 < kyy 1e8)
+    nodes = [0, 1, 3, 4]
+    vals = -2.5 * np.real(np.asarray(m.shape)[k, [2 * i for i in nodes]])
+    hz = float(m.frequency_hz[k])
+    (tmp_path / "rotor.toml").write_text(model_toml(d), encoding="utf-8")
+    pos = np.asarray(truth.node_positions())
+    (tmp_path / "s.toml").write_text(
+        'model = "rotor.toml"\n[[measurement]]\nkind = "mode_shape"\n'
+        f"at = [{', '.join(repr(float(pos[i])) for i in nodes)}]\n"
+        f'direction = "x"\nvalues = [{", ".join(repr(float(v)) for v in vals)}]\nsigma = 0.01\n'
+        f"hz = {hz!r}\nsigma_hz = 0.01\n"
+        '[[parameter]]\npath = "bearing.upper.kxx"\nlower = 1e6\nupper = 1e10\ninitial = 9e7\n',
+        encoding="utf-8",
+    )
+    study = rid.load_study(tmp_path / "s.toml")
+    param = parameterise(study.parameters, study.rotor, study.unbalances)
+    prob = rid.make_problem(study.rotor, param, study.measurements)
+    pairing, _ = prob.pair_at(param.init())
+    _, _, r = prob.evaluate_z(jnp.asarray(param.natural_from_values([3e7])), prob.data(pairing))
+    # the values are the real part of a lightly damped (complex) mode: 4e-8 off its best real
+    # scaling (4e-6 sigma); the frequency row to rounding
+    assert np.max(np.abs(np.asarray(r))) < 1e-5
+    res = rid.identify(study, quiet=True)
+    assert res.values[0] == pytest.approx(3e7, rel=1e-5)

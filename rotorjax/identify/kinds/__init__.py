@@ -7,7 +7,8 @@ predicts it:
 * "spectral": natural frequencies, critical speeds, run-up peaks (and their amplitudes), one
   number each, batched across measurements in `rotorjax.identify._measurements`;
 * "response": run-up curves, from one forced-response solve over all their speeds, and
-  transfer functions (FRFs), one solve each (`_response`).
+  transfer functions (FRFs), one solve each (`_response`);
+* "direct": a measurement that predicts its own rows (`m.predict_rows(rotor)`: mode shapes).
 
 Every measurement contributes residual *rows*: `size` of them, with measured values, standard
 deviations and a flag for rows that are angles (their difference is wrapped). `make_plan`
@@ -25,7 +26,7 @@ import numpy as np
 
 from .. import _measurements as _spectral
 from .._tables import ConfigError
-from . import _response, critical_speed, frf, natural_frequency, response_curve, response_peak
+from . import _response, critical_speed, frf, mode_shape, natural_frequency, response_curve, response_peak
 from ._base import COMMON_KEYS, Kind
 
 REGISTRY = {
@@ -37,6 +38,7 @@ REGISTRY = {
         response_peak.AMPLITUDE_KIND,
         response_curve.KIND,
         frf.KIND,
+        mode_shape.KIND,
     )
 }
 #: the kinds a config can name
@@ -92,6 +94,7 @@ class Plan:
     layout: object
     response_index: tuple
     response: object
+    direct_index: tuple
     measured: np.ndarray
     sigma: np.ndarray
     wrap: np.ndarray
@@ -130,6 +133,7 @@ def make_plan(measurements, rotor, unbalances=()) -> Plan:
         layout=_spectral.layout(spectral, rotor.n_dof),
         response_index=ri,
         response=_response.plan([ms[i] for i in ri], rotor, unbalances) if ri else None,
+        direct_index=tuple(i for i, f in enumerate(fam) if f == "direct"),
         measured=cat(0, float),
         sigma=cat(1, float),
         wrap=cat(2, bool),
@@ -157,6 +161,8 @@ def predict(plan: Plan, rotor, unbalance, pairing, reduction="full", *, spectral
         pos = pos.at[np.asarray(plan.spectral_index)].set(p)
     if plan.response is not None:
         rows = _response.predict_rows(plan.response, rotor, unbalance, rows, plan.response_slices)
+    for i in plan.direct_index:
+        rows = rows.at[plan.slices[i]].set(plan.measurements[i].predict_rows(rotor))
     return rows, pos
 
 
