@@ -243,6 +243,7 @@ def test_noiseless_runup_recovered_from_nominal_through_cli(tmp_path):
     doc = json.loads(out.read_text())
     assert doc["converged"] is True
     got = _fitted(doc)
+    print("noiseless recovery, max |fit/truth - 1|:", max(abs(got[p] / v - 1) for p, v in TRUTH.items()))
     for path, v in TRUTH.items():
         assert got[path] == pytest.approx(v, rel=1e-4), (path, got[path], v)
     assert doc["loss"] < 1e-6
@@ -283,6 +284,7 @@ def test_coverage_of_95_percent_intervals(small_study):
     std = np.sqrt(np.stack([np.diag(np.linalg.inv(j.T @ j)) for j in J]))
     covered = np.abs(z - z_true[None]) <= 1.96 * std
     rate = covered.mean()
+    print("coverage of the 95 % intervals:", rate, "per parameter:", covered.mean(axis=0))
     assert 0.90 <= rate <= 0.99, (rate, covered.mean(axis=0))
     assert np.all(covered.mean(axis=0) >= 0.85), covered.mean(axis=0)
 

@@ -1,10 +1,13 @@
-"""Identification: fit model values (bearing stiffness, disk inertias, any value by path) to
-measured natural frequencies, critical speeds and run-up (unbalance response) peaks, with
-uncertainty and identifiability.
+"""Identification: fit model values (bearing stiffness, damping, disk inertias, any value by
+path, and the study's unbalances) to measured natural frequencies, critical speeds, run-up
+(unbalance response) peaks, run-up curves (1X Bode data from CSV), frequency response
+functions and mode shapes, with uncertainty and identifiability.
 
 Pieces (each usable alone):
 
 * parameters: `Parameter`, `parameterise`, transforms (`interval`, `exp_transform`, `chain`);
+* measurement kinds: one module each in `rotorjax.identify.kinds` (`REGISTRY`, `KINDS`):
+  reading a [[measurement]] table, describing it, predicting its residual rows;
 * measurements: `natural_frequency`, `critical_speed`, `response_peak`, `peak_amplitude`,
   `pair`, `predict` (response peaks: `peak_speed`, `PeakSpec`; the method is described in
   `rotorjax.identify._peaks`);
