@@ -749,7 +749,7 @@ def _solutions(problem, study, res, pairings, best, z_best, J_best, loss_best, h
         Js.append(np.asarray(problem.jacobian_z(jnp.asarray(zs[b]), d)))
         preds.append(np.asarray(problem.evaluate_z(jnp.asarray(zs[b]), d)[0]))
     order = np.argsort(np.where(np.isfinite(losses), losses, np.inf), kind="stable")
-    order = np.concatenate([[best], [i for i in order if i != best]])
+    order = np.array([best] + [int(i) for i in order if i != best], dtype=int)  # int also for one start
     groups = cluster(zs[order], losses[order], [Js[i] for i in order], scales=scales)
     groups = [[int(order[i]) for i in g] for g in groups]
 
