@@ -200,6 +200,9 @@ def test_noiseless_recovery_through_cli_and_json(tmp_path, synthetic):
         "measurements",
         "identifiability",
         "correlations",
+        "solutions",
+        "acceptance",
+        "global_search",
     }
     assert doc["converged"] is True
     assert doc["iterations"] >= 1
