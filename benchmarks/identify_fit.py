@@ -88,10 +88,10 @@ def per_iteration(elements: int, iterations: int = 5, starts: int = 8):
     # tolerance 0: the loop runs exactly `iterations` iterations
     opts = dataclasses.replace(rid.FitOptions(), quiet=True, tolerance=1e-300, max_iterations=iterations)
     t = time.perf_counter()
-    jax.block_until_ready(rid.fit(prob.residuals_u, u0, batch, prob.n_data, opts))
+    jax.block_until_ready(rid.fit(prob.residuals_u, u0, batch, prob.n_data, options=opts))
     first = time.perf_counter() - t
     t = time.perf_counter()
-    r = jax.block_until_ready(rid.fit(prob.residuals_u, u0, batch, prob.n_data, opts))
+    r = jax.block_until_ready(rid.fit(prob.residuals_u, u0, batch, prob.n_data, options=opts))
     loop = time.perf_counter() - t
     n = int(max(r.iterations))
     return {

@@ -11,9 +11,10 @@ import dataclasses
 import tomllib
 from pathlib import Path
 
+import numpy as np
+
 from .._errors import RotorjaxError
-from ..model import check_path, load_model
-from ..model._rotor import Rotor
+from ..model import Rotor, check_path, field_of_path, load_model
 from ._fit import OPTIMIZERS, FitOptions
 from ._parameters import SCALES, UNBALANCE, UNBALANCE_FIELDS, Parameter, base_value, unbalance_path
 from ._tables import ConfigError, Context, integer, keys, num, on_node, string
@@ -23,25 +24,6 @@ _TOP = ("title", "description", "model", "fit", "measurement", "parameter", "unb
 _FIT = ("optimizer", "starts", "candidates", "seed", "tolerance", "max_iterations", "accept_sigma")
 _UNBALANCE = ("name", "at", "kg_m", "phase_deg", "note")
 _PARAM = ("path", "lower", "upper", "scale", "initial", "prior_sigma", "link", "note")
-
-#: lowest physically meaningful value per field: (bound, strict)
-_FIELD_MIN = {
-    "E": (0.0, True),
-    "rho": (0.0, True),
-    "length": (0.0, True),
-    "od": (0.0, True),
-    "mass": (0.0, True),
-    "id": (0.0, False),
-    "Id": (0.0, False),
-    "Ip": (0.0, False),
-    "kxx": (0.0, False),
-    "kyy": (0.0, False),
-    "cxx": (0.0, False),
-    "cyy": (0.0, False),
-    "nu": (-1.0, True),
-    "kg_m": (0.0, True),
-}
-_FIELD_MAX = {"nu": 0.5}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -143,13 +125,10 @@ def _measurement(table, where, i, ctx) -> list:
 
 
 def _check_physical(path, value, where, what):
-    field = path.rsplit(".", 1)[-1]
-    if field in _FIELD_MIN:
-        low, strict = _FIELD_MIN[field]
-        if value < low or (strict and value == low):
-            raise ConfigError(f"{where}.{what}: {field} must be {'>' if strict else '>='} {low:g}, got {value:g}")
-    if field in _FIELD_MAX and value >= _FIELD_MAX[field]:
-        raise ConfigError(f"{where}.{what}: {field} must be < {_FIELD_MAX[field]:g}, got {value:g}")
+    """The bound must lie in the model's range for the field (`rotorjax.model.FIELDS`)."""
+    f = field_of_path(path)
+    if f is not None and np.any(f.violations(value)):
+        raise ConfigError(f"{where}.{what}: {f.name} must be {f.describe()}, got {value:g}")
 
 
 def _parameter(table, where, rotor, unbalances=()) -> Parameter:
@@ -284,7 +263,7 @@ def study_from_dict(data: dict, *, source: str = "config", base: Path | None = N
     )
 
 
-def load_study(path) -> Study:
+def load_study(path: str | Path) -> Study:
     """Load and validate an identification config (TOML file)."""
     p = Path(path)
     if not p.is_file():

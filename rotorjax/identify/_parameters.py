@@ -23,14 +23,14 @@ the rotor; `unbalance_values` gives them to the response predictions.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..model import get_value, replace_values
+from ..model import Rotor, get_value, replace_values
 
 SCALES = ("log", "linear")
 #: prefix of the paths of the study's unbalances, and their fields
@@ -74,7 +74,7 @@ def exp_transform() -> Transform:
     return Transform(jnp.exp, jnp.log)
 
 
-def interval(lower, upper) -> Transform:
+def interval(lower: float, upper: float) -> Transform:
     """u in R -> lower + (upper - lower) * sigmoid(u): strictly inside (lower, upper)."""
     lower = jnp.asarray(lower, dtype=float)
     width = jnp.asarray(upper, dtype=float) - lower
@@ -262,7 +262,7 @@ class Parameterisation:
         return ["lower" if ti < fraction else "upper" if ti > 1 - fraction else None for ti in t]
 
 
-def base_value(rotor, unbalances, path: str) -> float:
+def base_value(rotor: Rotor, unbalances: Sequence, path: str) -> float:
     """The model's (or the study unbalance's) value at `path`."""
     hit = unbalance_path(path)
     if hit is None:
@@ -271,7 +271,7 @@ def base_value(rotor, unbalances, path: str) -> float:
     return float(u[2] if hit[1] == "kg_m" else u[3])
 
 
-def parameterise(parameters, rotor, unbalances=()) -> Parameterisation:
+def parameterise(parameters: Sequence[Parameter], rotor: Rotor, unbalances: Sequence = ()) -> Parameterisation:
     """A `Parameterisation` of `parameters` on `rotor` (initial: given, else the model's, or
     the value of the study's unbalance in `unbalances`, ((name, at, kg_m, phase_deg), ...))."""
     parameters = tuple(parameters)

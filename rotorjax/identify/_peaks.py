@@ -29,13 +29,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import jax
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 
-from ..analyses._response import CIRCLE_TOLERANCE, _response, node_index, unbalance_force
+from ..analyses import CIRCLE_TOLERANCE, node_index, unbalance_force
+from ..analyses._response import _response  # the traced response core (unbalance arrays)
 from ..assembly import assemble
+from ..eigen import speed_dependent_factors
+from ..model import Rotor
 
 #: speeds on the locating grid, per search window
 GRID_POINTS = 241
@@ -82,20 +86,31 @@ def _unbalance_arrays(spec: PeakSpec, unbalance):
 
 def _curve_derivatives(rotor, spec: PeakSpec, omega, unbalance=None):
     """p, p', p'' (d/dOmega) of the squared run-up curve at the probe, and (X, Y)."""
-    s = assemble(rotor)
-    M, C, G, K = (x.astype(complex) for x in (s.M, s.C, s.G, s.K))
     at, kg, ph = _unbalance_arrays(spec, unbalance)
     U = unbalance_force(rotor, at, kg, ph)
     w = omega
-    D = K - w**2 * M + 1j * w * (C + w * G)
-    D1 = -2.0 * w * M + 1j * C + 2j * w * G
-    D2 = -2.0 * M + 2j * G
+    if rotor.speed_dependent:  # K(Omega), C(Omega) from the bearing tables: D', D'' by forward mode
+        sd = speed_dependent_factors(rotor, "general")
+
+        def dynamic(w):
+            s = sd.matrices(w * (30.0 / jnp.pi))
+            return s.K - w**2 * s.M + 1j * w * (s.C + w * s.G)
+
+        D = dynamic(w)
+        D1 = jax.jacfwd(dynamic)(w)
+        D2 = jax.jacfwd(jax.jacfwd(dynamic))(w)
+    else:
+        s = assemble(rotor)
+        M, C, G, K = (x.astype(complex) for x in (s.M, s.C, s.G, s.K))
+        D = K - w**2 * M + 1j * w * (C + w * G)
+        D1 = -2.0 * w * M + 1j * C + 2j * w * G
+        D2 = -2.0 * M + 2j * G
     lu = jsl.lu_factor(D)
     Q = jsl.lu_solve(lu, w**2 * U)
     Q1 = jsl.lu_solve(lu, 2.0 * w * U - D1 @ Q)
     Q2 = jsl.lu_solve(lu, 2.0 * U - 2.0 * (D1 @ Q1) - D2 @ Q)
     i = node_index(rotor.node_positions(), spec.probe)
-    n1 = 2 * rotor.n_nodes
+    n1 = rotor.plane_size
     X, Y = Q[2 * i], Q[n1 + 2 * i]
     X1, Y1 = Q1[2 * i], Q1[n1 + 2 * i]
     X2, Y2 = Q2[2 * i], Q2[n1 + 2 * i]
@@ -142,7 +157,7 @@ def _newton_step(rotor, spec, omega, unbalance=None):
     return jnp.where(ok, -h1 / jnp.where(ok, h2, 1.0), 0.0), ok, p, xy
 
 
-def peak_speed(rotor, spec: PeakSpec, measured_hz, unbalance=None):
+def peak_speed(rotor: Rotor, spec: PeakSpec, measured_hz: float, unbalance: Any = None) -> tuple:
     """The response peak nearest `measured_hz` in `spec.window_hz` (see the module docstring).
 
     Arguments:

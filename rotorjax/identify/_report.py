@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ._measurements import AMPLITUDE, describe_pairing
 from ._study import ACCEPT_PROBABILITY
+
+if TYPE_CHECKING:
+    from ._study import Identification
 
 PLOT_FILES = ("campbell_before_after.png", "convergence.png", "posterior.png")
 
@@ -19,8 +23,8 @@ def _num(x):
     return x if math.isfinite(x) else None
 
 
-def to_json(result) -> dict:
-    """The `--json` document (keys exactly as in the CLI contract of issue 3).
+def to_json(result: Identification) -> dict:
+    """The `--json` document of `rotorjax identify` (keys as in docs/identification.md).
 
     `std` is the first-order standard deviation in the parameter's units (x * std(ln x)
     for log-scale parameters) and `null` where the data and priors cannot determine it;
@@ -118,7 +122,7 @@ def _interval(p, x, s):
     return f"[{x - 1.96 * s:.4g}, {x + 1.96 * s:.4g}]"
 
 
-def text(result) -> str:
+def text(result: Identification) -> str:
     """A readable report."""
     st = result.study
     prob = result.problem
@@ -295,14 +299,14 @@ def _table(headers, rows):
     return "\n".join([line(cells[0]), "  ".join("-" * w for w in widths)] + [line(r) for r in cells[1:]])
 
 
-def plot_files(directory) -> list:
+def plot_files(directory: str | Path) -> list[Path]:
     """Every figure `plots` may write into `directory` (the kinds' figures too)."""
     from .kinds._plots import FILES
 
     return [Path(directory) / name for name in (*PLOT_FILES, *FILES)]
 
 
-def plots(result, directory, *, max_rpm=None, count=6):
+def plots(result: Identification, directory: str | Path, *, max_rpm: float | None = None, count: int = 6) -> list[str]:
     """Write the three figures into `directory`; returns their paths.
 
     * campbell_before_after.png: Campbell diagrams of the starting and the fitted model with
@@ -337,7 +341,7 @@ def plots(result, directory, *, max_rpm=None, count=6):
     for ax, z, title in ((axes[0], z0, "before (starting model)"), (axes[1], result.z, "after (fitted model)")):
         rotor = prob.rotor_at(jnp.asarray(z))
         c = campbell(rotor, rpm, count=count)
-        cs = critical_speeds(rotor, 1.0, max_rpm=max_rpm)
+        cs = critical_speeds(rotor, max_rpm=max_rpm)
         plot_campbell(c, cs, ax=ax, title=title)
         fmax = max(fmax, float(np.nanmax(np.asarray(c.frequency_hz))))
         for m in ms:

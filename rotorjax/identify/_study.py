@@ -6,12 +6,14 @@ from __future__ import annotations
 import dataclasses
 import functools
 import time
+from collections.abc import Sequence
+from typing import Any
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..model import get_value, replace_values, value_paths
+from ..model import Rotor, get_value, replace_values, value_paths
 from . import kinds
 from ._fit import (
     CONVERGED_REASONS,
@@ -249,7 +251,9 @@ def fit_basis(rotor, lay: Layout, *, structure=None):
     return "full"
 
 
-def make_problem(rotor, parameterisation, measurements, *, reduction="auto") -> Problem:
+def make_problem(
+    rotor: Rotor, parameterisation: Parameterisation, measurements: Sequence, *, reduction: Any = "auto"
+) -> Problem:
     """The `Problem` of fitting `parameterisation` on `rotor` to `measurements` (the study's
     unbalances come with the parameterisation: `parameterise(..., unbalances)`); `reduction`:
     "auto" (`fit_basis`), "full", or a basis size."""
@@ -332,7 +336,7 @@ def _whirl_of(problem: Problem, z, position):
     return out
 
 
-def sensitivity_to_others(problem: Problem, z, data, r):
+def sensitivity_to_others(problem: Problem, z: jax.Array, data: Any, r: jax.Array) -> list:
     """Loss gradient w.r.t. ln x of every non-fitted, non-zero model value at z.
 
     Returns [(path, dloss/dln x, factor)], largest |gradient| first; `factor` is the
@@ -433,7 +437,7 @@ def _start_rounds(problem: Problem, study, u_init, quiet=True) -> tuple:
     if B <= 1:
         return [u_init[None, :]], 0
     if n_cand == 0:
-        return [starting_points(param, B, study.seed)], 0
+        return [starting_points(param, B, seed=study.seed)], 0
     U = design_u(n_cand, P, study.seed)
     if not quiet:
         PROGRESS.note(f"screening {n_cand} candidates over the bounds")
@@ -448,7 +452,7 @@ def _start_rounds(problem: Problem, study, u_init, quiet=True) -> tuple:
         rounds.append(np.stack([U[i] for i in order[k : k + B]]))
         k += B
     if not rounds:  # the screen found too few finite candidates
-        rounds = [starting_points(param, B, study.seed)]
+        rounds = [starting_points(param, B, seed=study.seed)]
     return rounds, n_cand
 
 
@@ -467,7 +471,7 @@ def _local_round(problem: Problem, study, u_starts, pairings, options, repaired)
         if not options.quiet:
             PROGRESS.start(f"local fits from {len(pairings)} starts", options.max_iterations)
         try:
-            res = fit(problem.residuals_u, jnp.asarray(u_starts), batch, problem.n_data, options)
+            res = fit(problem.residuals_u, jnp.asarray(u_starts), batch, problem.n_data, options=options)
             jax.block_until_ready(res)
         finally:
             PROGRESS.close()
@@ -538,7 +542,7 @@ def _concat_results(results):
     )
 
 
-def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -> Identification:
+def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = None) -> Identification:
     """Run a study (`rotorjax.identify.load_study(...)`): the global search, uncertainty,
     the other solutions, diagnosis.
 
@@ -565,6 +569,21 @@ def identify(study, *, quiet: bool = False, options: FitOptions | None = None) -
 
     Returns:
         An `Identification`.
+
+    Example (recover the lower bearing's stiffness of the ACWW 1000 rotor from its first
+    natural frequency at rest, 9.805 Hz at 1e8 N/m, starting from 3e7 N/m)::
+
+        >>> import rotorjax.identify as rid
+        >>> study = rid.study_from_dict({
+        ...     "model": "acww1000",
+        ...     "fit": {"starts": 1},
+        ...     "measurement": [{"kind": "natural_frequency", "hz": 9.805155, "sigma_hz": 0.01, "mode": 1}],
+        ...     "parameter": [{"path": "bearing.lower.kxx", "link": ["bearing.lower.kyy"],
+        ...                    "lower": 1e6, "upper": 1e10, "initial": 3e7}],
+        ... })
+        >>> result = rid.identify(study, quiet=True)
+        >>> result.converged, f"{result.values[0]:.4g}"
+        (True, '1e+08')
     """
     t0 = time.perf_counter()
     rotor = study.rotor

@@ -31,7 +31,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._fit import FitOptions, batch_map, fit
+from .._fit import FitOptions, fit
 from .._parameters import unbalance_path
 from . import _response
 
@@ -149,7 +149,7 @@ def starts(problem, data, make_problem, *, seed=0, quiet=True, tolerance=1e-8):
         q = _latin_hypercube(n, k, rng)
         u_cands = np.log(q) - np.log1p(-q)
         u_cands = np.concatenate([np.asarray(par.init())[kept][None], u_cands], axis=0)
-    loss = jax.jit(lambda U: batch_map(lambda u: jnp.sum(res_thin(u, tdata) ** 2), U))(jnp.asarray(u_cands))
+    loss = jax.jit(lambda U: jax.vmap(lambda u: jnp.sum(res_thin(u, tdata) ** 2))(U))(jnp.asarray(u_cands))
     loss = np.where(np.isfinite(np.asarray(loss)), np.asarray(loss), np.inf)
     order = np.argsort(loss)
     chosen = []
