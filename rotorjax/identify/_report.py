@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ._measurements import AMPLITUDE, describe_pairing
+from ._study import ACCEPT_PROBABILITY
 
 if TYPE_CHECKING:
     from ._study import Identification
@@ -28,6 +29,10 @@ def to_json(result: Identification) -> dict:
     `std` is the first-order standard deviation in the parameter's units (x * std(ln x)
     for log-scale parameters) and `null` where the data and priors cannot determine it;
     `condition_number` is `null` when infinite; correlations are `null` where undefined.
+    `solutions` lists the distinct solutions whose fit is acceptable (chi-square below
+    `acceptance.chi_square_below`, the `ACCEPT_PROBABILITY` quantile with M - P degrees of
+    freedom, and every measurement within accept_sigma), best first; the first is always
+    the best one (`parameters`), acceptable or not. `predicted_hz` follows `measurements`.
     `paired_mode` is the 1-based position of the paired mode at the fitted model, in the
     ascending list `rotorjax modes` (at that rpm) or `rotorjax critical` (that order) prints
     (a response peak: among the peaks in its window). A response amplitude's entry holds
@@ -45,7 +50,23 @@ def to_json(result: Identification) -> dict:
             "at_bound": result.at_bound[i] is not None,
         }
     meas = []
-    for m, p, k in zip(prob.measurements, result.predicted, result.position):
+    r_fit = prob.weighted_rows(result.predicted)
+    for m, sl, k in zip(prob.measurements, prob.plan.slices, result.position):
+        if m.size != 1:
+            rr = r_fit[sl]
+            meas.append(
+                {
+                    "name": m.name,
+                    "kind": m.kind,
+                    "unit": m.unit,
+                    "points": int(m.points),
+                    "rows": int(m.size),
+                    "rms_residual_sigma": _num(np.sqrt(np.mean(rr**2))),
+                    "worst_residual_sigma": _num(np.max(np.abs(rr))),
+                }
+            )
+            continue
+        p = result.predicted[sl][0]
         entry = {
             "name": m.name,
             "measured_hz": float(m.hz),
@@ -58,6 +79,17 @@ def to_json(result: Identification) -> dict:
         meas.append(entry)
     unc = result.uncertainty
     corr = {a: {b: _num(unc.correlation[i, j]) for j, b in enumerate(paths)} for i, a in enumerate(paths)}
+    solutions = [
+        {
+            "parameters": {path: float(s["values"][i]) for i, path in enumerate(paths)},
+            "loss": _num(s["loss"]),
+            "converged": bool(s["converged"]),
+            "acceptable": bool(s["acceptable"]),
+            "predicted_hz": [_num(v) for v in s["predicted"]],
+            "note": s["note"],
+        }
+        for s in result.solutions
+    ]
     return {
         "converged": bool(result.converged),
         "message": result.message,
@@ -71,6 +103,13 @@ def to_json(result: Identification) -> dict:
             "poorly_determined": [paths[i] for i in unc.poorly_determined],
         },
         "correlations": corr,
+        "solutions": solutions,
+        "acceptance": {
+            "chi_square_below": _num(result.threshold),
+            "probability": ACCEPT_PROBABILITY,
+            "accept_sigma": float(result.study.accept_sigma),
+        },
+        "global_search": {"candidates": int(result.candidates), "starts": len(result.start_losses)},
     }
 
 
@@ -99,11 +138,33 @@ def text(result: Identification) -> str:
         f"(best of {len(result.start_losses)} starts: start {result.best_start}; "
         f"{int(np.sum(result.start_converged))} stopped on tolerance); {result.wall_s:.2f} s"
     )
+    if result.candidates:
+        L.append(
+            f"global search: {result.candidates} candidates screened over the bounds ({result.screen_s:.2f} s), "
+            f"local fits from the initial values and the {len(result.start_losses) - 1} best distinct ones"
+        )
     L.append("")
     L.append("Measurements (predicted at the start and at the fit; pairing at the fit):")
     rows = []
+    r_start = prob.weighted_rows(result.predicted_start)
+    r_fit = prob.weighted_rows(result.predicted)
     for i, m in enumerate(prob.measurements):
-        r = result.predicted[i] - m.hz
+        sl = prob.plan.slices[i]
+        if m.size != 1:
+            rms = lambda r, sl=sl: f"rms {np.sqrt(np.mean(r[sl] ** 2)):.3g} sigma"
+            rows.append(
+                [
+                    m.name,
+                    m.describe(),
+                    f"{m.file} ({m.sigma_text})",
+                    rms(r_start),
+                    rms(r_fit),
+                    f"worst {np.max(np.abs(r_fit[sl])):.3g} sigma",
+                    "-",
+                ]
+            )
+            continue
+        r = result.predicted[sl][0] - m.hz
         # Hz, or micrometres for a response amplitude (marked "um")
         f, u = (1e6, " um") if m.kind == AMPLITUDE else (1.0, "")
         rows.append(
@@ -111,8 +172,8 @@ def text(result: Identification) -> str:
                 m.name,
                 m.describe(),
                 f"{f * m.hz:.4f} +- {f * m.sigma_hz:g}{u}",
-                f"{f * result.predicted_start[i]:.4f}{u}",
-                f"{f * result.predicted[i]:.4f}{u}",
+                f"{f * result.predicted_start[sl][0]:.4f}{u}",
+                f"{f * result.predicted[sl][0]:.4f}{u}",
                 f"{f * r:+.4f}{u} ({r / m.sigma_hz:+.2f} sigma)",
                 describe_pairing(m, int(result.position[i]), result.whirl[i]),
             ]
@@ -155,10 +216,26 @@ def text(result: Identification) -> str:
         v = unc.directions[:, k]
         comp = " ".join(f"{v[i]:+.2f} {par.paths[i]}" for i in np.argsort(-np.abs(v)) if abs(v[i]) >= 0.1)
         L.append(f"  poorly determined direction (singular value {unc.singular_values[k]:.3g}): {comp}")
+    n_sol = len(result.solutions)
     if unc.poorly_determined:
         L.append("  the data cannot pin down: " + ", ".join(par.paths[i] for i in unc.poorly_determined))
+    elif n_sol > 1:
+        L.append(
+            f"  the parameters are NOT determined: the data admit {n_sol} solutions (below); "
+            "around each one the data fix every parameter"
+        )
+    elif result.solutions and not result.solutions[0]["acceptable"]:
+        L.append(
+            "  no acceptable solution was found, so nothing is determined; around the best fit the "
+            "sensitivities would fix every parameter"
+        )
+    elif result.candidates:
+        L.append(
+            "  every parameter is determined by the data around this solution, "
+            "and the global search found no other acceptable one"
+        )
     else:
-        L.append("  every parameter is determined by the data")
+        L.append("  every parameter is determined by the data around this solution (no global search was run)")
     P = par.size
     if P > 1:
         pairs = [
@@ -174,6 +251,8 @@ def text(result: Identification) -> str:
         ]
         if strong:
             L.append("Strong correlations: " + "; ".join(strong))
+    L.append("")
+    L.extend(_solutions_text(result))
     if result.binding:
         L.append("")
         L.append("Bounds that bind:")
@@ -187,6 +266,32 @@ def text(result: Identification) -> str:
     return "\n".join(L)
 
 
+def _solutions_text(result) -> list:
+    par = result.problem.parameterisation
+    sols = result.solutions
+    ok = [s for s in sols if s["acceptable"]]
+    head = (
+        f"Solutions: the data admit {len(ok)} ({'acceptable: ' if ok else ''}chi-square <= {result.threshold:.4g}, "
+        f"the {100 * ACCEPT_PROBABILITY:g} % quantile for {max(result.problem.n_data - par.size, 1)} degrees of "
+        f"freedom, and every measurement within {result.study.accept_sigma:g} sigma)"
+    )
+    if not ok:
+        head = (
+            f"Solutions: none fits acceptably (chi-square <= {result.threshold:.4g}, the "
+            f"{100 * ACCEPT_PROBABILITY:g} % quantile, and every measurement within "
+            f"{result.study.accept_sigma:g} sigma); the best is shown"
+        )
+    rows = []
+    for k, s in enumerate(sols):
+        rows.append(
+            [f"{k + 1}", f"{s['loss']:.4g}", "yes" if s["converged"] else "no"] + [f"{v:.6g}" for v in s["values"]]
+        )
+    out = [head, _table(["#", "loss", "converged", *par.paths], rows)]
+    for k, s in enumerate(sols):
+        out.append(f"  {k + 1}: {s['note']}")
+    return out
+
+
 def _table(headers, rows):
     cells = [[str(h) for h in headers]] + [[str(c) for c in r] for r in rows]
     widths = [max(len(r[i]) for r in cells) for i in range(len(headers))]
@@ -195,7 +300,10 @@ def _table(headers, rows):
 
 
 def plot_files(directory: str | Path) -> list[Path]:
-    return [Path(directory) / name for name in PLOT_FILES]
+    """Every figure `plots` may write into `directory` (the kinds' figures too)."""
+    from .kinds._plots import FILES
+
+    return [Path(directory) / name for name in (*PLOT_FILES, *FILES)]
 
 
 def plots(result: Identification, directory: str | Path, *, max_rpm: float | None = None, count: int = 6) -> list[str]:
@@ -216,15 +324,17 @@ def plots(result: Identification, directory: str | Path, *, max_rpm: float | Non
 
     prob = result.problem
     par = prob.parameterisation
-    ms = [m for m in prob.measurements if m.kind != AMPLITUDE]  # speeds and frequencies only
+    # speeds and frequencies only (the curves have their own figures)
+    ms = [m for m in prob.measurements if m.kind != AMPLITUDE and m.size == 1]
     top = max(
         [m.rpm for m in ms if m.kind == "natural_frequency"]
         + [60.0 * m.hz / 1.0 for m in ms if m.kind != "natural_frequency"]
+        + [float(np.max(m.rpm)) for m in prob.measurements if m.size != 1]
         + [100.0]
     )
     max_rpm = max_rpm or 1.25 * top
     rpm = np.linspace(0.0, max_rpm, 121)
-    out = plot_files(directory)
+    out = plot_files(directory)[: len(PLOT_FILES)]
     z0 = np.asarray(par.natural_from_u(par.init()))
     fig, axes = plt.subplots(1, 2, figsize=(14, 5.5), dpi=100, sharey=True)
     fmax = 0.0
@@ -250,9 +360,9 @@ def plots(result: Identification, directory: str | Path, *, max_rpm: float | Non
             )
         ax.plot([], [], "s", color="k", label="measured (2 sigma)")
         ax.legend(loc="upper left", fontsize=8)
-    top_hz = max(fmax, max(m.hz for m in ms)) * 1.1
+    top_hz = max([fmax] + [m.hz for m in ms]) * 1.1
     for ax in axes:
-        ax.set_ylim(0, min(top_hz, 3 * max(m.hz for m in ms) + 10))
+        ax.set_ylim(0, min(top_hz, 3 * max([m.hz for m in ms] + [fmax / 3]) + 10))
     fig.suptitle(f"{result.study.title or result.study.source}: {'converged' if result.converged else 'NOT converged'}")
     fig.tight_layout()
     fig.savefig(out[0])
@@ -308,7 +418,9 @@ def plots(result: Identification, directory: str | Path, *, max_rpm: float | Non
     fig.tight_layout()
     fig.savefig(out[2])
     plt.close(fig)
-    return [str(p) for p in out]
+    from .kinds._plots import plots as kind_plots
+
+    return [str(p) for p in out] + kind_plots(result, directory)
 
 
 __all__ = ["PLOT_FILES", "plot_files", "plots", "text", "to_json"]

@@ -14,19 +14,23 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..model import Rotor, get_value, replace_values, value_paths
-from ._config import Study
-from ._fit import CONVERGED_REASONS, REASONS, FitOptions, fit, starting_points
-from ._measurements import (
-    Layout,
-    Measurement,
-    PairingError,
-    check_measurements,
-    describe_pairing,
-    layout,
-    pair,
-    predict,
-    spectra,
+from . import kinds
+from ._fit import (
+    CONVERGED_REASONS,
+    PROGRESS,
+    REASONS,
+    FitOptions,
+    chi2_quantile,
+    cluster,
+    default_candidates,
+    default_starts,
+    design_u,
+    distinct_best,
+    fit,
+    screen,
+    starting_points,
 )
+from ._measurements import Layout, PairingError, check_measurements, describe_pairing, pair, spectra
 from ._parameters import Parameterisation, parameterise
 from ._uncertainty import Uncertainty, analyse
 
@@ -36,49 +40,145 @@ class Problem:
     """Weighted residuals of one study as pure functions (hashable by identity, so the
     compiled fit loop is reused for every pairing and every data set of the problem).
 
-    The data argument is a dict: "hz" (measured values, shape (M,)) and "pairing" (the
-    arrays of `rotorjax.identify.pair`). `residuals_z(z, data)` takes natural coordinates,
-    `residuals_u(u, data)` unconstrained ones. The first `n_data` residuals are
-    (predicted - measured) / sigma, then the priors.
+    Every measurement contributes residual rows (`rotorjax.identify.kinds`: one for a
+    frequency or a peak, one or two per point of a curve). The data argument is a dict: "hz"
+    (measured rows, shape (R,): Hz, m, ln amplitude, phase in radians, as the kinds lay them
+    out) and "pairing" (the arrays of `rotorjax.identify.pair`). `residuals_z(z, data)` takes
+    natural coordinates, `residuals_u(u, data)` unconstrained ones. The first `n_data`
+    residuals are (predicted - measured) / sigma (angle rows wrapped), then the priors.
     """
 
     rotor: object
     parameterisation: Parameterisation
     measurements: tuple
-    layout: Layout
+    plan: kinds.Plan
+    reduction: object = "full"  # "full" or the basis size of the modes / critical speeds (`fit_basis`)
+
+    @property
+    def layout(self) -> Layout:
+        """The spectral measurements' `Layout` (indices relative to `plan.spectral`)."""
+        return self.plan.layout
 
     @property
     def n_data(self) -> int:
-        return len(self.measurements)
+        """Number of measurement residual rows."""
+        return int(self.plan.measured.shape[0])
 
     @property
     def sigma(self) -> np.ndarray:
-        return np.array([m.sigma_hz for m in self.measurements], dtype=float)
+        return self.plan.sigma
 
     @property
     def measured(self) -> np.ndarray:
-        return np.array([m.hz for m in self.measurements], dtype=float)
+        return self.plan.measured
 
     def rotor_at(self, z):
         p = self.parameterisation
         return p.apply_values(self.rotor, p.values_from_natural(z))
 
+    def unbalance_at(self, z):
+        p = self.parameterisation
+        return p.unbalance_values(p.values_from_natural(z))
+
     def predict_z(self, z, pairing):
-        """(predicted Hz, 0-based paired positions) at natural coordinates z."""
-        return predict(self.rotor_at(z), self.layout, pairing)
+        """(predicted rows, 0-based paired positions per measurement) at natural coordinates z."""
+        return kinds.predict(self.plan, self.rotor_at(z), self.unbalance_at(z), pairing, self.reduction)
 
     def residuals_z(self, z, data):
-        hz, _ = self.predict_z(z, data["pairing"])
-        r = (hz - data["hz"]) / self.sigma
+        rows, _ = self.predict_z(z, data["pairing"])
+        r = kinds.weighted(self.plan, rows, data["hz"])
         return jnp.concatenate([r, self.parameterisation.prior_residuals(z)])
 
     def residuals_u(self, u, data):
         return self.residuals_z(self.parameterisation.natural_from_u(u), data)
 
+    def weighted_rows(self, rows) -> np.ndarray:
+        """(predicted - measured) / sigma of predicted rows (numpy)."""
+        return np.asarray(kinds.weighted(self.plan, jnp.asarray(rows), jnp.asarray(self.measured)))
+
+    def spectral_at_u(self, u):
+        p = self.parameterisation
+        x = p.values(u)
+        return spectra(p.apply_values(self.rotor, x), self.layout, p.unbalance_values(x), self.reduction)
+
+    def self_paired_residuals_z(self, z):
+        """Weighted residuals at z with every measurement paired on the model at z itself
+        (no pairing data): a named `mode` by its position, otherwise the nearest predicted
+        natural frequency or critical speed (of the named whirl; not one-to-one, so a lower
+        bound of the paired loss); response peaks as always (searched in their window). What
+        the global screen evaluates at thousands of candidates in one call."""
+        lay = self.layout
+        sub = self.plan.spectral
+        sp = spectra(self.rotor_at(z), lay, self.unbalance_at(z), self.reduction)
+        meas = jnp.asarray(self.measured)[self.plan.spectral_rows]
+        hz = jnp.zeros(len(sub))
+        if lay.freq_index:
+            f, w, _ = sp["freq"]
+            g = np.asarray(lay.freq_group)
+            ii = np.asarray(lay.freq_index)
+            fixed = np.array([min(sub[i].mode or 0, f.shape[1]) - 1 for i in lay.freq_index], dtype=np.int32)
+            fw = jnp.asarray(lay.freq_whirl)[:, None]
+            allowed = (fw == 0) | (w[g] == fw)
+            dist = jnp.where(allowed, jnp.abs(f[g] - meas[ii][:, None]), jnp.inf)
+            idx = jnp.where(jnp.asarray(fixed) >= 0, jnp.asarray(fixed), jnp.argmin(dist, axis=1))
+            sel = jnp.take_along_axis(f[g], idx[:, None], axis=1)[:, 0]
+            sel = jnp.where(jnp.any(allowed, axis=1) | (jnp.asarray(fixed) >= 0), sel, jnp.nan)
+            hz = hz.at[ii].set(sel)
+        if lay.crit_index:
+            c, cw = sp["crit"]
+            g = np.asarray(lay.crit_group)
+            ii = np.asarray(lay.crit_index)
+            want = jnp.asarray(lay.crit_whirl)[:, None]
+            allowed = jnp.isfinite(c[g]) & ((want == 0) | (cw[g] == want))
+            dist = jnp.where(allowed, jnp.abs(c[g] - meas[ii][:, None]), jnp.inf)
+            sel = jnp.take_along_axis(c[g], jnp.argmin(dist, axis=1)[:, None], axis=1)[:, 0]
+            hz = hz.at[ii].set(jnp.where(jnp.any(allowed, axis=1), sel, jnp.nan))
+        if lay.peak_index:
+            ph, pa, _, _ = sp["peak"]
+            g = np.asarray(lay.peak_group)
+            hz = hz.at[np.asarray(lay.peak_index)].set(jnp.where(jnp.asarray(lay.peak_amplitude), pa[g], ph[g]))
+        rows, _ = kinds.predict(self.plan, self.rotor_at(z), self.unbalance_at(z), None, self.reduction, spectral=False)
+        rows = rows.at[self.plan.spectral_rows].set(hz)
+        r = kinds.weighted(self.plan, rows, jnp.asarray(self.measured))
+        return jnp.concatenate([r, self.parameterisation.prior_residuals(z)])
+
+    @functools.cached_property
+    def screen_loss_u(self):
+        """u -> the self-paired loss (`self_paired_residuals_z`); a stable function object
+        for `rotorjax.identify.screen`."""
+
+        def loss(u):
+            r = self.self_paired_residuals_z(self.parameterisation.natural_from_u(u))
+            return r @ r
+
+        return loss
+
     # compiled helpers (one compilation per problem)
     @functools.cached_property
     def spectra_u(self):
-        return jax.jit(lambda u: spectra(self.parameterisation.apply(self.rotor, u), self.layout))
+        return jax.jit(self.spectral_at_u)
+
+    @functools.cached_property
+    def full_model(self):
+        """The same problem on the full model (itself if it is one)."""
+        return self if self.reduction == "full" else dataclasses.replace(self, reduction="full")
+
+    @functools.cached_property
+    def evaluate_and_jacobian_z(self):
+        """jit: (z, data) -> (predicted, positions, residuals, d residuals / dz), one pass."""
+
+        def ev(z, data):
+            def res(zz):
+                hz, pos = self.predict_z(zz, data["pairing"])
+                r = jnp.concatenate(
+                    [kinds.weighted(self.plan, hz, data["hz"]), self.parameterisation.prior_residuals(zz)]
+                )
+                return r, (hz, pos, r)
+
+            J, (hz, pos, r) = jax.jacfwd(res, has_aux=True)(z)
+            return hz, pos, r, J
+
+        return jax.jit(ev)
 
     @functools.cached_property
     def evaluate_z(self):
@@ -96,21 +196,27 @@ class Problem:
         return jax.jit(jax.jacfwd(self.residuals_z))
 
     def pair_at(self, u):
-        """Pairing arrays and start positions on the model at unconstrained u.
+        """Pairing arrays and start positions (per measurement) on the model at unconstrained u.
 
-        Raises PairingError also for a response peak on a model without damping (every
-        bearing c = 0 there): its run-up peaks are infinite (use critical speeds)."""
-        if self.layout.peak_index:
+        Raises PairingError also for a response peak or curve on a model without damping
+        (every bearing c = 0 there): its run-up peaks are infinite (use critical speeds)."""
+        responses = [self.plan.spectral[i] for i in self.layout.peak_index]
+        responses += [self.measurements[i] for i in self.plan.response_index]
+        if responses:
             rotor = self.parameterisation.apply(self.rotor, jnp.asarray(u, dtype=float))
             c = [float(np.asarray(getattr(b, f))) for b in rotor.bearings for f in ("cxx", "cyy", "cxy", "cyx")]
             if not any(c):
-                m = self.measurements[self.layout.peak_index[0]]
+                m = responses[0]
                 raise PairingError(
                     f"measurement {m.name!r}: the model has no damping (every bearing cxx, cyy, cxy, cyx is 0), "
                     "so its unbalance response peaks are infinite; give "
                     'the bearings damping or use kind = "critical_speed"'
                 )
-        return pair(self.spectra_u(jnp.asarray(u, dtype=float)), self.measurements, self.layout)
+        pairing, start = pair(self.spectra_u(jnp.asarray(u, dtype=float)), self.plan.spectral, self.layout)
+        full = [0] * len(self.measurements)
+        for j, i in enumerate(self.plan.spectral_index):
+            full[i] = start[j]
+        return pairing, tuple(full)
 
     def data(self, pairing, hz=None):
         return {
@@ -119,11 +225,47 @@ class Problem:
         }
 
 
-def make_problem(rotor: Rotor, parameterisation: Parameterisation, measurements: Sequence[Measurement]) -> Problem:
-    """The `Problem` of fitting `parameterisation` on `rotor` to `measurements`."""
+#: a reduced basis is used inside fits from this many DOFs (smaller models are solved in full)
+FIT_BASIS_MIN_DOF = 64
+#: reduced-basis predictions must agree with the full model's within this many sigma at the
+#: optimum, else the fit is finished on the full model
+FIT_BASIS_TOLERANCE_SIGMA = 0.01
+
+
+def fit_basis(rotor, lay: Layout, *, structure=None):
+    """Basis size of the reduced model used inside fits: the smallest whose model has 4 modes
+    more than the fit computes (`Layout.count`), or "full" for small models (fewer than
+    `FIT_BASIS_MIN_DOF` DOFs) or when no basis would be smaller than half the model. The basis
+    is rebuilt from every iterate's model (its rest modes and their gyroscopic corrections),
+    and `identify` checks the optimum on the full model."""
+    if rotor.n_dof < FIT_BASIS_MIN_DOF or not (lay.speeds or lay.orders):
+        return "full"
+    from ..analyses._reduce import capacity
+    from ..eigen import choose_solver
+    from ..reduction import max_size
+
+    solver = structure or choose_solver(rotor, None)
+    for m in range(2, max_size(rotor, solver) // 2 + 1):
+        if capacity(rotor, solver, m) >= lay.count + 4:
+            return m
+    return "full"
+
+
+def make_problem(
+    rotor: Rotor, parameterisation: Parameterisation, measurements: Sequence, *, reduction: Any = "auto"
+) -> Problem:
+    """The `Problem` of fitting `parameterisation` on `rotor` to `measurements` (the study's
+    unbalances come with the parameterisation: `parameterise(..., unbalances)`); `reduction`:
+    "auto" (`fit_basis`), "full", or a basis size."""
     measurements = tuple(measurements)
     check_measurements(measurements, rotor)
-    return Problem(rotor, parameterisation, measurements, layout(measurements, rotor.n_dof))
+    plan = kinds.make_plan(measurements, rotor, parameterisation.unbalances)
+    lay = plan.layout
+    if reduction == "auto":  # sized on the model as the fit traces it (its solver path)
+        seen = []
+        jax.eval_shape(lambda u: seen.append(parameterisation.apply(rotor, u)) or 0.0, parameterisation.init())
+        reduction = fit_basis(rotor, lay, structure=seen[0].structure)
+    return Problem(rotor, parameterisation, measurements, plan, reduction)
 
 
 @dataclasses.dataclass
@@ -156,6 +298,10 @@ class Identification:
     binding: list  # [(path, "lower"|"upper", wants "higher"|"lower")]
     wall_s: float
     pairing: dict = None
+    solutions: list = dataclasses.field(default_factory=list)  # distinct acceptable solutions, best first
+    threshold: float = float("nan")  # chi-square below which a solution is acceptable
+    candidates: int = 0  # candidates screened
+    screen_s: float = 0.0
 
     @property
     def residual_hz(self):
@@ -171,22 +317,22 @@ class Identification:
 
 
 def _whirl_of(problem: Problem, z, position):
-    """Whirl code (+1/-1/0) of each paired mode at z."""
-    sp = jax.tree_util.tree_map(
-        np.asarray, jax.jit(lambda zz: spectra(problem.rotor_at(zz), problem.layout))(jnp.asarray(z))
-    )
+    """Whirl code (+1/-1/0) of each paired mode at z (0 for kinds that pair no mode)."""
+    u = problem.parameterisation.u_from_natural(jnp.asarray(z))
+    sp = jax.tree_util.tree_map(np.asarray, problem.spectra_u(u))
     lay = problem.layout
-    out = [0] * problem.n_data
+    sub = problem.plan.spectral_index
+    out = [0] * len(problem.measurements)
     for j, i in enumerate(lay.freq_index):
-        out[i] = int(sp["freq"][1][lay.freq_group[j], position[i]])
+        out[sub[i]] = int(sp["freq"][1][lay.freq_group[j], position[sub[i]]])
     for j, i in enumerate(lay.crit_index):
         c, w = sp["crit"]
         g = lay.crit_group[j]
         finite = np.isfinite(c[g])
         wf = w[g][finite][np.argsort(c[g][finite])]
-        out[i] = int(wf[position[i]]) if position[i] < len(wf) else 0
+        out[sub[i]] = int(wf[position[sub[i]]]) if position[sub[i]] < len(wf) else 0
     for j, i in enumerate(lay.peak_index):
-        out[i] = int(sp["peak"][3][lay.peak_group[j]])
+        out[sub[i]] = int(sp["peak"][3][lay.peak_group[j]])
     return out
 
 
@@ -214,8 +360,8 @@ def sensitivity_to_others(problem: Problem, z: jax.Array, data: Any, r: jax.Arra
     def res(t, zz):
         rr = problem.rotor_at(zz)
         rr = replace_values(rr, {p: base[i] * jnp.exp(t[i]) for i, p in enumerate(paths)})
-        hz, _ = predict(rr, problem.layout, data["pairing"])
-        return (hz - data["hz"]) / problem.sigma
+        hz, _ = kinds.predict(problem.plan, rr, problem.unbalance_at(zz), data["pairing"], problem.reduction)
+        return kinds.weighted(problem.plan, hz, data["hz"])
 
     J = np.asarray(jax.jit(jax.jacfwd(res))(jnp.zeros(len(paths)), jnp.asarray(z)))
     rd = np.asarray(r)[: problem.n_data]
@@ -228,15 +374,193 @@ def sensitivity_to_others(problem: Problem, z: jax.Array, data: Any, r: jax.Arra
     return out
 
 
-def identify(study: Study, *, quiet: bool = False, options: FitOptions | None = None) -> Identification:
-    """Run a study (`rotorjax.identify.load_study(...)`): the fit, uncertainty, diagnosis.
+#: probability of the chi-square test that decides whether a solution fits acceptably
+ACCEPT_PROBABILITY = 0.95
+#: x/y mirror of a bearing field (x <-> y swaps kxx with kyy and kxy with kyx)
+_MIRROR_FIELD = {
+    "kxx": "kyy",
+    "kyy": "kxx",
+    "kxy": "kyx",
+    "kyx": "kxy",
+    "cxx": "cyy",
+    "cyy": "cxx",
+    "cxy": "cyx",
+    "cyx": "cxy",
+}
 
-    Multi-start: all starts run in one vmapped, compiled loop; the best (lowest loss) wins.
-    Pairing: each start pairs the measurements on its own starting model (start 0: the
-    config's initial values) and keeps that pairing fixed during its fit; if at the best
-    optimum the nearest predicted mode / critical speed of a measurement is another one,
-    the pairing is redone there and that start refitted from its optimum (at most twice,
-    with the same compiled loop); the report lists every re-pairing.
+
+def _mirror_path(path: str) -> str:
+    parts = path.split(".")
+    if parts[0] == "bearing" and parts[-1] in _MIRROR_FIELD:
+        return ".".join([*parts[:-1], _MIRROR_FIELD[parts[-1]]])
+    return path
+
+
+def mirror_permutation(parameterisation: Parameterisation):
+    """The x/y mirror as a permutation of the fitted parameters (parameter i takes the value
+    of parameter perm[i]), or None when the parameters have no such image (a fitted kxx
+    without its kyy, other bounds or scale) or the mirror moves nothing."""
+    params = parameterisation.parameters
+    key = {frozenset(p.paths): j for j, p in enumerate(params)}
+    perm = []
+    for p in params:
+        j = key.get(frozenset(_mirror_path(q) for q in p.paths))
+        if j is None:
+            return None
+        o = params[j]
+        if (o.lower, o.upper, o.scale) != (p.lower, p.upper, p.scale):
+            return None
+        perm.append(j)
+    if perm == list(range(len(params))):
+        return None
+    return np.array(perm)
+
+
+def _unit_cube(u):
+    return 1.0 / (1.0 + np.exp(-np.asarray(u, dtype=float)))
+
+
+#: at most this many rounds of local fits (each from the next best distinct candidates) until
+#: the best optimum fits acceptably, or a round after the second finds nothing better
+MAX_ROUNDS = 4
+
+
+def _start_rounds(problem: Problem, study, u_init, quiet=True) -> tuple:
+    """Rounds of starting points, each (B, P): the initial values and the best distinct
+    candidates of the screen first, then the next best distinct ones (see `identify`); and the
+    number of candidates screened."""
+    param = problem.parameterisation
+    P = param.size
+    B = study.starts if study.starts is not None else default_starts(P)
+    n_cand = study.candidates if study.candidates is not None else default_candidates(P)
+    u_init = np.asarray(u_init, dtype=float)
+    if B <= 1:
+        return [u_init[None, :]], 0
+    if n_cand == 0:
+        return [starting_points(param, B, seed=study.seed)], 0
+    U = design_u(n_cand, P, study.seed)
+    if not quiet:
+        PROGRESS.note(f"screening {n_cand} candidates over the bounds")
+    L = np.asarray(screen(problem.screen_loss_u, jnp.asarray(U)))
+    q = _unit_cube(U)
+    ranked = distinct_best(q, L, n_cand, min_distance=n_cand ** (-1.0 / P), exclude=[_unit_cube(u_init)])
+    rest = [int(i) for i in np.argsort(L, kind="stable") if np.isfinite(L[i]) and int(i) not in set(ranked)]
+    order = ranked + rest  # the distinct ones first, then the others by loss
+    rounds = [np.stack([u_init] + [U[i] for i in order[: B - 1]])] if len(order) >= B - 1 else []
+    k = B - 1
+    while len(rounds) < MAX_ROUNDS and k + B <= len(order) and k < len(ranked):
+        rounds.append(np.stack([U[i] for i in order[k : k + B]]))
+        k += B
+    if not rounds:  # the screen found too few finite candidates
+        rounds = [starting_points(param, B, seed=study.seed)]
+    return rounds, n_cand
+
+
+def _local_round(problem: Problem, study, u_starts, pairings, options, repaired):
+    """One vmapped local fit from `u_starts` (one pairing each), with the re-pairing and
+    bound-release refits of its best start; returns (res, losses, conv, best, u_best,
+    pairing, pairings)."""
+    param = problem.parameterisation
+    previous = None
+    for _round in range(3):
+        stacked = jax.tree_util.tree_map(lambda *a: np.stack(a), *pairings)
+        batch = {
+            "hz": jnp.broadcast_to(jnp.asarray(problem.measured), (len(pairings), problem.n_data)),
+            "pairing": jax.tree_util.tree_map(jnp.asarray, stacked),
+        }
+        if not options.quiet:
+            PROGRESS.start(f"local fits from {len(pairings)} starts", options.max_iterations)
+        try:
+            res = fit(problem.residuals_u, jnp.asarray(u_starts), batch, problem.n_data, options=options)
+            jax.block_until_ready(res)
+        finally:
+            PROGRESS.close()
+        losses = np.asarray(res.loss)
+        conv = np.isin(np.asarray(res.reason), CONVERGED_REASONS)
+        best = int(np.argmin(np.where(np.isfinite(losses), losses, np.inf)))
+        if previous is not None and not losses[best] < previous[0]:
+            # the refit found nothing better: keep the previous optimum
+            _, res, losses, conv, best, u_best, pairing, pairings = previous
+            repaired.append("the refit did not lower the loss; the previous optimum is kept")
+            break
+        u_best = np.asarray(res.u[best])
+        pairing = pairings[best]
+        previous = (losses[best], res, losses, conv, best, u_best, pairing, list(pairings))
+        # would nearest pairing at the optimum choose other modes than the fit tracked?
+        z_best = param.natural_from_u(jnp.asarray(u_best))
+        again, _ = problem.pair_at(u_best)
+        hz_old, pos_old, r_old = (np.asarray(a) for a in problem.evaluate_z(z_best, problem.data(pairing)))
+        hz_new, pos_new, _ = (np.asarray(a) for a in problem.evaluate_z(z_best, problem.data(again)))
+        # a parameter saturated at a bound while the loss would fall moving back inside: the
+        # bounded transform's derivative vanishes there, so the fit cannot return by itself
+        J_best = np.asarray(problem.jacobian_z(z_best, problem.data(pairing)))
+        g_best = 2.0 * J_best.T @ r_old
+        trapped = [
+            i
+            for i, b in enumerate(param.at_bound(np.asarray(z_best)))
+            if (b == "lower" and g_best[i] < 0) or (b == "upper" and g_best[i] > 0)
+        ]
+        same = np.allclose(hz_old, hz_new, rtol=1e-9, atol=0.0)
+        if (same and not trapped) or _round == 2:
+            break
+        if trapped:
+            u_best = np.array(u_best)
+            for i in trapped:
+                u_best[i] = -4.0 if u_best[i] < 0 else 4.0  # 2 % of the range inside
+            repaired.append(
+                "released from a bound and refitted: " + ", ".join(param.parameters[i].path for i in trapped)
+            )
+            again = pairing if same else again
+        for k, m in enumerate(study.measurements):
+            a, b = pos_old[k], pos_new[k]
+            s_ = problem.plan.slices[k]
+            fa, fb = hz_old[s_][0], hz_new[s_][0]
+            if not np.allclose(hz_old[s_], hz_new[s_], rtol=1e-9, atol=0.0):
+                repaired.append(
+                    f"{m.name}: {describe_pairing(m, int(a))} ({fa:.4g} Hz) -> "
+                    f"{describe_pairing(m, int(b))} ({fb:.4g} Hz), refitted"
+                )
+        # refit: the best start from its optimum with the new pairing, the others from their optima
+        pairings = list(pairings)
+        pairings[best] = again
+        u_starts = np.array(res.u)
+        u_starts[best] = u_best
+    return res, losses, conv, best, u_best, pairing, pairings
+
+
+def _concat_results(results):
+    """One `FitResult` (numpy) of several rounds' results, starts side by side."""
+    n = max(r.history.shape[0] for r in results)
+    pad = lambda h: np.concatenate([np.asarray(h), np.full((n - h.shape[0], h.shape[1]), np.nan)])
+    return type(results[0])(
+        u=np.concatenate([np.asarray(r.u) for r in results]),
+        loss=np.concatenate([np.asarray(r.loss) for r in results]),
+        residuals=np.concatenate([np.asarray(r.residuals) for r in results]),
+        iterations=np.concatenate([np.asarray(r.iterations) for r in results]),
+        reason=np.concatenate([np.asarray(r.reason) for r in results]),
+        history=np.concatenate([pad(r.history) for r in results], axis=1),
+    )
+
+
+def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = None) -> Identification:
+    """Run a study (`rotorjax.identify.load_study(...)`): the global search, uncertainty,
+    the other solutions, diagnosis.
+
+    Global search: a Latin hypercube of `candidates` points over the bounds (uniform in the
+    natural coordinates) is screened with the self-paired loss in one compiled, vmapped
+    call; the local fit (Levenberg-Marquardt by default) then runs from the initial values
+    and the best candidates that are distinct (at least the design's spacing apart), all
+    starts in one vmapped, compiled loop; the best (lowest loss) wins. The optima of all
+    starts are clustered (`rotorjax.identify.cluster`) into distinct solutions; each is
+    acceptable when its chi-square is below the `ACCEPT_PROBABILITY` quantile (M - P degrees
+    of freedom, at least 1) and every measurement is within accept_sigma. The x/y mirror of
+    the best solution is evaluated too (`mirror_permutation`): when it fits exactly as well,
+    it is a twin the data cannot separate and is reported as such.
+    Pairing: each start pairs the measurements on its own starting model and keeps that
+    pairing fixed during its fit; if at the best optimum the nearest predicted mode /
+    critical speed of a measurement is another one, the pairing is redone there and that
+    start refitted from its optimum (at most twice, with the same compiled loop); the report
+    lists every re-pairing.
 
     Arguments:
         study: a `Study` (from `load_study` / `study_from_dict`).
@@ -263,91 +587,95 @@ def identify(study: Study, *, quiet: bool = False, options: FitOptions | None = 
     """
     t0 = time.perf_counter()
     rotor = study.rotor
-    param = parameterise(study.parameters, rotor)
+    param = parameterise(study.parameters, rotor, getattr(study, "unbalances", ()))
     options = dataclasses.replace(options or study.options, quiet=quiet)
     problem = make_problem(rotor, param, study.measurements)
-    u_starts = starting_points(param, study.starts, seed=study.seed)
     u_init = np.asarray(param.init())
     start_pairing, _ = problem.pair_at(u_init)
-    # every start pairs the measurements on its own starting model (start 0: the config's
-    # initial values), so that multi-start also explores the pairings
-    pairings = [start_pairing]
-    for u in u_starts[1:]:
-        try:
-            pairings.append(problem.pair_at(u)[0])
-        except PairingError:
-            pairings.append(start_pairing)
+    threshold = chi2_quantile(ACCEPT_PROBABILITY, max(problem.n_data - param.size, 1))
+    if len(study.parameters) and (study.starts is None or study.starts > 1):
+        options = dataclasses.replace(options, acceptable_loss=float(threshold))
+    t_screen = time.perf_counter()
+    # a kind's own search (run-up curves: the unbalance solved linearly, a screening, local
+    # fits on the projected problem) gives the starts when it applies
+    proposed = kinds.search_starts(problem, problem.data(start_pairing), make_problem, seed=study.seed, quiet=quiet)
+    if proposed is not None:
+        rounds, n_screened = [np.asarray(proposed)], kinds.screened(problem)
+    else:
+        rounds, n_screened = _start_rounds(problem, study, u_init, quiet)
+    t_screen = time.perf_counter() - t_screen
     repaired = []
-    previous = None
-    for _round in range(3):
-        stacked = jax.tree_util.tree_map(lambda *a: np.stack(a), *pairings)
-        batch = {
-            "hz": jnp.broadcast_to(jnp.asarray(problem.measured), (len(pairings), problem.n_data)),
-            "pairing": jax.tree_util.tree_map(jnp.asarray, stacked),
-        }
-        res = fit(problem.residuals_u, jnp.asarray(u_starts), batch, problem.n_data, options=options)
-        losses = np.asarray(res.loss)
-        conv = np.isin(np.asarray(res.reason), CONVERGED_REASONS)
-        best = int(np.argmin(np.where(np.isfinite(losses), losses, np.inf)))
-        if previous is not None and not losses[best] < previous[0]:
-            # the refit found nothing better: keep the previous optimum
-            _, res, losses, conv, best, u_best, pairing = previous
-            repaired.append("the refit did not lower the loss; the previous optimum is kept")
+    done = []  # (res, pairings) per round
+    best_round = None
+    for k, u_starts in enumerate(rounds):
+        # every start pairs the measurements on its own starting model (start 0: the config's
+        # initial values), so that multi-start also explores the pairings
+        pairings = []
+        for u in u_starts:
+            try:
+                pairings.append(problem.pair_at(u)[0])
+            except PairingError:
+                pairings.append(start_pairing)
+        if k == 0:
+            pairings[0] = start_pairing
+        out = _local_round(problem, study, u_starts, pairings, options, repaired)
+        res_k, losses_k, _conv, best_k, _u, _p, pairings_k = out
+        done.append((res_k, pairings_k))
+        before = np.inf if best_round is None else best_round[1][1][best_round[1][3]]
+        if losses_k[best_k] < before:
+            best_round = (k, out)
+        elif k > 1 and not losses_k[best_k] < 0.99 * before:
+            break  # a third round that found nothing better: the search has settled
+        r_best = np.asarray(res_k.residuals)[best_k, : problem.n_data]
+        if losses_k[best_k] <= threshold and np.all(kinds.within(problem.plan, r_best, study.accept_sigma)):
             break
-        u_best = np.asarray(res.u[best])
-        pairing = pairings[best]
-        previous = (losses[best], res, losses, conv, best, u_best, pairing)
-        # would nearest pairing at the optimum choose other modes than the fit tracked?
-        z_best = param.natural_from_u(jnp.asarray(u_best))
-        again, _ = problem.pair_at(u_best)
-        hz_old, pos_old, r_old = (np.asarray(a) for a in problem.evaluate_z(z_best, problem.data(pairing)))
-        hz_new, pos_new, _ = (np.asarray(a) for a in problem.evaluate_z(z_best, problem.data(again)))
-        # a parameter saturated at a bound while the loss would fall moving back inside: the
-        # bounded transform's derivative vanishes there, so the fit cannot return by itself
-        J_best = np.asarray(problem.jacobian_z(z_best, problem.data(pairing)))
-        g_best = 2.0 * J_best.T @ r_old
-        trapped = [
-            i
-            for i, b in enumerate(param.at_bound(np.asarray(z_best)))
-            if (b == "lower" and g_best[i] < 0) or (b == "upper" and g_best[i] > 0)
-        ]
-        same = np.allclose(hz_old, hz_new, rtol=1e-9, atol=0.0)
-        if (same and not trapped) or _round == 2:
-            break
-        if trapped:
-            u_best = np.array(u_best)
-            for i in trapped:
-                u_best[i] = -4.0 if u_best[i] < 0 else 4.0  # 2 % of the range inside
-            repaired.append(
-                "released from a bound and refitted: " + ", ".join(param.parameters[i].path for i in trapped)
-            )
-            again = pairing if same else again
-        for m, a, b, fa, fb in zip(study.measurements, pos_old, pos_new, hz_old, hz_new):
-            if not np.isclose(fa, fb, rtol=1e-9, atol=0.0):
-                repaired.append(
-                    f"{m.name}: {describe_pairing(m, int(a))} ({fa:.4g} Hz) -> "
-                    f"{describe_pairing(m, int(b))} ({fb:.4g} Hz), refitted"
-                )
-        # refit: the best start from its optimum with the new pairing, the others as before
-        pairings[best] = again
-        u_starts = np.array(u_starts)
-        u_starts[best] = u_best
+    k_best, (_res, _losses, _conv, best_in_round, u_best, pairing, _pairings) = best_round
+    B = len(rounds[0])
+    best = k_best * B + best_in_round
+    res = _concat_results([d[0] for d in done])
+    pairings = [p for d in done for p in d[1]]
+    losses = np.asarray(res.loss)
+    conv = np.isin(np.asarray(res.reason), CONVERGED_REASONS)
 
     data = problem.data(pairing)
+    reason_code = int(np.asarray(res.reason)[best])
+    # the optimum on the full model: predictions, residuals and the Jacobian of the covariance
+    full = problem.full_model
     z = np.asarray(param.natural_from_u(jnp.asarray(u_best)))
+    hz, pos, r, J = (np.asarray(a) for a in full.evaluate_and_jacobian_z(jnp.asarray(z), data))
+    if full is not problem:
+        hz_reduced = np.asarray(problem.evaluate_z(jnp.asarray(z), data)[0])
+        off = float(np.max(np.abs(hz - hz_reduced) / problem.sigma))
+        if not off <= FIT_BASIS_TOLERANCE_SIGMA:
+            one = jax.tree_util.tree_map(lambda a: jnp.asarray(a)[None], data)
+            if not options.quiet:
+                PROGRESS.start("finishing on the full model", options.max_iterations)
+            try:
+                rf = jax.block_until_ready(
+                    fit(full.residuals_u, jnp.asarray(u_best)[None], one, problem.n_data, options)
+                )
+            finally:
+                PROGRESS.close()
+            if float(rf.loss[0]) <= float(r @ r):
+                u_best = np.asarray(rf.u[0])
+                reason_code = int(rf.reason[0])
+                z = np.asarray(param.natural_from_u(jnp.asarray(u_best)))
+                hz, pos, r, J = (np.asarray(a) for a in full.evaluate_and_jacobian_z(jnp.asarray(z), data))
+            repaired.append(
+                f"the reduced model (basis {problem.reduction}) was {off:.2g} sigma off at the optimum; "
+                "finished on the full model"
+            )
     values = np.asarray(param.values_from_natural(jnp.asarray(z)))
-    hz, pos, r = (np.asarray(a) for a in problem.evaluate_z(jnp.asarray(z), data))
     hz0, _, _ = problem.evaluate_z(param.natural_from_u(jnp.asarray(u_init)), problem.data(start_pairing))
-    J = np.asarray(problem.jacobian_z(jnp.asarray(z), data))
     unc = analyse(J, problem.n_data, param.column_scales)
     bounds = param.at_bound(z)
     loss = float(r @ r)
     measured = problem.measured
-    reason_code = int(np.asarray(res.reason)[best])
     optimiser_ok = reason_code in CONVERGED_REASONS
-    within = np.abs(hz - measured) <= study.accept_sigma * problem.sigma
+    within = kinds.within(problem.plan, r, study.accept_sigma)
     reached = bool(np.all(within))
     whirl = _whirl_of(problem, z, pos)
+    solutions = _solutions(problem, study, res, pairings, best, z, J, loss, hz, optimiser_ok, threshold, within)
 
     binding, helpers = [], []
     grad_z = 2.0 * J.T @ r
@@ -373,7 +701,11 @@ def identify(study: Study, *, quiet: bool = False, options: FitOptions | None = 
         within,
         binding,
         helpers,
+        len(losses),
     )
+    n_ok = sum(s["acceptable"] for s in solutions)
+    if n_ok > 1:
+        message += f"; the data admit {n_ok} solutions (best first in the report)"
     return Identification(
         study=study,
         problem=problem,
@@ -401,12 +733,123 @@ def identify(study: Study, *, quiet: bool = False, options: FitOptions | None = 
         binding=binding,
         wall_s=time.perf_counter() - t0,
         pairing=pairing,
+        solutions=solutions,
+        threshold=threshold,
+        candidates=n_screened,
+        screen_s=t_screen,
     )
 
 
-def _message(study, problem, converged, optimiser_ok, reached, code, iters, hz, measured, within, binding, helpers):
-    n = len(measured)
-    worst = np.max(np.abs(hz - measured) / problem.sigma)
+MIRROR_NOTE = (
+    "the x/y mirror of solution 1 (kxx <-> kyy, kxy <-> kyx, cxx <-> cyy on every bearing): it mirrors "
+    "the rotor, so natural frequencies, critical speeds and orbit-major peaks are identical; to separate "
+    "the twins, measure in one direction (a y-only sensor, a mode shape or response read in x or y), a "
+    "phase, or a cross-coupled term"
+)
+
+
+def _solutions(problem, study, res, pairings, best, z_best, J_best, loss_best, hz_best, ok_best, threshold, within):
+    """The distinct solutions, best first: dicts with z, values, loss, converged, predicted,
+    acceptable, note (see `identify`)."""
+    param = problem.parameterisation
+    scales = param.column_scales
+    B = len(pairings)
+    zs = np.array(jax.vmap(param.natural_from_u)(res.u))
+    zs[best] = z_best
+    losses = np.array(res.loss, dtype=float)
+    losses[best] = loss_best
+    conv = np.isin(np.asarray(res.reason), CONVERGED_REASONS)
+    Js, preds = [], []
+    for b in range(B):
+        d = problem.data(pairings[b])
+        if b == best:
+            Js.append(J_best)
+            preds.append(hz_best)
+            continue
+        if not np.isfinite(losses[b]):
+            Js.append(np.full_like(J_best, np.nan))
+            preds.append(np.full(problem.n_data, np.nan))
+            continue
+        Js.append(np.asarray(problem.jacobian_z(jnp.asarray(zs[b]), d)))
+        preds.append(np.asarray(problem.evaluate_z(jnp.asarray(zs[b]), d)[0]))
+    order = np.argsort(np.where(np.isfinite(losses), losses, np.inf), kind="stable")
+    order = np.array([best] + [int(i) for i in order if i != best], dtype=int)
+    groups = cluster(zs[order], losses[order], [Js[i] for i in order], scales=scales)
+    groups = [[int(order[i]) for i in g] for g in groups]
+
+    def acceptable(loss, pred):
+        return bool(
+            loss <= threshold and np.all(kinds.within(problem.plan, problem.weighted_rows(pred), study.accept_sigma))
+        )
+
+    out = []
+    for g in groups:
+        h = g[0]
+        out.append(
+            {
+                "z": zs[h],
+                "values": np.asarray(param.values_from_natural(jnp.asarray(zs[h]))),
+                "loss": float(losses[h]),
+                "converged": bool(ok_best if h == best else conv[h]),
+                "predicted": preds[h],
+                "acceptable": acceptable(losses[h], preds[h]),
+                "starts": len(g),
+                "note": "",
+            }
+        )
+    perm = mirror_permutation(param)
+    if perm is not None:
+        zm = np.asarray(z_best)[perm]
+        um = np.asarray(param.u_from_natural(jnp.asarray(zm)))
+        try:
+            pm, _ = problem.pair_at(um)
+            hm, _, rm = (np.asarray(a) for a in problem.evaluate_z(jnp.asarray(zm), problem.data(pm)))
+            lm = float(rm @ rm)
+        except PairingError:
+            lm = np.inf
+        distinct = np.max(np.abs(zm - z_best) / scales) > 1e-6
+        if distinct and np.isfinite(lm) and abs(lm - loss_best) <= 1e-6 * loss_best + 1e-9:
+            twin = None
+            for k, s in enumerate(out[1:], start=1):
+                d = zm - s["z"]
+                if np.max(np.abs(d / scales)) <= 1e-4 or float(np.sum((J_best[:, perm] @ d) ** 2)) <= 1.0:
+                    twin = k
+                    break
+            if twin is None:
+                out.append(
+                    {
+                        "z": zm,
+                        "values": np.asarray(param.values_from_natural(jnp.asarray(zm))),
+                        "loss": lm,
+                        "converged": bool(ok_best),
+                        "predicted": hm,
+                        "acceptable": acceptable(lm, hm),
+                        "starts": 0,
+                        "note": MIRROR_NOTE + " (constructed from solution 1; no start ended there)",
+                    }
+                )
+                twin = len(out) - 1
+            else:
+                out[twin]["note"] = MIRROR_NOTE
+            out[0]["note"] = f"best; solution {twin + 1} is its x/y mirror"
+    if not out[0]["note"]:
+        out[0]["note"] = "best" + ("" if out[0]["acceptable"] else " (its fit is not acceptable)")
+    for s in out[1:]:
+        if not s["note"]:
+            s["note"] = f"another optimum that fits acceptably (chi-square {s['loss']:.3g} <= {threshold:.3g})"
+    kept = [out[0]] + [s for s in out[1:] if s["acceptable"]]
+    twin = next((j for j, t in enumerate(kept) if t["note"].startswith(MIRROR_NOTE)), None)
+    if out[0]["note"].startswith("best; solution"):  # renumbered after dropping unacceptable optima
+        out[0]["note"] = f"best; solution {twin + 1} is its x/y mirror" if twin is not None else "best"
+    return kept
+
+
+def _message(
+    study, problem, converged, optimiser_ok, reached, code, iters, hz, measured, within, binding, helpers, n_starts
+):
+    n = len(problem.measurements)
+    r = problem.weighted_rows(hz)
+    worst = np.max(np.abs(r))
     if converged:
         return (
             f"converged: {REASONS[code]} after {iters} iterations; all {n} measurements within "
@@ -417,12 +860,21 @@ def _message(study, problem, converged, optimiser_ok, reached, code, iters, hz, 
         if reached:
             return head
     else:
-        head = f"not converged: the targets were not reached inside the bounds (best of {study.starts} starts)"
-    missed = [
-        f"{m.name!r} {p:.4g} {m.unit} vs measured {m.hz:.4g} {m.unit} ({(p - m.hz) / m.sigma_hz:+.1f} sigma)"
-        for m, p, ok in zip(study.measurements, hz, within)
-        if not ok
-    ]
+        head = f"not converged: the targets were not reached inside the bounds (best of {n_starts} starts)"
+    missed = []
+    for m, s in zip(problem.measurements, problem.plan.slices):
+        if np.all(within[s]):
+            continue
+        if m.size == 1:
+            p = hz[s][0]
+            missed.append(
+                f"{m.name!r} {p:.4g} {m.unit} vs measured {m.hz:.4g} {m.unit} ({(p - m.hz) / m.sigma_hz:+.1f} sigma)"
+            )
+        else:
+            missed.append(
+                f"{m.name!r} chi-square {np.sum(r[s] ** 2):.4g} for {m.size} rows "
+                f"(rms {np.sqrt(np.mean(r[s] ** 2)):.3g} sigma)"
+            )
     parts = [head, "missed: " + "; ".join(missed)]
     if binding:
         parts.append(
@@ -437,4 +889,15 @@ def _message(study, problem, converged, optimiser_ok, reached, code, iters, hz, 
     return "; ".join(parts)
 
 
-__all__ = ["Identification", "Problem", "identify", "make_problem", "sensitivity_to_others"]
+__all__ = [
+    "ACCEPT_PROBABILITY",
+    "FIT_BASIS_MIN_DOF",
+    "FIT_BASIS_TOLERANCE_SIGMA",
+    "Identification",
+    "Problem",
+    "fit_basis",
+    "identify",
+    "make_problem",
+    "mirror_permutation",
+    "sensitivity_to_others",
+]
