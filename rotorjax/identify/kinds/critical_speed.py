@@ -3,7 +3,8 @@ excitation order."""
 
 from __future__ import annotations
 
-from .._measurements import WHIRL_NAMES, WHIRLS, Measurement
+from ...analyses import WHIRL_LABELS
+from .._measurements import WHIRLS, Measurement
 from .._tables import num, string
 from ._base import Kind
 
@@ -25,7 +26,7 @@ class CriticalSpeed(Kind):
         return f"{m.order:g}X critical speed{w}"
 
     def describe_pairing(self, m, position, whirl_code=None):
-        w = f" ({WHIRL_NAMES[int(whirl_code)]})" if whirl_code is not None else ""
+        w = f" ({WHIRL_LABELS[int(whirl_code)]})" if whirl_code is not None else ""
         return f"critical speed {position + 1}{w}, {m.order:g}X"
 
 

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from .._measurements import WHIRL_NAMES, WHIRLS, Measurement
+from ...analyses import WHIRL_LABELS
+from .._measurements import WHIRLS, Measurement
 from .._tables import ConfigError, integer, num, string
 from ._base import Kind
 
@@ -28,7 +29,7 @@ class NaturalFrequency(Kind):
         return f"natural frequency at {m.rpm:g} rpm{w}{mode}"
 
     def describe_pairing(self, m, position, whirl_code=None):
-        w = f" ({WHIRL_NAMES[int(whirl_code)]})" if whirl_code is not None else ""
+        w = f" ({WHIRL_LABELS[int(whirl_code)]})" if whirl_code is not None else ""
         return f"mode {position + 1}{w} at {m.rpm:g} rpm"
 
 

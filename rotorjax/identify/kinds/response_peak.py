@@ -8,7 +8,8 @@ The method is described in `rotorjax.identify._peaks`."""
 
 from __future__ import annotations
 
-from .._measurements import AMPLITUDE, WHIRL_NAMES, Measurement, peak_amplitude
+from ...analyses import WHIRL_LABELS
+from .._measurements import AMPLITUDE, Measurement, peak_amplitude
 from .._peaks import DEFAULT_WINDOW, OFS
 from .._tables import ConfigError, keys, num, number_pair, on_node, string
 from ._base import Kind
@@ -91,7 +92,7 @@ class ResponsePeak(Kind):
         return f"response peak ({m.of} at z = {m.probe:g} m)"
 
     def describe_pairing(self, m, position, whirl_code=None):
-        w = f" ({WHIRL_NAMES[int(whirl_code)]})" if whirl_code is not None else ""
+        w = f" ({WHIRL_LABELS[int(whirl_code)]})" if whirl_code is not None else ""
         lo, hi = m.window_hz
         return f"response peak {position + 1}{w} in {lo:.4g}..{hi:.4g} Hz"
 
