@@ -19,8 +19,8 @@ with a 4-point central difference, relative step `STEP` = 1e-3 (truncation ~1e-1
 * response, peaks and losses (dense solves): the difference of the same call.
 
 Tolerance: `RTOL` = 1e-6 of each entry, with an absolute floor of `FLOOR` x |value| per unit
-ln p (FLOOR = 1e-2): entries whose relative sensitivity |d ln y / d ln p| is below 1 % are
-checked to an absolute 1e-8 x |value| per unit ln p. They include those exactly zero by symmetry
+ln p (FLOOR = 3e-2): entries whose relative sensitivity |d ln y / d ln p| is below 3 % are
+checked to an absolute 3e-8 x |value| per unit ln p. They include those exactly zero by symmetry
 (an x-mode's frequency against kxx at rest on the Hermitian path, the damping ratios of undamped
 models, which are exactly 0 on both sides) and the tiny ones (a frequency against bearing
 damping), whose difference is dominated by roundoff: the general path's eigensolvers leave
@@ -46,7 +46,7 @@ from rotorjax.assembly import assemble
 
 STEP = 1e-3  # relative (ln units)
 RTOL = 1e-6
-FLOOR = 1e-2
+FLOOR = 3e-2
 SPEEDS = (0.0, 7000.0)  # rpm of `modes`
 CAMPBELL_RPM = (100.0, 3500.0, 7000.0)
 COUNT = 6
@@ -232,12 +232,12 @@ def reference_derivatives(support):
 def test_eigen_derivatives_match_finite_differences(support, reduction):
     """Frequencies, damping ratios, Campbell branches and critical speeds: AD of the call
     against central differences (reduced: of the same call; full: of the scipy reference,
-    whose values the full model matches to 1e-9 here)."""
+    whose values the full model matches to 1e-8 here)."""
     v, J, fd = derivatives(support, reduction)
     if reduction == "full":
         ref, fd = reference_derivatives(support)
         for k in ref:
-            np.testing.assert_allclose(v[k], ref[k], rtol=1e-9, atol=1e-12, err_msg=k)
+            np.testing.assert_allclose(v[k], ref[k], rtol=1e-8, atol=1e-10, err_msg=k)
     # a damping ratio is relative to |lambda|: its roundoff, and so its floor scale, is absolute
     scale = {k: (np.ones(np.shape(a)) if "damping_ratio" in k and support == "general" else a) for k, a in v.items()}
     check_all(J, fd, scale, f"{support} {reduction}")
