@@ -32,15 +32,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
+from typing import Any
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from .._errors import AnalysisError, RotorjaxError
-from ..analyses import critical_speeds, modes
-from ..analyses._response import node_index
-from ._fit import batch_map
+from ..analyses import WHIRL_LABELS, critical_speeds, modes, node_index
+from ..model import Rotor
 from ._peaks import DEFAULT_WINDOW, OFS, PeakSpec, peak_speed
 
 KINDS = ("natural_frequency", "critical_speed", "response_peak")
@@ -49,8 +50,8 @@ AMPLITUDE = "response_amplitude"
 PEAK_KINDS = ("response_peak", AMPLITUDE)
 #: relative frequency difference below which two modes are one degenerate pair
 DEGENERATE = 1e-7
-WHIRLS = {"forward": 1, "backward": -1}
-WHIRL_NAMES = {1: "forward", -1: "backward", 0: "none"}
+#: the whirl a measurement may name, and its code (the labels: `WHIRL_LABELS`)
+WHIRLS = {label: code for code, label in WHIRL_LABELS.items() if code}
 
 
 class PairingError(RotorjaxError):
@@ -113,17 +114,36 @@ class Measurement:
         return f"natural frequency at {self.rpm:g} rpm{w}{m}"
 
 
-def natural_frequency(hz, sigma_hz, *, rpm=0.0, whirl=None, mode=None, name="") -> Measurement:
+def natural_frequency(
+    hz: float,
+    sigma_hz: float,
+    *,
+    rpm: float = 0.0,
+    whirl: str | None = None,
+    mode: int | None = None,
+    name: str = "",
+) -> Measurement:
     """A measured natural frequency (Hz) at `rpm`, with std `sigma_hz`."""
     return Measurement("natural_frequency", float(hz), float(sigma_hz), name, rpm=float(rpm), whirl=whirl, mode=mode)
 
 
-def critical_speed(hz, sigma_hz, *, order=1.0, whirl=None, name="") -> Measurement:
+def critical_speed(
+    hz: float, sigma_hz: float, *, order: float = 1.0, whirl: str | None = None, name: str = ""
+) -> Measurement:
     """A measured critical speed as rotation frequency (Hz = rpm / 60), with std `sigma_hz`."""
     return Measurement("critical_speed", float(hz), float(sigma_hz), name, order=float(order), whirl=whirl)
 
 
-def response_peak(hz, sigma_hz, *, unbalance, probe, of="major", window_hz=None, name="") -> Measurement:
+def response_peak(
+    hz: float,
+    sigma_hz: float,
+    *,
+    unbalance: Any,
+    probe: float,
+    of: str = "major",
+    window_hz: Sequence[float] | None = None,
+    name: str = "",
+) -> Measurement:
     """A measured run-up peak: the rotation frequency (Hz = rpm / 60) of a peak of the
     steady-state unbalance response at the node at `probe` (m), with std `sigma_hz`.
 
@@ -178,7 +198,9 @@ def response_peak(hz, sigma_hz, *, unbalance, probe, of="major", window_hz=None,
     )
 
 
-def peak_amplitude(peak: Measurement, amplitude, sigma_amplitude, *, name=None) -> Measurement:
+def peak_amplitude(
+    peak: Measurement, amplitude: float, sigma_amplitude: float, *, name: str | None = None
+) -> Measurement:
     """The measured value of the run-up curve at the response peak `peak` (from
     `response_peak`): `amplitude` (m, zero-to-peak; of the orbit's major semi-axis, or of x or
     y, as `peak.of`) with std `sigma_amplitude` (m). Sees the damping and the unbalance where
@@ -205,7 +227,7 @@ def peak_amplitude(peak: Measurement, amplitude, sigma_amplitude, *, name=None) 
     )
 
 
-def check_measurements(measurements, rotor) -> None:
+def check_measurements(measurements: Sequence[Measurement], rotor: Rotor) -> None:
     """Model-dependent checks (a probe or unbalance off the shaft or between nodes).
 
     Raises:
@@ -256,7 +278,7 @@ class Layout:
     peak_amplitude: tuple = ()
 
 
-def layout(measurements, n_dof: int) -> Layout:
+def layout(measurements: Sequence[Measurement], n_dof: int) -> Layout:
     """The `Layout` of `measurements` for a model with `n_dof` degrees of freedom."""
     ms = tuple(measurements)
     freq_i = tuple(i for i, m in enumerate(ms) if m.kind == "natural_frequency")
@@ -290,21 +312,19 @@ def mode_count(measurements, n_dof: int) -> int:
     return int(min(n_dof, max(8, 2 * len(freq) + 6, top + 4)))
 
 
-def spectra(rotor, lay: Layout):
+def spectra(rotor: Rotor, lay: Layout) -> dict:
     """All predicted modes at the distinct speeds (frequency Hz, whirl, shape) and critical
     speeds (Hz of rotation, whirl) at the distinct orders, each kind in one batched call
-    (`batch_map`: vmap, or lax.map where batched LAPACK can deadlock); the response peaks
+    (`jax.vmap`); the response peaks
     (Hz of rotation, amplitude, position in the window, whirl), one `peak_speed` per distinct
     peak."""
     out = {}
     if lay.speeds:
         # the full model: exact values for the fit (the models are small)
-        m = batch_map(
-            lambda r: modes(rotor, r, count=lay.count, reduction="full"), jnp.asarray(lay.speeds, dtype=float)
-        )
+        m = jax.vmap(lambda r: modes(rotor, r, count=lay.count, reduction="full"))(jnp.asarray(lay.speeds, dtype=float))
         out["freq"] = (m.frequency_hz, m.whirl, m.shape)
     if lay.orders:
-        c = batch_map(lambda n: critical_speeds(rotor, n, reduction="full"), jnp.asarray(lay.orders, dtype=float))
+        c = jax.vmap(lambda n: critical_speeds(rotor, order=n, reduction="full"))(jnp.asarray(lay.orders, dtype=float))
         out["crit"] = (c.rpm / 60.0, c.whirl)
     if lay.peak_specs:
         pk = [peak_speed(rotor, spec, spec.near_hz) for spec in lay.peak_specs]
@@ -319,7 +339,7 @@ def _mac(reference, shapes):
     return num / den
 
 
-def predict(rotor, lay: Layout, pairing: dict):
+def predict(rotor: Rotor, lay: Layout, pairing: dict) -> jax.Array:
     """Predicted values (Hz) of the paired modes, and their 0-based positions.
 
     Arguments:
@@ -406,7 +426,7 @@ def _degenerate_groups(f):
     return labels
 
 
-def pair(sp, measurements, lay: Layout) -> tuple:
+def pair(sp: dict, measurements: Sequence[Measurement], lay: Layout) -> tuple:
     """Pair every measurement with a predicted mode, given the starting model's spectra.
 
     Arguments:
@@ -517,7 +537,7 @@ def pair(sp, measurements, lay: Layout) -> tuple:
 
 def describe_pairing(measurement: Measurement, position: int, whirl_code: int | None = None) -> str:
     """'mode 3 (forward) at 1800 rpm' / 'critical speed 2 (backward), 1X' for reports."""
-    w = f" ({WHIRL_NAMES[int(whirl_code)]})" if whirl_code is not None else ""
+    w = f" ({WHIRL_LABELS[int(whirl_code)]})" if whirl_code is not None else ""
     if measurement.kind == "natural_frequency":
         return f"mode {position + 1}{w} at {measurement.rpm:g} rpm"
     if measurement.kind in PEAK_KINDS:
