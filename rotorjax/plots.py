@@ -15,8 +15,17 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from .analyses import WHIRL_LABELS, Campbell, CriticalSpeeds, Modes, Peaks, Sensitivity, UnbalanceResponse
-from .analyses._stability import CAMPBELL_COLORS, log_decrement
+from .analyses import (
+    CAMPBELL_COLORS,
+    WHIRL_LABELS,
+    Campbell,
+    CriticalSpeeds,
+    Modes,
+    Peaks,
+    Sensitivity,
+    UnbalanceResponse,
+    log_decrement,
+)
 from .assembly import node_dofs
 from .model import Rotor
 

@@ -22,18 +22,22 @@ from ._response import (
     SeparationMargins,
     Unbalance,
     UnbalanceResponse,
+    complex_magnitude,
+    complex_phase,
     find_peaks,
     node_index,
     orbit_of,
+    response_to_unbalance_arrays,
     separation_margins,
     unbalance_force,
     unbalance_response,
 )
 from ._sensitivity import Sensitivity, sensitivity
-from ._stability import Onset, log_decrement, refine_onset, stability_onset
+from ._stability import CAMPBELL_COLORS, Onset, log_decrement, refine_onset, stability_onset
 from ._ucs import UCS, ucs
 
 __all__ = [
+    "CAMPBELL_COLORS",
     "CIRCLE_TOLERANCE",
     "FRF",
     "UCS",
@@ -56,6 +60,8 @@ __all__ = [
     "batch_map",
     "batch_modes",
     "campbell",
+    "complex_magnitude",
+    "complex_phase",
     "critical_speeds",
     "find_peaks",
     "frf",
@@ -65,6 +71,7 @@ __all__ = [
     "orbit_of",
     "rad_s_to_rpm",
     "refine_onset",
+    "response_to_unbalance_arrays",
     "rpm_to_rad_s",
     "sensitivity",
     "separation_margins",

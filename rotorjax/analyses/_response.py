@@ -44,16 +44,21 @@ DIRECTIONS = ("x", "y")
 
 # ---------------------------------------------------------------------------------------
 # differentiable magnitudes and angles, finite (zero-gradient) at exactly zero
-def _abs(z):
+def complex_magnitude(z: ArrayLike) -> jax.Array:
+    """|z|, with a finite (zero) derivative at z = 0 where `jnp.abs` gives NaN."""
     s = jnp.real(z) ** 2 + jnp.imag(z) ** 2
     pos = s > 0
     return jnp.where(pos, jnp.sqrt(jnp.where(pos, s, 1.0)), 0.0)
 
 
-def _angle(z):
+def complex_phase(z: ArrayLike) -> jax.Array:
+    """arg z (rad), 0 with a zero derivative at z = 0 where `jnp.angle` gives NaN."""
     pos = (jnp.real(z) ** 2 + jnp.imag(z) ** 2) > 0
     zs = jnp.where(pos, z, 1.0)
     return jnp.where(pos, jnp.angle(zs), 0.0)
+
+
+_abs, _angle = complex_magnitude, complex_phase
 
 
 # ---------------------------------------------------------------------------------------
@@ -378,7 +383,11 @@ def unbalance_force(rotor: Rotor, at: ArrayLike, kg_m: ArrayLike, phase_deg: Arr
 
 
 @jax.jit
-def _response(rotor, at, kg_m, phase_deg, rpm):
+def response_to_unbalance_arrays(
+    rotor: Rotor, at: ArrayLike, kg_m: ArrayLike, phase_deg: ArrayLike, rpm: ArrayLike
+) -> UnbalanceResponse:
+    """`unbalance_response` with the unbalances as arrays (positions `at` in m, amounts `kg_m` in
+    kg m, phases in degrees, each (U,)) so that amounts and phases can be traced (fitted)."""
     U = unbalance_force(rotor, at, kg_m, phase_deg)
     if rotor.speed_dependent:
         sd = speed_dependent_factors(rotor, "general")  # matrices without the tables, once
@@ -458,7 +467,7 @@ def unbalance_response(
             if v.ndim != 0 or not np.isfinite(v):
                 raise AnalysisError(f"unbalance[{i}].phase_deg: must be a finite number (degrees), got {u.phase_deg!r}")
     stack = lambda f: jnp.stack([jnp.asarray(getattr(u, f), dtype=float) for u in items])
-    return _response(rotor, stack("at"), stack("kg_m"), stack("phase_deg"), rpm)
+    return response_to_unbalance_arrays(rotor, stack("at"), stack("kg_m"), stack("phase_deg"), rpm)
 
 
 # ---------------------------------------------------------------------------------------

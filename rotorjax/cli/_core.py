@@ -7,8 +7,7 @@ import argparse
 import numpy as np
 
 from .. import analyses
-from ..analyses import WHIRL_LABELS, whirl_labels
-from ..analyses._stability import CAMPBELL_COLORS
+from ..analyses import CAMPBELL_COLORS, WHIRL_LABELS, whirl_labels
 from ..model import STRUCTURES, load_model
 from ._io import (
     add_force,

@@ -10,7 +10,7 @@ import jax
 import numpy as np
 
 from .. import analyses
-from ..analyses._common import WHIRL_LABELS
+from ..analyses import WHIRL_LABELS
 from ..model import get_value, load_model, replace_values, value_paths
 from ._io import (
     add_force,

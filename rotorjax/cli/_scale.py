@@ -11,8 +11,7 @@ import numpy as np
 from .. import analyses
 from .._errors import RotorjaxError
 from ..analyses import WHIRL_LABELS
-from ..model import check_path, get_value, load_model
-from ..model._fields import field_of_path
+from ..model import check_path, field_of_path, get_value, load_model
 from ._io import add_force, add_model, check_writable, finite_float, out, positive_int, table, write_json
 
 

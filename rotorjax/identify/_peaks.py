@@ -35,8 +35,7 @@ import jax
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 
-from ..analyses import CIRCLE_TOLERANCE, node_index, unbalance_force
-from ..analyses._response import _response  # the traced response core (unbalance arrays)
+from ..analyses import CIRCLE_TOLERANCE, node_index, response_to_unbalance_arrays, unbalance_force
 from ..assembly import assemble
 from ..eigen import speed_dependent_factors
 from ..model import Rotor
@@ -179,7 +178,7 @@ def peak_speed(rotor: Rotor, spec: PeakSpec, measured_hz: float, unbalance: Any 
     fixed = jax.lax.stop_gradient(rotor)
     fixed_ub = None if unbalance is None else jax.lax.stop_gradient(tuple(unbalance))
     at, kg, ph = _unbalance_arrays(spec, fixed_ub)
-    r = _response(fixed, at, kg, ph, rpm)
+    r = response_to_unbalance_arrays(fixed, at, kg, ph, rpm)
     pk = r.peaks(spec.probe, of=spec.of, count=16)
     top = jnp.max(jnp.where(pk.valid, pk.amplitude, 0.0))
     usable = pk.valid & (pk.amplitude >= MIN_RELATIVE * top)

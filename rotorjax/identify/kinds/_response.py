@@ -17,7 +17,8 @@ import dataclasses
 import jax.numpy as jnp
 import numpy as np
 
-from ...analyses._response import _abs, _angle
+from ...analyses import complex_magnitude as _abs
+from ...analyses import complex_phase as _angle
 from ._solve import is_block_tridiagonal, solve
 
 
