@@ -273,7 +273,7 @@ def plot_response(
     kind: str = "displacement",
     title: str = "",
     peaks: Peaks | None = None,
-    margins=None,
+    margins: Any = None,
 ) -> Figure:
     """Run-up curve at the node at `at` (m): amplitudes and phases against speed.
 
@@ -503,7 +503,7 @@ def _save(fig, path):
     return fig
 
 
-def plot_frf(frf, path=None, *, title=""):
+def plot_frf(frf: Any, path: str | None = None, *, title: str = "") -> Figure:
     """Bode plot of receptances: magnitude (m/N, log scale) and phase (degrees) against
     excitation frequency, one line per output / input pair.
 
@@ -535,7 +535,7 @@ def plot_frf(frf, path=None, *, title=""):
     return _save(fig, path)
 
 
-def bearing_stiffness_curves(rotor, max_rpm, points: int = 241):
+def bearing_stiffness_curves(rotor: Rotor, max_rpm: float, points: int = 241) -> list:
     """Each bearing's kxx and kyy against speed, for a UCS map: [(bearing, coefficient, rpm
     (P,), k N/m (P,)), ...] over 0 to `max_rpm` (a constant coefficient gives a constant k)."""
     rpm = np.linspace(0.0, float(max_rpm), points)
@@ -546,7 +546,7 @@ def bearing_stiffness_curves(rotor, max_rpm, points: int = 241):
     return out
 
 
-def ucs_intersections(ucs, curves):
+def ucs_intersections(ucs: Any, curves: Sequence) -> list:
     """Where bearing stiffness curves k(rpm) cross the UCS branches, i.e. speeds where
     60 f_j(k(rpm)) = rpm (branch frequencies interpolated in log-log, linear between curve
     samples): [dict(bearing, coefficient, stiffness, branch, rpm, frequency_hz), ...]; only
@@ -573,7 +573,7 @@ def ucs_intersections(ucs, curves):
     return out
 
 
-def plot_ucs(ucs, path=None, *, curves=(), title=""):
+def plot_ucs(ucs: Any, path: str | None = None, *, curves: Sequence = (), title: str = "") -> Figure:
     """Undamped critical speed map: natural frequencies (as rpm, log) against the isotropic
     bearing stiffness (log), one line per branch; the bearings' kxx(rpm) and kyy(rpm) drawn
     over it (stiffness against speed: a vertical line for a constant coefficient) and their
@@ -611,7 +611,7 @@ def plot_ucs(ucs, path=None, *, curves=(), title=""):
     return _save(fig, path)
 
 
-def plot_stability(onset, path=None, *, title=""):
+def plot_stability(onset: Any, path: str | None = None, *, title: str = "") -> Figure:
     """Log decrements of the lowest modes against speed (dots, coloured by frequency order),
     the zero line and the onset speed of instability.
 

@@ -233,7 +233,7 @@ def _read(path) -> tuple[dict, str]:
         raise ModelError(f"{p.name}: not a valid TOML file: not UTF-8 text") from None
 
 
-def from_ross(path) -> Rotor:
+def from_ross(path: str | Path) -> Rotor:
     """A `Rotor` from a ROSS 3.x `Rotor.save` TOML file (lateral DOFs; see the module docstring
     for what maps). Raises ModelError naming the first element that cannot be represented."""
     data, name = _read(path)

@@ -13,6 +13,7 @@ at the spin speed (as ROSS does for a speed axis). Inputs and outputs are latera
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import partial
 
 import jax
@@ -23,7 +24,7 @@ from .._errors import AnalysisError
 from .._pytree import pytree_dataclass, static
 from ..assembly import assemble
 from ..model import Rotor
-from ._common import is_concrete, rpm_to_rad_s
+from ._common import ArrayLike, is_concrete, rpm_to_rad_s
 from ._response import DIRECTIONS, _abs, _angle, node_index
 
 
@@ -113,7 +114,7 @@ def _frf(rotor, rpm, hz, in_at, out_at, in_dofs, out_dofs, in_dir, out_dir):
     )
 
 
-def frf(rotor: Rotor, rpm, hz, *, inputs, outputs) -> FRF:
+def frf(rotor: Rotor, rpm: ArrayLike, hz: ArrayLike, *, inputs: Sequence, outputs: Sequence) -> FRF:
     """Receptances H(w) = (K - w^2 M + i w (C + Omega G))^-1 at spin speed `rpm` over `hz`.
 
     Non-synchronous: the spin (gyroscopic term and the model's supports) stays at `rpm` while

@@ -684,7 +684,14 @@ def _margins(rotor, at, kg_m, phase_deg, rpm, probe_node, operating, of, count):
 
 
 def separation_margins(
-    rotor: Rotor, unbalance, rpm, *, probe, operating, of: str = "major", count: int = 8
+    rotor: Rotor,
+    unbalance: Unbalance | tuple | Sequence[Unbalance | tuple],
+    rpm: ArrayLike,
+    *,
+    probe: float,
+    operating: tuple[float, float],
+    of: str = "major",
+    count: int = 8,
 ) -> SeparationMargins:
     """API 684 amplification factors and separation margins of the unbalance response peaks.
 

@@ -29,7 +29,7 @@ from .._errors import AnalysisError
 from .._pytree import pytree_dataclass
 from ..eigen import prepare, solve
 from ..model import Rotor
-from ._common import check_count, check_speeds, rad_s_to_rpm, rpm_to_rad_s
+from ._common import ArrayLike, check_count, check_speeds, rad_s_to_rpm, rpm_to_rad_s
 
 #: what a Campbell diagram's branches can be coloured by (`rotorjax.plots.plot_campbell`)
 CAMPBELL_COLORS = ("whirl", "log_dec")
@@ -37,7 +37,7 @@ CAMPBELL_COLORS = ("whirl", "log_dec")
 BISECTION_STEPS = 60
 
 
-def log_decrement(damping_ratio):
+def log_decrement(damping_ratio: ArrayLike) -> jax.Array:
     """Logarithmic decrement 2 pi zeta / sqrt(1 - zeta^2) of damping ratios zeta (ROSS's definition)."""
     z = jnp.asarray(damping_ratio)
     return 2 * jnp.pi * z / jnp.sqrt(1 - z**2)
@@ -125,7 +125,7 @@ def _onset(rotor, rpm, count):
     )
 
 
-def stability_onset(rotor: Rotor, rpm, *, count: int = 6) -> Onset:
+def stability_onset(rotor: Rotor, rpm: ArrayLike, *, count: int = 6) -> Onset:
     """The lowest speed in the range of the grid `rpm` where a log decrement crosses zero.
 
     Found directly (grid bracket, bisection, one traced Newton step; see the module
@@ -167,7 +167,7 @@ def _refine(rotor, rpm0, mode, count):
     return rad_s_to_rpm(w0 - gj(f, w0) / jax.lax.stop_gradient(slope))
 
 
-def refine_onset(rotor: Rotor, onset: Onset, *, count: int = 6):
+def refine_onset(rotor: Rotor, onset: Onset, *, count: int = 6) -> Onset:
     """The onset speed (rpm) as a differentiable function of `rotor`, from a found `onset`.
 
     One Newton step on the crossing mode's log decrement from `onset.rpm` (value equal to it

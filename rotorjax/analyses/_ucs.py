@@ -23,7 +23,7 @@ from .._pytree import pytree_dataclass
 from ..assembly import plane_matrices
 from ..eigen import eigh_values_vectors
 from ..model import Rotor
-from ._common import check_count, is_concrete
+from ._common import ArrayLike, check_count, is_concrete
 
 
 @pytree_dataclass
@@ -56,7 +56,7 @@ def _ucs(rotor, stiffness, count):
     return UCS(stiffness=stiffness, frequency_hz=jax.vmap(one)(stiffness))
 
 
-def ucs(rotor: Rotor, stiffness, *, count: int = 4) -> UCS:
+def ucs(rotor: Rotor, stiffness: ArrayLike, *, count: int = 4) -> UCS:
     """Undamped critical speed map of `rotor`: every bearing set to isotropic stiffness k.
 
     Works under jit, vmap and grad (with respect to any shaft or disk value and k; the

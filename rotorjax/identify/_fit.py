@@ -22,7 +22,7 @@ import dataclasses
 import math
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from functools import partial
 from typing import Any, NamedTuple
 
@@ -30,6 +30,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
+from jax.typing import ArrayLike
 
 OPTIMIZERS = ("levenberg-marquardt", "lbfgs")
 
@@ -432,7 +433,7 @@ def screen(loss_fn, u, batch_size: int = 128):
     return jnp.where(jnp.isfinite(out), out, jnp.inf)
 
 
-def distinct_best(q, loss, k: int, *, min_distance: float, exclude=()) -> list:
+def distinct_best(q: ArrayLike, loss: ArrayLike, k: int, *, min_distance: float, exclude: Sequence = ()) -> list:
     """Indices of up to k rows of q (unit-cube coordinates, (N, P)) in increasing loss, each
     at least `min_distance` (Euclidean) from those chosen before and from the points
     `exclude` ((E, P)). Rows with infinite loss are not chosen."""
@@ -448,7 +449,9 @@ def distinct_best(q, loss, k: int, *, min_distance: float, exclude=()) -> list:
     return out
 
 
-def cluster(z, loss, jacobians, *, scales, radius: float = 1e-6, chi2: float = 1.0) -> list:
+def cluster(
+    z: ArrayLike, loss: ArrayLike, jacobians: Sequence, *, scales: ArrayLike, radius: float = 1e-6, chi2: float = 1.0
+) -> list:
     """Group optima into distinct solutions.
 
     Two optima are one solution when their (dimensionless: ln units, or bound widths)

@@ -232,7 +232,7 @@ FIT_BASIS_MIN_DOF = 64
 FIT_BASIS_TOLERANCE_SIGMA = 0.01
 
 
-def fit_basis(rotor, lay: Layout, *, structure=None):
+def fit_basis(rotor: Rotor, lay: Layout, *, structure: str | None = None) -> int | str:
     """Basis size of the reduced model used inside fits: the smallest whose model has 4 modes
     more than the fit computes (`Layout.count`), or "full" for small models (fewer than
     `FIT_BASIS_MIN_DOF` DOFs) or when no basis would be smaller than half the model. The basis
@@ -396,7 +396,7 @@ def _mirror_path(path: str) -> str:
     return path
 
 
-def mirror_permutation(parameterisation: Parameterisation):
+def mirror_permutation(parameterisation: Parameterisation) -> np.ndarray | None:
     """The x/y mirror as a permutation of the fitted parameters (parameter i takes the value
     of parameter perm[i]), or None when the parameters have no such image (a fitted kxx
     without its kyy, other bounds or scale) or the mirror moves nothing."""
