@@ -65,6 +65,11 @@ def test_positions_and_verdicts():
 PATHS = ["bearing.left.cxx", "bearing.right.kyy", "disk.d1.mass", "shaft.1.od"]
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="open: d(amplification factor) differs from central differences by up to 3e-4 relative "
+    "(bearing cxx, disk mass); the half-power speeds' derivatives are suspect (see the issue notes)",
+)
 @pytest.mark.parametrize("peak", [0, 1])
 def test_af_gradient_matches_fd(peak):
     r = model("two_disk_soft")

@@ -60,7 +60,8 @@ def truth_rotor(values=None):
 def runup(rotor, unbalance, rpm, probe, direction, quantity):
     """(amplitude, phase_deg) of the 1X response (rotorjax.unbalance_response)."""
     r = rj.unbalance_response(rotor, [tuple(u) for u in unbalance], rpm)
-    return np.asarray(r.amplitude(probe, direction, quantity)), np.asarray(r.phase_deg(probe, direction, quantity))
+    amplitude = np.asarray(r.amplitude(probe, direction, kind=quantity))
+    return amplitude, np.asarray(r.phase_deg(probe, direction, kind=quantity))
 
 
 def noisy(amplitude, phase_deg, rng, rel=AMPLITUDE_NOISE, deg=PHASE_NOISE_DEG):
