@@ -280,7 +280,7 @@ def test_coverage_of_95_percent_intervals(small_study):
         "pairing": jax.tree_util.tree_map(lambda a: jnp.broadcast_to(jnp.asarray(a), (trials, *np.shape(a))), pairing),
     }
     u0 = jnp.broadcast_to(param.u_from_natural(jnp.asarray(z_true)), (trials, param.size))
-    res = rid.fit(prob.residuals_u, u0, batch, prob.n_data, rid.FitOptions(quiet=True, tolerance=1e-10))
+    res = rid.fit(prob.residuals_u, u0, batch, prob.n_data, options=rid.FitOptions(quiet=True, tolerance=1e-10))
     assert bool(np.all(np.asarray(res.converged)))
     z = np.asarray(jax.vmap(param.natural_from_u)(res.u))
     J = np.asarray(jax.jit(jax.vmap(prob.jacobian_z))(jnp.asarray(z), batch))

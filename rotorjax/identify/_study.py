@@ -652,7 +652,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
                 PROGRESS.start("finishing on the full model", options.max_iterations)
             try:
                 rf = jax.block_until_ready(
-                    fit(full.residuals_u, jnp.asarray(u_best)[None], one, problem.n_data, options)
+                    fit(full.residuals_u, jnp.asarray(u_best)[None], one, problem.n_data, options=options)
                 )
             finally:
                 PROGRESS.close()

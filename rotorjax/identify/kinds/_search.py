@@ -164,7 +164,7 @@ def starts(problem, data, make_problem, *, seed=0, quiet=True, tolerance=1e-8):
     batch = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (B, *a.shape)), tdata)
     options = FitOptions(tolerance=tolerance, max_iterations=100, quiet=quiet)
     if k:
-        res = fit(res_thin, u0, batch, thin.n_data, options)
+        res = fit(res_thin, u0, batch, thin.n_data, options=options)
         u_loc, l_loc = np.asarray(res.u), np.asarray(res.loss)
     else:
         u_loc, l_loc = np.asarray(u0), np.zeros(1)
