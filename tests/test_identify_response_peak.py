@@ -248,7 +248,7 @@ BAD = [
     (
         'kind = "response_peak"',
         'kind = "natural_frequency"',
-        "measurement[0].unbalance",
+        "measurement[0].probe",  # the first key of another kind (the kinds check keys in table order)
         'only for kind = "response_peak"',
     ),
 ]
