@@ -127,7 +127,7 @@ def measurements(rotor_truth, mset):
                     )
                 )
         else:
-            c = rj.critical_speeds(rotor_truth, at, reduction="full")
+            c = rj.critical_speeds(rotor_truth, order=at, reduction="full")
             hz = np.asarray(c.rpm) / 60.0
             whirl = {1: "forward", -1: "backward"}
             w = np.asarray(c.whirl)
