@@ -55,7 +55,7 @@ for name, c in cases.items():
                 )
         md = rj.modes(m, 0.0, count=8)
         print(name, eta, "rest modes Hz", np.round(np.asarray(md.frequency_hz), 2))
-        cs = rj.critical_speeds(m, 1.0, max_rpm=2400)
+        cs = rj.critical_speeds(m, order=1.0, max_rpm=2400)
         hz = np.asarray(cs.rpm) / 60
         print(
             name,
