@@ -1,3 +1,4 @@
+import gc
 import os
 
 import jax
@@ -14,3 +15,16 @@ import rotorjax  # noqa: E402  (enables x64 too)
 @pytest.fixture(scope="session")
 def acww():
     return rotorjax.examples.acww1000()
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _release_compiled_programs():
+    """Drop each test module's compiled programs when it ends.
+
+    The suite compiles several thousand XLA programs; kept for the whole session they grow
+    the one pytest process by gigabytes (the CI run once aborted inside XLA's compiler late
+    in the run).  Programs are rarely shared across modules, so this costs little time.
+    """
+    yield
+    jax.clear_caches()
+    gc.collect()
