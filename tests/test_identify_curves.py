@@ -426,3 +426,97 @@ def test_mode_shape_rows_and_recovery(tmp_path):
     assert np.max(np.abs(np.asarray(r))) < 1e-5
     res = rid.identify(study, quiet=True)
     assert res.values[0] == pytest.approx(3e7, rel=1e-5)
+
+
+# ---------------------------------------------------------------------------------------
+# real machines: bearing tables over speed and a bearing housing
+MACHINES = json.loads((ROOT / "tests" / "data" / "ross_machines.json").read_text())["cases"]
+
+
+def _toml_value(v):
+    if isinstance(v, str):
+        return f'"{v}"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return repr(v)
+
+
+def machine_toml(m) -> str:
+    """TOML text of a model dict with tables over speed and housings."""
+    lines = [f'name = "{m["name"]}"', f'beam = "{m["beam"]}"']
+    for key, mat in m["material"].items():
+        lines += [f"[material.{key}]"] + [f"{k} = {_toml_value(v)}" for k, v in mat.items()]
+    for group in ("shaft", "disk", "housing", "bearing"):
+        for t in m.get(group, []):
+            lines += [f"[[{group}]]"] + [f"{k} = {_toml_value(v)}" for k, v in t.items()]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("case", ["housing", "table_cross_coupled"])
+def test_curve_kinds_on_machines_with_tables_and_housings(tmp_path, case):
+    """Run-up velocity curves (x, y), an FRF (force x at the separator, response y at the upper
+    bearing, 1500 rpm) and a y mode shape at 1500 rpm of machines whose upper bearing has
+    stiffness tables over speed (damping tables too in "table_cross_coupled", which is solved
+    node by node) and, in "housing", a lower bearing on a housing (two more DOFs per plane: the
+    dense solve): the predicted rows against the library's own per-speed analyses
+    (`rotorjax.unbalance_response`, `rotorjax.frf`, `rotorjax.modes`). Agreement reached: 2e-12
+    (housing, dense), 1.6e-11 (node by node); with the coefficients at rest and y read at
+    2 n_nodes the housing machine's curves were off by a factor 21."""
+    m = json.loads(json.dumps(MACHINES[case]["model"]))
+    m["shaft"][0]["elements"] = 8  # nodes every 0.15 m: the bearings at 0.15 and 0.45 stay on nodes
+    (tmp_path / "rotor.toml").write_text(machine_toml(m), encoding="utf-8")
+    rotor = rj.load_model(str(tmp_path / "rotor.toml"))
+    assert rotor.speed_dependent and rotor.plane_size == 2 * rotor.n_nodes + (case == "housing")
+    rpm = np.arange(300.0, 3001.0, 45.0)
+    r = rj.unbalance_response(rotor, [(1.2, 0.01, 40.0)], rpm)
+    for d in "xy":
+        amp, ph = (np.asarray(f(0.15, d, kind="velocity")) for f in (r.amplitude, r.phase_deg))
+        write_curve(tmp_path / f"{d}.csv", rpm, amp, ph)
+    hz = np.linspace(2.0, 60.0, 30)
+    H = np.asarray(rj.frf(rotor, 1500.0, hz, inputs=[(1.2, "x")], outputs=[(0.15, "y")]).receptance)[:, 0, 0]
+    np.savetxt(
+        tmp_path / "f.csv",
+        np.column_stack([hz, H.real, H.imag]),
+        delimiter=",",
+        header="hz,real,imag",
+        comments="",
+        fmt="%.17g",
+    )
+    mo = rj.modes(rotor, 1500.0, count=4, reduction="full")
+    nodes = [0, 2, 4, 8]
+    p = np.asarray(mo.shape)[0, [rotor.plane_size + 2 * i for i in nodes]]  # y at the sensors
+    v = np.real(p / p[-1])
+    pos = np.asarray(rotor.node_positions())
+    curve = 'kind = "response_curve"\nprobe = 0.15\nquantity = "velocity"\n'
+    (tmp_path / "s.toml").write_text(
+        'model = "rotor.toml"\n[[unbalance]]\nname = "separator"\nat = 1.2\nkg_m = 0.01\nphase_deg = 40.0\n'
+        f'[[measurement]]\nname = "vx"\n{curve}file = "x.csv"\ndirection = "x"\n'
+        f'[[measurement]]\nname = "vy"\n{curve}file = "y.csv"\ndirection = "y"\n'
+        '[[measurement]]\nname = "impact"\nkind = "frf"\nfile = "f.csv"\ninput = {at = 1.2, direction = "x"}\n'
+        'output = {at = 0.15, direction = "y"}\nquantity = "receptance"\nrpm = 1500.0\n'
+        '[[measurement]]\nname = "shape"\nkind = "mode_shape"\ndirection = "y"\nrpm = 1500.0\nsigma = 0.01\n'
+        f"at = [{', '.join(repr(float(pos[i])) for i in nodes)}]\nvalues = [{', '.join(repr(float(x)) for x in v)}]\n"
+        '[[parameter]]\npath = "unbalance.separator.kg_m"\nlower = 1e-4\nupper = 1.0\n',
+        encoding="utf-8",
+    )
+    study = rid.load_study(tmp_path / "s.toml")
+    param = parameterise(study.parameters, study.rotor, study.unbalances)
+    prob = rid.make_problem(study.rotor, param, study.measurements)
+    assert prob.plan.response.banded == (case != "housing")
+    pairing, _ = prob.pair_at(param.init())
+    rows, _, _ = prob.evaluate_z(jnp.asarray(param.natural_from_values([0.01])), prob.data(pairing))
+    rows = np.asarray(rows)
+    got = {mm.name: rows[s] for mm, s in zip(prob.plan.measurements, prob.plan.slices)}
+    n = rpm.size
+    err = {}
+    for d in "xy":
+        P = np.asarray(r.amplitude(0.15, d, kind="velocity")) * np.exp(
+            1j * np.radians(r.phase_deg(0.15, d, kind="velocity"))
+        )
+        err[f"v{d}"] = np.max(np.abs(np.exp(got[f"v{d}"][:n] + 1j * got[f"v{d}"][n:]) / P - 1))
+    err["impact"] = np.max(np.abs(np.exp(got["impact"][:30] + 1j * got["impact"][30:]) / H - 1))
+    # the shape rows: the library's complex shape at the sensors, best scaled onto the values
+    alpha = np.vdot(p, v) / np.vdot(p, p).real
+    err["shape"] = np.max(np.abs(got["shape"] - np.real(alpha * p)))
+    print(case, "max relative error of the predicted rows:", err)
+    assert max(err.values()) < 2e-10, err

@@ -204,11 +204,11 @@ class Problem:
         responses += [self.measurements[i] for i in self.plan.response_index]
         if responses:
             rotor = self.parameterisation.apply(self.rotor, jnp.asarray(u, dtype=float))
-            c = [float(np.asarray(getattr(b, f))) for b in rotor.bearings for f in ("cxx", "cyy", "cxy", "cyx")]
-            if not any(c):
+            # a bearing's coefficient may be a table over speed; a damped housing damps too
+            if not any(s.is_damped for s in rotor.supports):
                 m = responses[0]
                 raise PairingError(
-                    f"measurement {m.name!r}: the model has no damping (every bearing cxx, cyy, cxy, cyx is 0), "
+                    f"measurement {m.name!r}: the model has no damping (every support cxx, cyy, cxy, cyx is 0), "
                     "so its unbalance response peaks are infinite; give "
                     'the bearings damping or use kind = "critical_speed"'
                 )

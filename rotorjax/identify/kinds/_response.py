@@ -43,7 +43,7 @@ class ResponsePlan:
     probe_node: tuple
     unbalance_node: np.ndarray
     banded: bool
-    n_nodes: int
+    plane_size: int  # DOFs per bending plane (`rotor.plane_size`: shaft nodes and housings)
     frf_dofs: tuple = ()  # per transfer function: (input DOF, output DOF)
 
     @property
@@ -70,15 +70,16 @@ def plan(measurements, rotor, unbalances) -> ResponsePlan:
         probe_node=tuple(int(np.argmin(np.abs(pos - c.probe))) for c in curves),
         unbalance_node=np.array([int(np.argmin(np.abs(pos - u[1]))) for u in unbalances], dtype=int),
         banded=is_block_tridiagonal(rotor),
-        n_nodes=rotor.n_nodes,
-        frf_dofs=tuple((_dof(pos, *f.input), _dof(pos, *f.output)) for f in frfs),
+        plane_size=rotor.plane_size,
+        frf_dofs=tuple((lateral_dof(rotor, *f.input), lateral_dof(rotor, *f.output)) for f in frfs),
     )
 
 
-def _dof(positions, at, direction):
-    """The global DOF of the displacement in `direction` at the node at `at`."""
-    node = int(np.argmin(np.abs(positions - at)))
-    return 2 * node + (0 if direction == "x" else 2 * positions.shape[0])
+def lateral_dof(rotor, at, direction):
+    """The global DOF of the displacement in `direction` ("x" or "y") at the shaft node at
+    `at` (m): plane a or plane b of `rotorjax.assembly`'s ordering."""
+    node = int(np.argmin(np.abs(np.asarray(rotor.node_positions()) - at)))
+    return 2 * node + (0 if direction == "x" else rotor.plane_size)
 
 
 def bases(rotor, p: ResponsePlan):
@@ -87,7 +88,7 @@ def bases(rotor, p: ResponsePlan):
     if not p.curves:
         return []
     w = jnp.asarray(p.omega)
-    n1 = 2 * p.n_nodes
+    n1 = p.plane_size
     U = len(p.unbalance_node)
     cols = np.arange(U)
     unit = jnp.zeros((rotor.n_dof, U), complex).at[2 * p.unbalance_node, cols].set(1.0)
@@ -186,4 +187,4 @@ def unbalance_values(c):
     return jnp.abs(c), jnp.degrees(jnp.angle(c))
 
 
-__all__ = ["ResponsePlan", "bases", "complex_unbalance", "linear_unbalance", "plan", "predicted", "rows"]
+__all__ = ["ResponsePlan", "bases", "complex_unbalance", "lateral_dof", "linear_unbalance", "plan", "predicted", "rows"]

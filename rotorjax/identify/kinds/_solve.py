@@ -9,6 +9,11 @@ all frequencies at once): O(nodes) instead of the O(N^3) dense LU per frequency,
 (no modal truncation). A model whose matrices are not block tridiagonal in that ordering (a
 support element with its own DOFs, a coupling between distant nodes) is solved densely;
 `is_block_tridiagonal` decides, once, on the concrete starting model.
+
+Bearings with coefficient tables over speed enter with their coefficients at the spin speed
+of each solve (the rotor speed of a run-up point, the test speed of an FRF), as in
+`rotorjax.unbalance_response` and `rotorjax.frf`: the rest of the model is assembled once,
+each tabulated bearing adds its blocks per speed.
 """
 
 from __future__ import annotations
@@ -21,7 +26,8 @@ from ...assembly import assemble
 
 
 def node_order(n_nodes: int) -> np.ndarray:
-    """Permutation of the global DOFs into node-by-node order (4 per node)."""
+    """Permutation of the global DOFs into node-by-node order (4 per node; a model without
+    housing DOFs, where `plane_size` is 2 n_nodes)."""
     n1 = 2 * n_nodes
     i = np.arange(n_nodes)
     return np.stack([2 * i, 2 * i + 1, n1 + 2 * i, n1 + 2 * i + 1], axis=1).reshape(-1)
@@ -78,8 +84,17 @@ def _thomas(Dd, Dl, Du, F):
     return x
 
 
+def _split_tables(rotor):
+    """(the rotor without its tabulated bearings, the tabulated bearings)."""
+    tables = tuple(b for b in rotor.bearings if b.is_speed_dependent)
+    if not tables:
+        return rotor, ()
+    return rotor.replace(bearings=tuple(b for b in rotor.bearings if not b.is_speed_dependent)), tables
+
+
 def solve(rotor, omega, spin, F, *, banded: bool = True):
-    """Q (S, N, R) with (K - w^2 M + i w C + i spin w G) Q = F at each (w, spin).
+    """Q (S, N, R) with (K - w^2 M + i w C + i spin w G) Q = F at each (w, spin); K and C with
+    the tabulated bearings' coefficients at the speed `spin`.
 
     Arguments:
         rotor: the model (traced values welcome).
@@ -88,7 +103,11 @@ def solve(rotor, omega, spin, F, *, banded: bool = True):
         F: right-hand sides (S, N, R) complex, global DOF ordering.
         banded: use the block-tridiagonal solve (see `is_block_tridiagonal`).
     """
-    s = assemble(rotor)
+    rest, tables = _split_tables(rotor)
+    s = assemble(rest)
+    rpm = spin * (30.0 / np.pi)
+    # per tabulated bearing: its global DOFs and (S, d, d) stiffness and damping at the spin speeds
+    extra = [(np.asarray(b.dofs(rotor)), b.stiffness(rpm), b.damping(rpm)) for b in tables]
     if not banded:
         D = (
             s.K[None]
@@ -96,6 +115,8 @@ def solve(rotor, omega, spin, F, *, banded: bool = True):
             + 1j * omega[:, None, None] * s.C[None]
             + 1j * (spin * omega)[:, None, None] * s.G[None]
         )
+        for d, k, c in extra:
+            D = D.at[:, d[:, None], d[None, :]].add(k + 1j * omega[:, None, None] * c)
         return jnp.linalg.solve(D, F)
     n = rotor.n_nodes
     p = node_order(n)
@@ -108,8 +129,13 @@ def solve(rotor, omega, spin, F, *, banded: bool = True):
         K, M, C, G = (m[k][:, None] for m in mats)
         return K - w2 * M + 1j * w1 * C + 1j * ws * G
 
+    diag = combine(0)
+    for b, (_, k, c) in zip(tables, extra):
+        # a bearing to the ground acts on its node's ux and uy: entries (0, 2) of the node's block
+        block = jnp.zeros((omega.shape[0], 4, 4), complex).at[:, 0::2, 0::2].set(k + 1j * omega[:, None, None] * c)
+        diag = diag.at[b.node].add(block)
     Fp = F[:, p, :].reshape(F.shape[0], n, 4, F.shape[-1]).transpose(1, 0, 2, 3)
-    X = _thomas(combine(0), combine(1), combine(2), Fp)  # (n, S, 4, R)
+    X = _thomas(diag, combine(1), combine(2), Fp)  # (n, S, 4, R)
     X = X.transpose(1, 0, 2, 3).reshape(F.shape[0], 4 * n, F.shape[-1])
     inv = np.argsort(p)
     return X[:, inv, :]

@@ -122,7 +122,7 @@ class ModeShapeKind(Kind):
         if len(at) != len(values):
             raise ConfigError(f"{where}.values: {len(values)} values for {len(at)} positions in at, got {values!r}")
         positions = np.asarray(ctx.rotor.node_positions())
-        n1 = 2 * positions.shape[0]
+        n1 = ctx.rotor.plane_size
         direction = string(table, "direction", where, choices=("x", "y"), required=True)
         dofs = tuple(
             2 * on_node(positions, float(a), f"{where}.at[{j}]") + (0 if direction == "x" else n1)
