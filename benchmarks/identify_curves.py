@@ -28,14 +28,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "identify" / "acww1000_runup.toml"
-TRUTH = {
-    "bearing.upper.kxx": 3.0e7,
-    "bearing.upper.kyy": 1.0e8,
-    "bearing.lower.kxx": 5.0e7,
-    "bearing.upper.cxx": 3.0e3,
-    "unbalance.separator.kg_m": 0.01,
-    "unbalance.separator.phase_deg": 40.0,
-}
+sys.path.insert(0, str(ROOT / "identify" / "data"))
+from make_examples import FITTED as TRUTH  # noqa: E402  (the hidden truth of the example data)
 
 
 def one_run():

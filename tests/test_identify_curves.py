@@ -16,7 +16,9 @@ the solver the fit uses.
 
 from __future__ import annotations
 
+import functools
 import json
+import sys
 from pathlib import Path
 
 import jax
@@ -32,15 +34,11 @@ from rotorjax.identify._parameters import parameterise
 from rotorjax.identify.kinds import _solve
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "identify" / "data"))
+import make_examples as examples  # noqa: E402  (the example data's truth and file writers)
+
 STUDY = ROOT / "identify" / "acww1000_runup.toml"
-TRUTH = {
-    "bearing.upper.kxx": 3.0e7,
-    "bearing.upper.kyy": 1.0e8,
-    "bearing.lower.kxx": 5.0e7,
-    "bearing.upper.cxx": 3.0e3,
-    "unbalance.separator.kg_m": 0.01,
-    "unbalance.separator.phase_deg": 40.0,
-}
+TRUTH = examples.FITTED
 LINKS = {
     "bearing.lower.kxx": ["bearing.lower.kyy"],
     "bearing.upper.cxx": ["bearing.upper.cyy", "bearing.lower.cxx", "bearing.lower.cyy"],
@@ -57,10 +55,15 @@ def model_values(truth):
     return out
 
 
-def write_curve(path, rpm, amplitude, phase=None):
-    header = "rpm,amplitude" + (",phase_deg" if phase is not None else "")
-    cols = [rpm, amplitude] + ([phase] if phase is not None else [])
-    np.savetxt(path, np.column_stack(cols), delimiter=",", header=header, comments="", fmt="%.17g")
+write_curve = functools.partial(examples.write_curve, fmt="%.17g")
+write_frf = functools.partial(examples.write_frf, fmt="%.17g")
+
+
+def problem_of(study):
+    """(parameterisation, problem, pairing at the initial values) of a loaded study."""
+    param = parameterise(study.parameters, study.rotor, study.unbalances)
+    prob = rid.make_problem(study.rotor, param, study.measurements)
+    return param, prob, prob.pair_at(param.init())[0]
 
 
 def curves(rotor, truth, rpm, probe=0.15, quantity="displacement"):
@@ -105,14 +108,7 @@ def test_block_tridiagonal_solve_matches_dense():
 
 # ---------------------------------------------------------------------------------------
 # the small model: cheap studies
-SMALL_TRUTH = {
-    "bearing.upper.kxx": 3.0e7,
-    "bearing.upper.kyy": 1.0e8,
-    "bearing.lower.kxx": 5.0e7,
-    "bearing.upper.cxx": 3.0e3,
-    "unbalance.separator.kg_m": 0.01,
-    "unbalance.separator.phase_deg": 40.0,
-}
+SMALL_TRUTH = TRUTH
 SMALL_RPM = np.arange(100.0, 2801.0, 30.0)  # 91 speeds
 
 
@@ -168,8 +164,7 @@ def small_study(tmp_path_factory):
 def test_curve_rows_match_the_library_response(small_study):
     """At the truth the predicted rows are the measured ones (ln amplitude, phase) to 1e-9."""
     _, study, _ = small_study
-    param = parameterise(study.parameters, study.rotor, study.unbalances)
-    prob = rid.make_problem(study.rotor, param, study.measurements)
+    param, prob, pairing = problem_of(study)
     x = np.array([SMALL_TRUTH[p.path] for p in study.parameters])
     z = jnp.asarray(param.natural_from_values(x))
     pairing, _ = prob.pair_at(param.init())
@@ -184,9 +179,7 @@ def test_curve_residual_derivatives_match_central_differences(small_study):
     """d residuals / dz (jacfwd through the block solve, log ratio and wrapped phase) against
     central differences at a point away from the truth, per entry."""
     _, study, _ = small_study
-    param = parameterise(study.parameters, study.rotor, study.unbalances)
-    prob = rid.make_problem(study.rotor, param, study.measurements)
-    pairing, _ = prob.pair_at(param.init())
+    param, prob, pairing = problem_of(study)
     data = prob.data(pairing)
     x = np.array([4e7, 8e7, 6e7, 2e3, 0.007, 25.0])
     z = param.natural_from_values(x)
@@ -215,9 +208,7 @@ def test_two_unbalances_act_together(tmp_path):
     (tmp_path / "s.toml").write_text(text, encoding="utf-8")
     study = rid.load_study(tmp_path / "s.toml")
     assert [u[0] for u in study.unbalances] == ["separator", "coupling"]
-    param = parameterise(study.parameters, study.rotor, study.unbalances)
-    prob = rid.make_problem(study.rotor, param, study.measurements)
-    pairing, _ = prob.pair_at(param.init())
+    param, prob, pairing = problem_of(study)
     x = np.array([1e8, 1e8, 1e8, 1e3, 0.01, 40.0])
     _, _, res = prob.evaluate_z(jnp.asarray(param.natural_from_values(x)), prob.data(pairing))
     assert np.max(np.abs(np.asarray(res))) < 1e-7
@@ -259,9 +250,7 @@ def test_coverage_of_95_percent_intervals(small_study):
     vmapped loop from the truth's neighbourhood; the Laplace 95 % intervals cover the truth in
     90-99 % of the 600 (trial, parameter) cases, and every parameter in at least 85 %."""
     _, study, c = small_study
-    param = parameterise(study.parameters, study.rotor, study.unbalances)
-    prob = rid.make_problem(study.rotor, param, study.measurements)
-    pairing, _ = prob.pair_at(param.init())
+    param, prob, pairing = problem_of(study)
     x_true = np.array([SMALL_TRUTH[p.path] for p in study.parameters])
     z_true = param.natural_from_values(x_true)
     rng = np.random.default_rng(7)
@@ -377,9 +366,7 @@ def test_frf_rows_match_dense_receptance(tmp_path):
         e[i] = 1.0
         A.append(-(w**2) * np.linalg.solve(K - w**2 * M + 1j * w * (C + spin * G), e)[j])
     A = np.asarray(A)
-    np.savetxt(
-        tmp_path / "f.csv", np.column_stack([hz, A.real, A.imag]), delimiter=",", header="hz,real,imag", comments=""
-    )
+    write_frf(tmp_path / "f.csv", hz, A)
     (tmp_path / "s.toml").write_text(
         'model = "rotor.toml"\n[[measurement]]\nkind = "frf"\nfile = "f.csv"\ninput = {at = 1.2, direction = "x"}\n'
         'output = {at = 0.15, direction = "y"}\nquantity = "accelerance"\nrpm = 600.0\n'
@@ -387,9 +374,7 @@ def test_frf_rows_match_dense_receptance(tmp_path):
         encoding="utf-8",
     )
     study = rid.load_study(tmp_path / "s.toml")
-    param = parameterise(study.parameters, study.rotor, study.unbalances)
-    prob = rid.make_problem(study.rotor, param, study.measurements)
-    pairing, _ = prob.pair_at(param.init())
+    param, prob, pairing = problem_of(study)
     rows, _, r = prob.evaluate_z(jnp.asarray(param.natural_from_values([3e7])), prob.data(pairing))
     np.testing.assert_allclose(np.exp(np.asarray(rows)[:20]), np.abs(A), rtol=1e-9)
     assert np.max(np.abs(np.asarray(r))) < 1e-7
@@ -417,9 +402,7 @@ def test_mode_shape_rows_and_recovery(tmp_path):
         encoding="utf-8",
     )
     study = rid.load_study(tmp_path / "s.toml")
-    param = parameterise(study.parameters, study.rotor, study.unbalances)
-    prob = rid.make_problem(study.rotor, param, study.measurements)
-    pairing, _ = prob.pair_at(param.init())
+    param, prob, pairing = problem_of(study)
     _, _, r = prob.evaluate_z(jnp.asarray(param.natural_from_values([3e7])), prob.data(pairing))
     # the values are the real part of a lightly damped (complex) mode: 4e-8 off its best real
     # scaling (4e-6 sigma); the frequency row to rounding
@@ -474,14 +457,7 @@ def test_curve_kinds_on_machines_with_tables_and_housings(tmp_path, case):
         write_curve(tmp_path / f"{d}.csv", rpm, amp, ph)
     hz = np.linspace(2.0, 60.0, 30)
     H = np.asarray(rj.frf(rotor, 1500.0, hz, inputs=[(1.2, "x")], outputs=[(0.15, "y")]).receptance)[:, 0, 0]
-    np.savetxt(
-        tmp_path / "f.csv",
-        np.column_stack([hz, H.real, H.imag]),
-        delimiter=",",
-        header="hz,real,imag",
-        comments="",
-        fmt="%.17g",
-    )
+    write_frf(tmp_path / "f.csv", hz, H)
     mo = rj.modes(rotor, 1500.0, count=4, reduction="full")
     nodes = [0, 2, 4, 8]
     p = np.asarray(mo.shape)[0, [rotor.plane_size + 2 * i for i in nodes]]  # y at the sensors
@@ -500,10 +476,8 @@ def test_curve_kinds_on_machines_with_tables_and_housings(tmp_path, case):
         encoding="utf-8",
     )
     study = rid.load_study(tmp_path / "s.toml")
-    param = parameterise(study.parameters, study.rotor, study.unbalances)
-    prob = rid.make_problem(study.rotor, param, study.measurements)
+    param, prob, pairing = problem_of(study)
     assert prob.plan.response.banded == (case != "housing")
-    pairing, _ = prob.pair_at(param.init())
     rows, _, _ = prob.evaluate_z(jnp.asarray(param.natural_from_values([0.01])), prob.data(pairing))
     rows = np.asarray(rows)
     got = {mm.name: rows[s] for mm, s in zip(prob.plan.measurements, prob.plan.slices)}

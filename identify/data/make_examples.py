@@ -45,6 +45,16 @@ TRUTH = {
     "bearing.lower.cyy": 3.0e3,
 }
 UNBALANCE = (1.2, 0.01, 40.0)  # at m, kg m, phase deg
+#: the hidden truth as the run-up study (identify/acww1000_runup.toml) fits it: its parameter
+#: paths (links: lower kyy = kxx, every damping = upper cxx) and the unbalance "separator"
+FITTED = {
+    "bearing.upper.kxx": TRUTH["bearing.upper.kxx"],
+    "bearing.upper.kyy": TRUTH["bearing.upper.kyy"],
+    "bearing.lower.kxx": TRUTH["bearing.lower.kxx"],
+    "bearing.upper.cxx": TRUTH["bearing.upper.cxx"],
+    "unbalance.separator.kg_m": UNBALANCE[1],
+    "unbalance.separator.phase_deg": UNBALANCE[2],
+}
 RPM = np.arange(100.0, 2801.0, 10.0)  # 271 speeds
 PROBE = 0.15
 SEED = 20260
@@ -70,10 +80,17 @@ def noisy(amplitude, phase_deg, rng, rel=AMPLITUDE_NOISE, deg=PHASE_NOISE_DEG):
     return a, (p + 180.0) % 360.0 - 180.0
 
 
-def write_curve(path, rpm, amplitude, phase_deg=None):
+def write_curve(path, rpm, amplitude, phase_deg=None, *, fmt="%.10g"):
+    """A run-up curve file `rpm,amplitude[,phase_deg]`."""
     cols = [rpm, amplitude] + ([phase_deg] if phase_deg is not None else [])
     header = "rpm,amplitude" + (",phase_deg" if phase_deg is not None else "")
-    np.savetxt(path, np.column_stack(cols), delimiter=",", header=header, comments="", fmt="%.10g")
+    np.savetxt(path, np.column_stack(cols), delimiter=",", header=header, comments="", fmt=fmt)
+
+
+def write_frf(path, hz, H, *, fmt="%.10g"):
+    """An FRF file `hz,real,imag` of the complex H per frequency."""
+    H = np.asarray(H)
+    np.savetxt(path, np.column_stack([hz, H.real, H.imag]), delimiter=",", header="hz,real,imag", comments="", fmt=fmt)
 
 
 def receptance(rotor, hz, at_in, dir_in, at_out, dir_out, rpm=0.0):
@@ -81,7 +98,7 @@ def receptance(rotor, hz, at_in, dir_in, at_out, dir_out, rpm=0.0):
     s = rj.assembly.assemble(rotor)
     K, M, C, G = (np.asarray(x) for x in (s.K, s.M, s.C, s.G))
     pos = np.asarray(rotor.node_positions())
-    n1 = 2 * rotor.n_nodes
+    n1 = rotor.plane_size
     dof = lambda at, d: 2 * int(np.argmin(np.abs(pos - at))) + (0 if d == "x" else n1)
     i, j = dof(at_in, dir_in), dof(at_out, dir_out)
     spin = rpm * np.pi / 30.0
@@ -108,14 +125,7 @@ def main():
     H = H.real * (1 + AMPLITUDE_NOISE * rng.standard_normal(H.shape)) + 1j * H.imag * (
         1 + AMPLITUDE_NOISE * rng.standard_normal(H.shape)
     )
-    np.savetxt(
-        HERE / "impact_frf.csv",
-        np.column_stack([hz, H.real, H.imag]),
-        delimiter=",",
-        header="hz,real,imag",
-        comments="",
-        fmt="%.10g",
-    )
+    write_frf(HERE / "impact_frf.csv", hz, H)
     print(f"wrote 4 run-up curves ({RPM.size} speeds) and impact_frf.csv ({hz.size} lines) into {HERE}")
 
 

@@ -141,7 +141,10 @@ def text(result: Identification) -> str:
     if result.candidates:
         L.append(
             f"global search: {result.candidates} candidates screened over the bounds ({result.screen_s:.2f} s), "
-            f"local fits from the initial values and the {len(result.start_losses) - 1} best distinct ones"
+            + (
+                result.search
+                or f"local fits from the initial values and the {len(result.start_losses) - 1} best distinct ones"
+            )
         )
     L.append("")
     L.append("Measurements (predicted at the start and at the fit; pairing at the fit):")

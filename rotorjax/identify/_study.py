@@ -190,6 +190,13 @@ class Problem:
 
         return jax.jit(ev)
 
+    def evaluate(self, z, data):
+        """(predicted, positions, residuals) at z: by `evaluate_and_jacobian_z`, so that every
+        evaluation after the fit runs one compiled program (its Jacobian costs little next to
+        a compilation)."""
+        hz, pos, r, _ = self.evaluate_and_jacobian_z(z, data)
+        return hz, pos, r
+
     @functools.cached_property
     def jacobian_z(self):
         """jit: (z, data) -> d residuals / dz (forward mode)."""
@@ -302,6 +309,7 @@ class Identification:
     threshold: float = float("nan")  # chi-square below which a solution is acceptable
     candidates: int = 0  # candidates screened
     screen_s: float = 0.0
+    search: str = ""  # how the starts were found (the report's global-search line)
 
     @property
     def residual_hz(self):
@@ -489,11 +497,12 @@ def _local_round(problem: Problem, study, u_starts, pairings, options, repaired)
         # would nearest pairing at the optimum choose other modes than the fit tracked?
         z_best = param.natural_from_u(jnp.asarray(u_best))
         again, _ = problem.pair_at(u_best)
-        hz_old, pos_old, r_old = (np.asarray(a) for a in problem.evaluate_z(z_best, problem.data(pairing)))
-        hz_new, pos_new, _ = (np.asarray(a) for a in problem.evaluate_z(z_best, problem.data(again)))
+        hz_old, pos_old, r_old, J_best = (
+            np.asarray(a) for a in problem.evaluate_and_jacobian_z(z_best, problem.data(pairing))
+        )
+        hz_new, pos_new, _ = (np.asarray(a) for a in problem.evaluate(z_best, problem.data(again)))
         # a parameter saturated at a bound while the loss would fall moving back inside: the
         # bounded transform's derivative vanishes there, so the fit cannot return by itself
-        J_best = np.asarray(problem.jacobian_z(z_best, problem.data(pairing)))
         g_best = 2.0 * J_best.T @ r_old
         trapped = [
             i
@@ -601,7 +610,13 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
     proposed = kinds.search_starts(problem, problem.data(start_pairing), make_problem, seed=study.seed, quiet=quiet)
     if proposed is not None:
         rounds, n_screened = [np.asarray(proposed)], kinds.screened(problem)
+        search = (
+            "the unbalances solved linearly at every candidate; local fits of the remaining parameters from "
+            "the best distinct candidates, then every parameter from "
+            + ("the best optimum" if len(proposed) == 1 else f"the {len(proposed)} best distinct optima")
+        )
     else:
+        search = ""
         rounds, n_screened = _start_rounds(problem, study, u_init, quiet)
     t_screen = time.perf_counter() - t_screen
     repaired = []
@@ -644,7 +659,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
     z = np.asarray(param.natural_from_u(jnp.asarray(u_best)))
     hz, pos, r, J = (np.asarray(a) for a in full.evaluate_and_jacobian_z(jnp.asarray(z), data))
     if full is not problem:
-        hz_reduced = np.asarray(problem.evaluate_z(jnp.asarray(z), data)[0])
+        hz_reduced = np.asarray(problem.evaluate(jnp.asarray(z), data)[0])
         off = float(np.max(np.abs(hz - hz_reduced) / problem.sigma))
         if not off <= FIT_BASIS_TOLERANCE_SIGMA:
             one = jax.tree_util.tree_map(lambda a: jnp.asarray(a)[None], data)
@@ -666,7 +681,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
                 "finished on the full model"
             )
     values = np.asarray(param.values_from_natural(jnp.asarray(z)))
-    hz0, _, _ = problem.evaluate_z(param.natural_from_u(jnp.asarray(u_init)), problem.data(start_pairing))
+    hz0, _, _ = problem.evaluate(param.natural_from_u(jnp.asarray(u_init)), problem.data(start_pairing))
     unc = analyse(J, problem.n_data, param.column_scales)
     bounds = param.at_bound(z)
     loss = float(r @ r)
@@ -737,6 +752,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
         threshold=threshold,
         candidates=n_screened,
         screen_s=t_screen,
+        search=search,
     )
 
 
@@ -770,8 +786,9 @@ def _solutions(problem, study, res, pairings, best, z_best, J_best, loss_best, h
             Js.append(np.full_like(J_best, np.nan))
             preds.append(np.full(problem.n_data, np.nan))
             continue
-        Js.append(np.asarray(problem.jacobian_z(jnp.asarray(zs[b]), d)))
-        preds.append(np.asarray(problem.evaluate_z(jnp.asarray(zs[b]), d)[0]))
+        hz_b, _, _, J_b = problem.evaluate_and_jacobian_z(jnp.asarray(zs[b]), d)
+        Js.append(np.asarray(J_b))
+        preds.append(np.asarray(hz_b))
     order = np.argsort(np.where(np.isfinite(losses), losses, np.inf), kind="stable")
     order = np.array([best] + [int(i) for i in order if i != best], dtype=int)
     groups = cluster(zs[order], losses[order], [Js[i] for i in order], scales=scales)
@@ -803,7 +820,7 @@ def _solutions(problem, study, res, pairings, best, z_best, J_best, loss_best, h
         um = np.asarray(param.u_from_natural(jnp.asarray(zm)))
         try:
             pm, _ = problem.pair_at(um)
-            hm, _, rm = (np.asarray(a) for a in problem.evaluate_z(jnp.asarray(zm), problem.data(pm)))
+            hm, _, rm = (np.asarray(a) for a in problem.evaluate(jnp.asarray(zm), problem.data(pm)))
             lm = float(rm @ rm)
         except PairingError:
             lm = np.inf

@@ -140,7 +140,7 @@ def make_plan(measurements, rotor, unbalances=()) -> Plan:
     )
 
 
-def predict(plan: Plan, rotor, unbalance, pairing, reduction="full", *, spectral=True):
+def predict(plan: Plan, rotor, unbalance, pairing, reduction="full", *, spectral=True, bases=None):
     """Predicted rows (R,) and paired positions (M,: 0 where a kind pairs nothing).
 
     Arguments:
@@ -151,6 +151,8 @@ def predict(plan: Plan, rotor, unbalance, pairing, reduction="full", *, spectral
         pairing: arrays of `rotorjax.identify.pair` for the spectral measurements.
         reduction: of the modes and critical speeds ("full" or a basis size).
         spectral: False: the spectral rows are left at 0 (their caller fills them).
+        bases: the run-up curves' `_response.bases` of `rotor` when the caller has them
+            (not solved again).
     """
     R = plan.measured.shape[0]
     rows = jnp.zeros(R)
@@ -160,7 +162,7 @@ def predict(plan: Plan, rotor, unbalance, pairing, reduction="full", *, spectral
         rows = rows.at[plan.spectral_rows].set(hz)
         pos = pos.at[np.asarray(plan.spectral_index)].set(p)
     if plan.response is not None:
-        rows = _response.predict_rows(plan.response, rotor, unbalance, rows, plan.response_slices)
+        rows = _response.predict_rows(plan.response, rotor, unbalance, rows, plan.response_slices, bs=bases)
     for i in plan.direct_index:
         rows = rows.at[plan.slices[i]].set(plan.measurements[i].predict_rows(rotor))
     return rows, pos

@@ -112,13 +112,13 @@ def frf_rows(rotor, p: ResponsePlan, f, dofs):
     return rows(f, H)
 
 
-def predict_rows(p: ResponsePlan, rotor, unbalance, out, slices):
+def predict_rows(p: ResponsePlan, rotor, unbalance, out, slices, *, bs=None):
     """`out` (all rows) with the rows of every response measurement set; `slices`: per
-    measurement of `p.curves + p.frfs`, its rows."""
+    measurement of `p.curves + p.frfs`, its rows; `bs`: `bases(rotor, p)` when known."""
     k = 0
     if p.curves:
         c = complex_unbalance(*unbalance)
-        for curve, (HX, HY) in zip(p.curves, bases(rotor, p)):
+        for curve, (HX, HY) in zip(p.curves, bases(rotor, p) if bs is None else bs):
             out = out.at[slices[k]].set(rows(curve, predicted(curve, HX, HY, c)))
             k += 1
     for f, dofs in zip(p.frfs, p.frf_dofs):

@@ -42,6 +42,11 @@ MIN_SCREEN = 128
 THIN = 3
 #: local fits of the projected problem
 LOCAL_STARTS = 6
+#: two local optima closer than this in every coordinate (fraction of the range) are one
+DISTINCT = 1e-3
+#: candidates per call of the compiled screening program (the same program then gives the
+#: unbalances of the local optima)
+CHUNK = 32
 
 
 def _unbalance_columns(problem):
@@ -84,7 +89,9 @@ def _thinned(problem, make_problem):
 
 
 def _projected(problem, cols, kept):
-    """residuals(u_kept, data) with the unbalances solved linearly, and the unbalance map."""
+    """evaluate(u_kept, data) -> (residuals, values x, kg_m (U,), phase_deg (U,)) with the
+    unbalances solved linearly (one forced-response solve per evaluation), and residuals(u_kept,
+    data), its first part."""
     from . import predict, weighted
 
     par = problem.parameterisation
@@ -93,24 +100,23 @@ def _projected(problem, cols, kept):
     u_base = jnp.asarray(par.init())
     lo = np.array([p.lower for p in par.parameters])
     hi = np.array([p.upper for p in par.parameters])
+    ik = np.array([a for a, _ in cols])
 
-    def unbalance(u_kept, data):
+    def evaluate(u_kept, data):
         u = u_base.at[kept].set(u_kept)
         x = par.values(u)
         rotor = par.apply_values(problem.rotor, x)
         bs = _response.bases(rotor, plan.response)
         c = _response.linear_unbalance(plan.response, bs, data["hz"], plan.sigma, plan.response_slices)
         kg, ph = _response.unbalance_values(c)
-        ik = np.array([a for a, _ in cols])
         kg = jnp.clip(kg, lo[ik] * (1 + 1e-9), hi[ik] * (1 - 1e-9))
-        return rotor, x, kg, ph
+        rows, _ = predict(plan, rotor, (kg, ph), data["pairing"], bases=bs)
+        return weighted(plan, rows, data["hz"]), x, kg, ph
 
     def residuals(u_kept, data):
-        rotor, _, kg, ph = unbalance(u_kept, data)
-        rows, _ = predict(plan, rotor, (kg, ph), data["pairing"])
-        return weighted(plan, rows, data["hz"])
+        return evaluate(u_kept, data)[0]
 
-    return residuals, unbalance
+    return evaluate, residuals
 
 
 def screen_size(problem) -> int:
@@ -139,7 +145,7 @@ def starts(problem, data, make_problem, *, seed=0, quiet=True, tolerance=1e-8):
     par = problem.parameterisation
     thin = _thinned(problem, make_problem)
     tdata = thin.data(data["pairing"])
-    res_thin, _ = _projected(thin, cols, kept)
+    ev_thin, res_thin = _projected(thin, cols, kept)
     k = len(kept)
     if k == 0:
         u_cands = np.zeros((1, 0))
@@ -149,8 +155,24 @@ def starts(problem, data, make_problem, *, seed=0, quiet=True, tolerance=1e-8):
         q = _latin_hypercube(n, k, rng)
         u_cands = np.log(q) - np.log1p(-q)
         u_cands = np.concatenate([np.asarray(par.init())[kept][None], u_cands], axis=0)
-    loss = jax.jit(lambda U: jax.vmap(lambda u: jnp.sum(res_thin(u, tdata) ** 2))(U))(jnp.asarray(u_cands))
-    loss = np.where(np.isfinite(np.asarray(loss)), np.asarray(loss), np.inf)
+
+    # one compiled program for the screening (in chunks of CHUNK candidates) and for the
+    # unbalances of the local optima: (loss, values, kg_m, phase_deg) per candidate
+    def one(u):
+        r, x, kg, ph = ev_thin(u, tdata)
+        return r @ r, x, kg, ph
+
+    chunk = jax.jit(jax.vmap(one))
+
+    def evaluate(U):
+        U = np.asarray(U, dtype=float)
+        n = U.shape[0]
+        pad = np.concatenate([U, np.repeat(U[-1:], (-n) % CHUNK, axis=0)])
+        parts = [chunk(jnp.asarray(pad[i : i + CHUNK])) for i in range(0, pad.shape[0], CHUNK)]
+        return [np.concatenate([np.asarray(p[j]) for p in parts])[:n] for j in range(4)]
+
+    loss = evaluate(u_cands)[0]
+    loss = np.where(np.isfinite(loss), loss, np.inf)
     order = np.argsort(loss)
     chosen = []
     for i in order:  # distinct: at least 10 % of the range apart in some coordinate
@@ -168,13 +190,19 @@ def starts(problem, data, make_problem, *, seed=0, quiet=True, tolerance=1e-8):
         u_loc, l_loc = np.asarray(res.u), np.asarray(res.loss)
     else:
         u_loc, l_loc = np.asarray(u0), np.zeros(1)
-    best = np.argsort(np.where(np.isfinite(l_loc), l_loc, np.inf))
-    _, full_unb = _projected(problem, cols, kept)
+    best = [int(i) for i in np.argsort(np.where(np.isfinite(l_loc), l_loc, np.inf))]
+    # the two best distinct optima (local fits that ended at the same point count once)
+    sig = lambda u: 1.0 / (1.0 + np.exp(-u))
+    picked = [best[0]]
+    for i in best[1:]:
+        if np.isfinite(l_loc[i]) and np.max(np.abs(sig(u_loc[i]) - sig(u_loc[best[0]])), initial=0.0) > DISTINCT:
+            picked.append(i)
+            break
+    _, xs, kgs, phs = evaluate(u_loc[np.array(picked)])
     out = []
-    for i in best[:2]:
-        _, x, kg, ph = full_unb(jnp.asarray(u_loc[i]), data)
+    for x, kg, ph in zip(xs, kgs, phs):
         x = np.array(x)
-        for (a, b), g, p in zip(cols, np.asarray(kg), np.asarray(ph)):
+        for (a, b), g, p in zip(cols, kg, ph):
             lo, hi = par.parameters[b].lower, par.parameters[b].upper
             turns = np.ceil((lo - p) / 360.0)  # the phase moved by whole turns into its bounds
             p = p + 360.0 * max(turns, 0.0) - 360.0 * max(np.ceil((p - hi) / 360.0), 0.0)

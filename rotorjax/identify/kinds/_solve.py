@@ -34,19 +34,14 @@ def node_order(n_nodes: int) -> np.ndarray:
 
 
 def is_block_tridiagonal(rotor) -> bool:
-    """True when K, M, C and G of the concrete `rotor` are block tridiagonal node by node
-    (a structural check: entries outside the band are exactly zero)."""
-    if rotor.n_dof != 4 * rotor.n_nodes:
+    """True when K, M, C and G of `rotor` are block tridiagonal node by node: a structural
+    fact (no assembly), since beam elements couple neighbouring nodes and disks act at one;
+    it holds when the model has no DOFs besides the shaft nodes' (no housings) and every
+    support element acts at a single node (a bearing to the ground: its x and y)."""
+    n1 = rotor.plane_size
+    if n1 != 2 * rotor.n_nodes:
         return False
-    s = assemble(rotor)
-    p = node_order(rotor.n_nodes)
-    node = np.arange(rotor.n_dof) // 4
-    outside = np.abs(node[:, None] - node[None, :]) > 1
-    for A in (s.K, s.M, s.C, s.G):
-        A = np.asarray(A)[np.ix_(p, p)]
-        if np.any(A[outside] != 0):
-            return False
-    return True
+    return all(len({(d % n1) // 2 for d in s.dofs(rotor)}) == 1 for s in rotor.supports)
 
 
 def _blocks(A, n):

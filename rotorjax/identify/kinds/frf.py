@@ -22,17 +22,17 @@ import math
 
 import numpy as np
 
-from .._tables import ConfigError, keys, num, number_pair, on_node, string
+from .._tables import ConfigError, keys, num, on_node, string
 from ._base import Kind
-from ._csv import MIN_ROWS, read_columns
-from .response_curve import DEFAULT_SIGMA_PHASE_DEG, DEFAULT_SIGMA_REL
+from ._csv import read_columns
+from ._curve import CurveRows, check_positive, in_range, phase_sigma, relative_sigma
 
 QUANTITIES = {"receptance": ("m/N", 0), "mobility": ("m/s/N", 1), "accelerance": ("m/s^2/N", 2)}
 DIRECTIONS = ("x", "y")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class TransferFunction:
+class TransferFunction(CurveRows):
     """A measured FRF (fields as in the config; `hz` (S,), `amplitude` |H| and `phase_deg`
     arg H per line; `input`, `output`: (at m, direction)); rows as a phased run-up curve."""
 
@@ -51,38 +51,11 @@ class TransferFunction:
     sigma_text: str = ""
 
     excitation = "force"
-
-    @property
-    def unit(self) -> str:
-        return QUANTITIES[self.quantity][0]
-
-    @property
-    def power(self) -> int:
-        return QUANTITIES[self.quantity][1]
-
-    @property
-    def points(self) -> int:
-        return int(self.hz.shape[0])
-
-    @property
-    def size(self) -> int:
-        return 2 * self.points
+    QUANTITIES = QUANTITIES
 
     @property
     def omega(self) -> np.ndarray:
         return 2.0 * math.pi * self.hz
-
-    @property
-    def rows_measured(self) -> np.ndarray:
-        return np.concatenate([np.log(self.amplitude), np.radians(self.phase_deg)])
-
-    @property
-    def rows_sigma(self) -> np.ndarray:
-        return np.concatenate([self.sigma_log, np.full(self.points, math.radians(self.sigma_phase_deg))])
-
-    @property
-    def rows_wrap(self) -> np.ndarray:
-        return np.concatenate([np.zeros(self.points, bool), np.ones(self.points, bool)])
 
     def describe(self) -> str:
         return KIND.describe(self)
@@ -130,23 +103,12 @@ class FrequencyResponse(Kind):
         else:
             amp, phase = cols["magnitude"], cols["phase_deg"]
             label = "magnitude"
-        for what, v in (("hz", hz), (label, amp)):
-            bad = np.nonzero(v <= 0)[0]
-            if bad.size:
-                raise ConfigError(
-                    f"{where}.file: {name!r} line {int(bad[0]) + 2}, column {what!r}: must be > 0, got {v[bad[0]]:g}"
-                )
-        rng = number_pair(table, "hz_range", where, "Hz")
-        if rng is not None:
-            keep = (hz >= rng[0]) & (hz <= rng[1])
-            if int(keep.sum()) < MIN_ROWS:
-                raise ConfigError(
-                    f"{where}.hz_range: keeps {int(keep.sum())} of the {hz.size} lines of {name!r}; "
-                    f"at least {MIN_ROWS} are needed, got [{rng[0]:g}, {rng[1]:g}]"
-                )
+        check_positive(where, name, {"hz": hz, label: amp})
+        keep = in_range(table, "hz_range", where, hz, "Hz", name, "lines")
+        if keep is not None:
             hz, amp, phase = hz[keep], amp[keep], phase[keep]
-        rel = num(table, "sigma_rel", where, default=DEFAULT_SIGMA_REL, positive=True)
-        sph = num(table, "sigma_phase_deg", where, default=DEFAULT_SIGMA_PHASE_DEG, positive=True)
+        rel = relative_sigma(table, where)
+        sph = phase_sigma(table, where)
         return [
             TransferFunction(
                 self.name,

@@ -36,18 +36,17 @@ import math
 
 import numpy as np
 
-from .._tables import ConfigError, num, number_pair, on_node, string
+from .._tables import ConfigError, num, on_node, string
 from ._base import Kind
-from ._csv import MIN_ROWS, read_columns
+from ._csv import read_columns
+from ._curve import CurveRows, check_positive, in_range, phase_sigma, relative_sigma
 
 DIRECTIONS = ("x", "y", "major")
 QUANTITIES = {"displacement": ("m", 0), "velocity": ("m/s", 1), "acceleration": ("m/s^2", 2)}
-DEFAULT_SIGMA_REL = 0.05
-DEFAULT_SIGMA_PHASE_DEG = 5.0
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class Curve:
+class Curve(CurveRows):
     """A measured response curve (one of the response family: see
     `rotorjax.identify.kinds._response`).
 
@@ -75,44 +74,7 @@ class Curve:
     sigma_text: str = ""
 
     excitation = "unbalance"
-
-    @property
-    def unit(self) -> str:
-        return QUANTITIES[self.quantity][0]
-
-    @property
-    def power(self) -> int:
-        """(i Omega)^power turns a displacement into the quantity."""
-        return QUANTITIES[self.quantity][1]
-
-    @property
-    def points(self) -> int:
-        return int(self.rpm.shape[0])
-
-    @property
-    def size(self) -> int:
-        return self.points * (1 if self.phase_deg is None else 2)
-
-    @property
-    def rows_measured(self) -> np.ndarray:
-        rows = [np.log(self.amplitude)]
-        if self.phase_deg is not None:
-            rows.append(np.radians(self.phase_deg))
-        return np.concatenate(rows)
-
-    @property
-    def rows_sigma(self) -> np.ndarray:
-        rows = [self.sigma_log]
-        if self.phase_deg is not None:
-            rows.append(np.full(self.points, math.radians(self.sigma_phase_deg)))
-        return np.concatenate(rows)
-
-    @property
-    def rows_wrap(self) -> np.ndarray:
-        rows = [np.zeros(self.points, bool)]
-        if self.phase_deg is not None:
-            rows.append(np.ones(self.points, bool))
-        return np.concatenate(rows)
+    QUANTITIES = QUANTITIES
 
     @property
     def omega(self) -> np.ndarray:
@@ -150,20 +112,9 @@ class ResponseCurve(Kind):
                 f'{where}.direction: "major" (the orbit\'s major semi-axis) has no phase, but {name!r} has a '
                 'phase_deg column; use direction = "x" or "y", or drop the column'
             )
-        for label, v in (("rpm", rpm), ("amplitude", amp)):
-            bad = np.nonzero(v <= 0)[0]
-            if bad.size:
-                raise ConfigError(
-                    f"{where}.file: {name!r} line {int(bad[0]) + 2}, column {label!r}: must be > 0, got {v[bad[0]]:g}"
-                )
-        rng = number_pair(table, "rpm_range", where, "rpm")
-        if rng is not None:
-            keep = (rpm >= rng[0]) & (rpm <= rng[1])
-            if int(keep.sum()) < MIN_ROWS:
-                raise ConfigError(
-                    f"{where}.rpm_range: keeps {int(keep.sum())} of the {rpm.size} points of {name!r}; "
-                    f"at least {MIN_ROWS} are needed, got [{rng[0]:g}, {rng[1]:g}]"
-                )
+        check_positive(where, name, {"rpm": rpm, "amplitude": amp})
+        keep = in_range(table, "rpm_range", where, rpm, "rpm", name, "points")
+        if keep is not None:
             rpm, amp = rpm[keep], amp[keep]
             phase = phase[keep] if phase is not None else None
         if "sigma_rel" in table and "sigma" in table:
@@ -175,10 +126,10 @@ class ResponseCurve(Kind):
             sigma_log = sigma / amp
             text = f"{sigma:g} {QUANTITIES[quantity][0]}"
         else:
-            rel = num(table, "sigma_rel", where, default=DEFAULT_SIGMA_REL, positive=True)
+            rel = relative_sigma(table, where)
             sigma_log = np.full(rpm.shape, rel)
             text = f"{100 * rel:g} %"
-        sph = num(table, "sigma_phase_deg", where, default=DEFAULT_SIGMA_PHASE_DEG, positive=True)
+        sph = phase_sigma(table, where)
         if phase is None and "sigma_phase_deg" in table:
             raise ConfigError(f"{where}.sigma_phase_deg: {name!r} has no phase_deg column, got {sph:g}")
         if phase is not None:
