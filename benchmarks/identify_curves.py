@@ -5,8 +5,8 @@
 
     python benchmarks/identify_curves.py [--runs N]
 
-Runs `rotorjax identify CONFIG --json FILE --quiet` as a whole fresh process with the
-persistent compilation cache off (`ROTORJAX_CACHE_DIR=off`: everything compiles, i.e. cold),
+Runs `rotorjax identify CONFIG --json FILE --quiet` as a whole fresh process with an empty
+compilation cache directory (`ROTORJAX_CACHE_DIR`: everything compiles, i.e. cold),
 and prints per run: wall time, the process's CPU time (user + system, from the child's
 rusage) and the 1-minute load average before and after (the machine may be shared: CPU time
 is what the run itself cost, wall time what the load let it have), the exit code and the
@@ -33,8 +33,8 @@ from make_examples import FITTED as TRUTH  # noqa: E402  (the hidden truth of th
 
 
 def one_run():
-    env = dict(os.environ, ROTORJAX_CACHE_DIR="off", PYTHONPATH=str(ROOT))
     with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, ROTORJAX_CACHE_DIR=str(Path(tmp) / "cache"), PYTHONPATH=str(ROOT))
         out = Path(tmp) / "fit.json"
         load0 = os.getloadavg()[0]
         before = resource.getrusage(resource.RUSAGE_CHILDREN)

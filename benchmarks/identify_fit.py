@@ -6,11 +6,13 @@ one fit iteration against the number of elements.
 
 Prints, on whatever machine runs it (with its load average, since the machine may be shared):
 
-* per study under identify/ (every *.toml with [[measurement]] tables): the wall time of
-  `python identify/fit.py STUDY --quiet --json FILE` as a whole process (interpreter start,
-  imports, tracing, compilation, global search, fit, uncertainty, report) with the
-  persistent compilation cache off (`ROTORJAX_CACHE_DIR=off`, "cold"), and the second of two
-  runs sharing a fresh cache directory ("warm"), with the exit code and the loss;
+* per study under identify/ (every *.toml with [[measurement]] tables): the wall and CPU time
+  (user + system, from the child's rusage) of `python identify/fit.py STUDY --quiet --json
+  FILE` as a whole process (interpreter start, imports, tracing, compilation, global search,
+  fit, uncertainty, report) with an empty compilation cache directory (`ROTORJAX_CACHE_DIR`,
+  "cold"), and the second of two runs sharing a fresh cache directory ("warm"), with the exit
+  code, the loss and the 1-minute load average before and after the cold run (the machine may
+  be shared: CPU time is what the run cost, wall time what the load let it have);
 * per element count: the six-parameter problem (identify/six_parameter_anisotropic.toml's
   measurements and parameters on the ACWW model with that many shaft elements), its compiled
   fit loop run for a fixed number of iterations over 8 starts, timed after compilation: the
@@ -25,6 +27,7 @@ import argparse
 import dataclasses
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -45,9 +48,13 @@ def studies():
 
 
 def whole_process(config, cache_dir):
+    """(wall s, CPU s of the process (user + system), exit code, JSON report, 1-minute load
+    average before and after) of one run of identify/fit.py."""
     env = dict(os.environ, ROTORJAX_CACHE_DIR=cache_dir)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "fit.json"
+        load = os.getloadavg()[0]
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t = time.perf_counter()
         rc = subprocess.run(
             [sys.executable, str(ROOT / "identify" / "fit.py"), str(config), "--quiet", "--json", str(out)],
@@ -56,8 +63,10 @@ def whole_process(config, cache_dir):
             stderr=subprocess.DEVNULL,
         ).returncode
         wall = time.perf_counter() - t
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
         doc = json.loads(out.read_text()) if out.exists() else {}
-    return wall, rc, doc
+    return wall, cpu, rc, doc, (load, os.getloadavg()[0])
 
 
 def per_iteration(elements: int, iterations: int = 5, starts: int = 8):
@@ -109,6 +118,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--studies", nargs="*", help="study file names under identify/ (default: all)")
     ap.add_argument("--elements", nargs="*", type=int, default=[24, 96, 400])
+    ap.add_argument("--skip", nargs="*", default=[], help="study file names to leave out")
     ap.add_argument("--no-warm", action="store_true", help="cold runs only")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "identify_fit.json"))
     a = ap.parse_args()
@@ -118,26 +128,33 @@ def main():
     print(f"jax {jax.__version__}, {os.cpu_count()} CPUs, load average {load:.1f}")
     rows = []
     chosen = studies() if not a.studies else [ROOT / "identify" / s for s in a.studies]
+    chosen = [c for c in chosen if c.name not in a.skip]
     for config in chosen:
-        cold, rc, doc = whole_process(config, "off")
-        warm = None
+        with tempfile.TemporaryDirectory() as empty:  # cold: an empty compilation cache
+            cold, cold_cpu, rc, doc, loads = whole_process(config, empty)
+        warm = warm_cpu = None
         if not a.no_warm:
             with tempfile.TemporaryDirectory() as cache:
                 whole_process(config, cache)
-                warm, _, _ = whole_process(config, cache)
+                warm, warm_cpu, _, _, _ = whole_process(config, cache)
         row = {
             "study": config.name,
             "cold_s": cold,
+            "cold_cpu_s": cold_cpu,
             "warm_s": warm,
+            "warm_cpu_s": warm_cpu,
             "exit": rc,
+            "converged": doc.get("converged"),
             "loss": doc.get("loss"),
             "solutions": len(doc.get("solutions", [])),
+            "load_average_cold": list(loads),
             "load_average": os.getloadavg()[0],
         }
         rows.append(row)
+        w = "-" if warm is None else f"{warm:.1f} s (cpu {warm_cpu:.1f} s)"
         print(
-            f"{config.name:34s} cold {cold:6.1f} s  warm {warm if warm is None else round(warm, 1)} s  "
-            f"exit {rc}  loss {row['loss']}  solutions {row['solutions']}  (load {row['load_average']:.1f})",
+            f"{config.name:34s} cold {cold:6.1f} s (cpu {cold_cpu:.1f} s)  warm {w}  exit {rc}  loss {row['loss']}  "
+            f"solutions {row['solutions']}  (load {loads[0]:.1f} -> {loads[1]:.1f})",
             flush=True,
         )
     costs = []

@@ -11,13 +11,14 @@ ordinary fit:
    linearised residuals (P - Y) / Y). The remaining problem has only the other parameters,
    and its residuals never suffer from a wrong unbalance;
 2. screening: a Latin-hypercube design over the bounds of the other parameters (natural
-   coordinates, `SCREEN_PER_PARAMETER` x P candidates), evaluated in one vmapped call on
-   every `THIN`-th point of the curves;
+   coordinates, `SCREEN_PER_PARAMETER` x P candidates), evaluated by one compiled, vmapped
+   program (in chunks of `CHUNK`) on every `THIN`-th point of the curves;
 3. local fits: Levenberg-Marquardt on the projected problem (thinned curves) from the
    `LOCAL_STARTS` best distinct candidates, all in one vmapped loop;
-4. the best of them, with its projected unbalance, becomes a starting point of the ordinary
-   fit of every parameter on the full curves (which then ends at the optimum of the stated
-   residuals, and gives the Laplace intervals).
+4. the best of them and the next distinct one (optima that coincide count once), with their
+   projected unbalances (from the screening's program), become the starting points of the
+   ordinary fit of every parameter on the full curves (which then ends at the optimum of the
+   stated residuals, and gives the Laplace intervals).
 
 It applies when every study unbalance has both its amount and its phase fitted (and no link
 ties them to other values) and at least one curve has a phase.
