@@ -47,21 +47,25 @@ def studies():
     return out
 
 
-def whole_process(config, cache_dir):
-    """(wall s, CPU s of the process (user + system), exit code, JSON report, 1-minute load
-    average before and after) of one run of identify/fit.py."""
+def whole_process(config, cache_dir, limit=None):
+    """(wall s, CPU s of the process (user + system), exit code ("timeout" past `limit` s),
+    JSON report, 1-minute load average before and after) of one run of identify/fit.py."""
     env = dict(os.environ, ROTORJAX_CACHE_DIR=cache_dir)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "fit.json"
         load = os.getloadavg()[0]
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t = time.perf_counter()
-        rc = subprocess.run(
-            [sys.executable, str(ROOT / "identify" / "fit.py"), str(config), "--quiet", "--json", str(out)],
-            env=env,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        ).returncode
+        try:
+            rc = subprocess.run(
+                [sys.executable, str(ROOT / "identify" / "fit.py"), str(config), "--quiet", "--json", str(out)],
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                timeout=limit,
+            ).returncode
+        except subprocess.TimeoutExpired:
+            rc = "timeout"  # the child is killed; wall = the limit
         wall = time.perf_counter() - t
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -119,6 +123,7 @@ def main():
     ap.add_argument("--studies", nargs="*", help="study file names under identify/ (default: all)")
     ap.add_argument("--elements", nargs="*", type=int, default=[24, 96, 400])
     ap.add_argument("--skip", nargs="*", default=[], help="study file names to leave out")
+    ap.add_argument("--limit", type=float, default=None, help="seconds after which a run is stopped (timeout)")
     ap.add_argument("--no-warm", action="store_true", help="cold runs only")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "identify_fit.json"))
     a = ap.parse_args()
@@ -131,12 +136,12 @@ def main():
     chosen = [c for c in chosen if c.name not in a.skip]
     for config in chosen:
         with tempfile.TemporaryDirectory() as empty:  # cold: an empty compilation cache
-            cold, cold_cpu, rc, doc, loads = whole_process(config, empty)
+            cold, cold_cpu, rc, doc, loads = whole_process(config, empty, a.limit)
         warm = warm_cpu = None
-        if not a.no_warm:
+        if not a.no_warm and rc != "timeout":
             with tempfile.TemporaryDirectory() as cache:
-                whole_process(config, cache)
-                warm, warm_cpu, _, _, _ = whole_process(config, cache)
+                whole_process(config, cache, a.limit)
+                warm, warm_cpu, _, _, _ = whole_process(config, cache, a.limit)
         row = {
             "study": config.name,
             "cold_s": cold,
@@ -166,7 +171,14 @@ def main():
             f"({c['starts']} starts), compile {c['compile_s']:.1f} s",
             flush=True,
         )
-    doc = {"load_average_start": load, "cpus": os.cpu_count(), "studies": rows, "per_iteration": costs}
+    doc = {
+        "load_average_start": load,
+        "cpus": os.cpu_count(),
+        "cache": "cold: an empty ROTORJAX_CACHE_DIR; warm: the second of two runs sharing one",
+        "limit_s": a.limit,
+        "studies": rows,
+        "per_iteration": costs,
+    }
     Path(a.out).write_text(json.dumps(doc, indent=1) + "\n")
     print(f"-> {a.out}")
 
