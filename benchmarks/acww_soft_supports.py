@@ -9,6 +9,12 @@ Prints, per example and loss factor eta (bearing damping c = eta k / (2 pi 20 Hz
 0.01 kg m of unbalance at the separator, and the 1X critical speeds (Hz, whirl +1/-1) below 40 Hz.
 """
 
+import os
+
+# BLAS single-threaded, as the ROSS side and the `rotorjax` command: on 2 shared cores
+# OpenBLAS threads slow the small solves of these models by 10-100x (set before numpy loads)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import numpy as np
 
 import rotorjax as rj

@@ -27,6 +27,11 @@ import time
 import tomllib
 from pathlib import Path
 
+# BLAS single-threaded, as the ROSS side and the `rotorjax` command: on 2 shared cores
+# OpenBLAS threads slow the small solves of these models by 10-100x (set before numpy loads)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
 HERE = Path(__file__).resolve().parent
 
 TABLE = dict(

@@ -9,6 +9,12 @@ bearing-stiffness variants, naming the device. The isotropic and Hermitian paths
 
 from __future__ import annotations
 
+import os
+
+# BLAS single-threaded, as the ROSS side and the `rotorjax` command: on 2 shared cores
+# OpenBLAS threads slow the small solves of these models by 10-100x (set before numpy loads)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import argparse
 import time
 

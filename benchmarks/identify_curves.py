@@ -26,6 +26,11 @@ import tempfile
 import time
 from pathlib import Path
 
+# BLAS single-threaded, as the ROSS side and the `rotorjax` command: on 2 shared cores
+# OpenBLAS threads slow the small solves of these models by 10-100x (set before numpy loads)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "identify" / "acww1000_runup.toml"
 TRUTH = {

@@ -31,6 +31,11 @@ import tempfile
 import time
 from pathlib import Path
 
+# BLAS single-threaded, as the ROSS side and the `rotorjax` command: on 2 shared cores
+# OpenBLAS threads slow the small solves of these models by 10-100x (set before numpy loads)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
