@@ -38,14 +38,23 @@ def log_decs(rotor, rpm, count):
     return -2 * np.pi * lam.real / lam.imag
 
 
-def onset(rotor, lo, hi, count, steps=41):
-    """Lowest zero crossing of the smallest log decrement (numpy reference + brentq)."""
-    grid = np.linspace(lo, hi, steps)
-    g = [log_decs(rotor, r, count).min() for r in grid]
-    for a, b, ga, gb in zip(grid[:-1], grid[1:], g[:-1], g[1:]):
-        if ga > 0 >= gb:
-            return brentq(lambda r: log_decs(rotor, r, count).min(), a, b, xtol=1e-12, rtol=1e-15)
-    return None
+def onset(rotor, near_rpm, count, width=0.05):
+    """The zero crossing of the smallest log decrement within `width` (relative) of
+    `near_rpm`: numpy's inverse state matrix (as `log_decs`, the matrices assembled once)
+    and brentq to rounding."""
+    M, C, G, K = matrices(rotor)
+    n = K.shape[0]
+    KM, KC, KG = (np.linalg.solve(K, X) for X in (M, C, G))
+
+    def g(rpm):
+        B = np.block([[-(KC + rpm * RPM * KG), -KM], [np.eye(n), np.zeros((n, n))]])
+        mu = sl.eigvals(B)
+        lam = 1.0 / mu[np.abs(mu) > 0]
+        lam = lam[lam.imag > 0]
+        lam = lam[np.argsort(lam.imag)][:count]
+        return (-2 * np.pi * lam.real / lam.imag).min()
+
+    return brentq(g, near_rpm * (1 - width), near_rpm * (1 + width), xtol=1e-13, rtol=1e-15)
 
 
 def receptance(rotor, rpm, hz, i, o):
@@ -71,6 +80,29 @@ def fd(f, rotor, paths, rel=1e-6):
         h = rel * abs(v)
         out.append((f(rj.replace_values(rotor, {p: v + h})) - f(rj.replace_values(rotor, {p: v - h}))) / (2 * h))
     return np.array(out)
+
+
+def fd4(f, rotor, paths, step=1e-3):
+    """d f / d p by the 4-point central difference in ln p (relative step `step`; truncation
+    ~step^4 ~1e-12, roundoff ~1e-16 / step of f per unit ln p), per path."""
+    out = []
+    for p in paths:
+        v = float(rj.get_value(rotor, p))
+        at = lambda k, p=p, v=v: f(rj.replace_values(rotor, {p: v * np.exp(k * step)}))
+        out.append((8 * (at(1) - at(-1)) - (at(2) - at(-2))) / (12 * step * v))
+    return np.array(out)
+
+
+def assert_derivatives(g, ref, rotor, paths, value, *, rtol=1e-6, floor=1e-4):
+    """Per-entry agreement of derivatives d y / d p: |g - ref| <= rtol x max(|ref|, floor x
+    |value| / |p|), i.e. relative, except entries whose relative sensitivity |d ln y / d ln p|
+    is below `floor`, which are checked absolutely to rtol x floor x |value| per unit ln p."""
+    g, ref = np.asarray(g, dtype=float), np.asarray(ref, dtype=float)
+    p = np.abs([float(rj.get_value(rotor, q)) for q in paths])
+    bound = rtol * np.maximum(np.abs(ref), floor * np.abs(value) / p)
+    err = np.abs(g - ref)
+    assert np.all(err <= bound), {q: (a, b, e / (b / rtol)) for q, a, b, e in zip(paths, g, ref, err)}
+    return float(np.max(err / (bound / rtol)))
 
 
 def ad(f, rotor, paths):

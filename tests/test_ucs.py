@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 import scipy.linalg as sl
-from _ross_data import DATA, ad, fd, model
+from _ross_data import DATA, assert_derivatives, fd4, model
 from test_cli import one_line_error, run
 from test_stability import write
 
@@ -24,34 +24,38 @@ def test_ucs_matches_ross(key):
     np.testing.assert_allclose(u.frequency_hz, ref["frequency_hz"], rtol=1e-6)
 
 
-def ucs_ref(rotor, k, j):
-    """Frequency j (Hz) from scipy.linalg.eigh(Mp, Kp + k P) (largest 1 / w^2 first)."""
+def ucs_ref(rotor, k, modes=(0, 2)):
+    """Frequencies `modes` (Hz) from scipy.linalg.eigh(Mp, Kp + k P) (largest 1 / w^2 first)."""
     pm = plane_matrices(rotor)
     K = np.array(pm.K)
     for b in rotor.bearings:
         K[2 * b.node, 2 * b.node] += k
     mu = sl.eigh(np.asarray(pm.M), K, eigvals_only=True)[::-1]
-    return 1.0 / (2 * np.pi * np.sqrt(mu[j]))
+    return 1.0 / (2 * np.pi * np.sqrt(mu[list(modes)]))
 
 
 PATHS = ["disk.d1.mass", "disk.d2.Id", "shaft.1.od", "shaft.1.id", "material.steel.E", "material.steel.rho"]
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="open: UCS frequency gradients vs central differences not within 1e-6 on the merged tree "
-    "(measured 5e-5 before the inverse-pencil form; see the issue notes)",
-)
 @pytest.mark.parametrize("k", [3e6, 3e8])
 def test_ucs_gradient_matches_fd(k):
+    """Frequencies 0 and 2, per entry to 1e-6 against a 4-point difference in ln p of scipy's
+    eigh (step 1e-3; a 2-point one with step 1e-6 has roundoff 1e-10 of the value per unit
+    ln p, which is 3e-5 of the smallest sensitivities here). Worst measured 8.4e-8 (the entry
+    d f2 / d ln m1 at 3e8 N/m, the disk near a node of that mode: d ln f / d ln m = -9e-7,
+    is under the floor of `assert_derivatives`)."""
     r = model("two_disk")
-    for j in (0, 2):
-        g = ad(lambda m, j=j: rj.ucs(m, jnp.array([k]), count=4).frequency_hz[0, j], r, PATHS)
-        ref = fd(lambda m, j=j: ucs_ref(m, k, j), r, PATHS)
-        np.testing.assert_allclose(g, ref, rtol=1e-6)
-        dk = jax.grad(lambda s, j=j: rj.ucs(r, jnp.atleast_1d(s), count=4).frequency_hz[0, j])(k)
-        h = 1e-6 * k
-        np.testing.assert_allclose(dk, (ucs_ref(r, k + h, j) - ucs_ref(r, k - h, j)) / (2 * h), rtol=1e-6)
+    vals = jnp.asarray([float(rj.get_value(r, p)) for p in PATHS])
+    f = lambda v: rj.ucs(rj.replace_values(r, dict(zip(PATHS, v)), structure=r.structure), jnp.array([k])).frequency_hz
+    g = np.asarray(jax.jacfwd(lambda v: f(v)[0, jnp.array([0, 2])])(vals))  # (modes, paths)
+    ref = fd4(lambda m: ucs_ref(m, k), r, PATHS)  # (paths, modes)
+    for j in range(2):
+        worst = assert_derivatives(g[j], ref[:, j], r, PATHS, ucs_ref(r, k)[j])
+        print(f"ucs k={k:g} mode {2 * j}: worst {worst:.1e}")
+    dk = jax.jacfwd(lambda s: rj.ucs(r, jnp.atleast_1d(s), count=4).frequency_hz[0, jnp.array([0, 2])])(k)
+    h = 1e-3
+    at = lambda e: ucs_ref(r, k * np.exp(e * h))
+    np.testing.assert_allclose(dk, (8 * (at(1) - at(-1)) - (at(2) - at(-2))) / (12 * h * k), rtol=1e-6)
 
 
 def test_ucs_limits_vmap_and_bad_input():
