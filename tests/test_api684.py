@@ -4,10 +4,11 @@ report module computed it), the required-margin rule, gradients, the CLI."""
 
 import json
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from _ross_data import DATA, ad, fd, model
+from _ross_data import DATA, model
 from test_cli import one_line_error, run
 from test_stability import write
 
@@ -65,17 +66,32 @@ def test_positions_and_verdicts():
 PATHS = ["bearing.left.cxx", "bearing.right.kyy", "disk.d1.mass", "shaft.1.od"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open: d(amplification factor) differs from central differences by up to 3e-4 relative "
-    "(bearing cxx, disk mass); the half-power speeds' derivatives are suspect (see the issue notes)",
-)
-@pytest.mark.parametrize("peak", [0, 1])
-def test_af_gradient_matches_fd(peak):
+def test_margin_gradients_match_fd():
+    """AF, peak speed, half-power speeds and peak amplitude of both peaks: jax.jacfwd against
+    a 4-point central difference of the same call in ln p (step 1e-3), per entry to 1e-6
+    relative (no entry here has |d ln y / d ln p| below 1e-3). Measured worst 2.4e-7
+    (d AF / d ln cxx of the first peak, whose relative sensitivity is only 0.037; the
+    difference there is limited by the refined speeds' rounding, ~1e-13, which AF's
+    N2 - N1 = Nc / AF amplifies by AF = 36). A 2-point difference with step 1e-6 has 1e3 x
+    that roundoff: the 3e-4 disagreement this test once reported."""
     r = model("two_disk_soft")
-    g = ad(lambda m: margins(m).amplification_factor[peak], r, PATHS)
-    ref = fd(lambda m: float(margins(m).amplification_factor[peak]), r, PATHS)
-    np.testing.assert_allclose(g, ref, rtol=1e-6)
+    vals = jnp.asarray([float(rj.get_value(r, p)) for p in PATHS])
+    step, P = 1e-3, len(PATHS)
+
+    def f(t):
+        m = margins(rj.replace_values(r, dict(zip(PATHS, vals * jnp.exp(t))), structure=r.structure))
+        return jnp.stack([m.amplification_factor, m.rpm, m.n1_rpm, m.n2_rpm, m.amplitude])[:, :2]
+
+    def run(t0):
+        st = jnp.concatenate([t0[None, :] + k * step * jnp.eye(P) for k in (1, -1, 2, -2)])
+        v = jax.vmap(f)(st).reshape(4, P, 5, 2)
+        return f(t0), jax.jacfwd(f)(t0), jnp.moveaxis((8 * (v[0] - v[1]) - (v[2] - v[3])) / (12 * step), 0, -1)
+
+    v, J, d = (np.asarray(x) for x in jax.jit(run)(jnp.zeros(P)))
+    assert np.all(np.isfinite(v)) and np.all(np.abs(d) >= 1e-3 * np.abs(v)[..., None])
+    err = np.abs(J - d) / np.abs(d)
+    print(f"margins: worst {err.max():.1e} at {np.unravel_index(np.argmax(err), err.shape)}")
+    assert err.max() <= 1e-6, err
 
 
 def test_bad_input():

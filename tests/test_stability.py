@@ -8,7 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from _ross_data import DATA, ad, fd, log_decs, model, onset
+from _ross_data import DATA, ad, assert_derivatives, fd, fd4, log_decs, model, onset
 from test_cli import one_line_error, run
 
 import rotorjax as rj
@@ -42,17 +42,16 @@ def test_onset_matches_ross(key):
 PATHS = ["bearing.a.kyx", "bearing.b.cxx", "disk.wheel.Ip", "shaft.0.od"]
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="open: d(onset speed) vs central differences off by 4e-4..4e-3 in the session's runs "
-    "(general-path eigenvalue rounding in the FD, or the traced Newton step; see the issue notes)",
-)
 def test_onset_gradient_matches_fd():
+    """The implicit-function derivative of the onset speed, per entry to 1e-6 against a
+    4-point difference in ln p (step 1e-3) of the numpy onset (brentq to rounding). Measured
+    worst 4e-9. (A 2-point difference with step 1e-6 turns the reference onset's rounding into
+    errors of 4e-4..4e-3, the size this test once reported.)"""
     r = model("overhung")
     g = ad(lambda m: rj.stability_onset(m, GRID, count=4).rpm, r, PATHS)
-    ref = fd(lambda m: onset(m, 0.0, 20000.0, 4), r, PATHS)
-    np.testing.assert_allclose(g, ref, rtol=1e-6)
     o = rj.stability_onset(r, GRID, count=4)
+    ref = fd4(lambda m: onset(m, float(o.rpm), 4), r, PATHS)
+    print(f"onset: worst {assert_derivatives(g, ref, r, PATHS, float(o.rpm)):.1e}")
     g2 = ad(lambda m: rj.refine_onset(m, o, count=4), r, PATHS)
     np.testing.assert_allclose(g2, g, rtol=1e-7)  # evaluated at the refined onset, not at the bracket
 
