@@ -1,7 +1,9 @@
 """Properties every valid rotor has, on rotors drawn at random (hypothesis, derandomized so a run
 is repeatable): M and K symmetric positive semi-definite, C symmetric positive semi-definite,
 G skew-symmetric; the damped natural frequencies `rotorjax.modes` reports finite, ascending and
-equal to those of an independent dense scipy solve of the state-space matrix.
+equal to those of an independent dense scipy solve of the state-space matrix (an overdamped
+mode, whose two eigenvalues are real, at 0 Hz with damping ratio 1: a damped draw with a light
+shaft has one).
 
 Tolerances: symmetry to 1e-13 of the largest entry (measured: symmetric to the bit);
 semi-definiteness to -1e-12 of the largest eigenvalue (measured: every drawn M and K definite,
@@ -11,9 +13,8 @@ measured over the drawn rotors (1.8e-10; it loses digits of the lowest modes to 
 """
 
 import numpy as np
-import pytest
 import scipy.linalg
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import rotorjax as rj
@@ -77,13 +78,22 @@ def symmetric_psd(A, name):
         assert lam.min() >= -1e-12 * lam.max(), (name, lam.min(), lam.max())
 
 
+#: a damped draw with an overdamped mode (eigenvalues -8.9e4 and -507 1/s): its first entry is 0 Hz
+OVERDAMPED = {
+    "beam": "rayleigh",
+    "material": {"m": {"E": 7e10, "rho": 2700.0, "nu": 0.25}},
+    "shaft": [{"length": 0.1, "od": 0.02, "id": 0.0, "elements": 1}],
+    "disk": [],
+    "bearing": [
+        {"at": 0.0, "kxx": 1e6, "kyy": 5e5, "cxx": 1.0, "cyy": 1.0},
+        {"at": 0.1, "kxx": 1e6, "kyy": 5e5, "cxx": 1.0, "cyy": 1001.0},
+    ],
+}
+
+
 @SETTINGS
-@pytest.mark.xfail(
-    strict=False,
-    reason="open: after the session's merges a damped random rotor reports a 0 Hz frequency "
-    "(an overdamped mode?) where the dense reference has none (see the issue notes)",
-)
 @given(model=rotors(), rpm=st.sampled_from([0.0, 1800.0, 6000.0]))
+@example(model=OVERDAMPED, rpm=0.0)
 def test_matrices_and_frequencies(model, rpm):
     rotor = rj.rotor_from_dict(model)
     s = rj.assemble(rotor)
@@ -96,8 +106,10 @@ def test_matrices_and_frequencies(model, rpm):
     count = min(6, rotor.n_dof)
     m = rj.modes(rotor, rpm, count=count, reduction="full")
     f = np.asarray(m.frequency_hz)
-    assert f.shape == (count,) and np.all(np.isfinite(f)) and np.all(f > 0)
+    assert f.shape == (count,) and np.all(np.isfinite(f)) and np.all(f >= 0)
     assert np.all(np.diff(f) >= 0)
+    # an overdamped mode (a pair of real eigenvalues) is reported at 0 Hz with damping ratio 1
+    np.testing.assert_allclose(np.asarray(m.damping_ratio)[f == 0], 1.0, rtol=1e-12)
 
     # independent reference: the dense state-space matrix of M q'' + (C + Omega G) q' + K q = 0
     M, C, K = np.asarray(s.M), np.asarray(s.C), np.asarray(s.K)
@@ -106,5 +118,5 @@ def test_matrices_and_frequencies(model, rpm):
     Minv = np.linalg.inv(M)
     A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ (C + omega * G)]])
     lam = scipy.linalg.eigvals(A)
-    ref = np.sort(lam.imag[lam.imag > 0])[:count] / (2 * np.pi)
+    ref = np.sort(lam.imag)[n:][:count] / (2 * np.pi)  # the n largest Im: one per mode, 0 if overdamped
     np.testing.assert_allclose(f, ref, rtol=2e-9)

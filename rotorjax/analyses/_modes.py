@@ -24,7 +24,8 @@ class Modes:
 
     Fields:
         rpm: spin speed (rpm).
-        frequency_hz: damped natural frequency Im(lambda) / 2 pi (Hz), shape (count,).
+        frequency_hz: damped natural frequency Im(lambda) / 2 pi (Hz), shape (count,); 0 for an
+            overdamped mode (two real eigenvalues; its damping ratio is 1).
         whirl: +1 forward, -1 backward, 0 none (at rest or planar), shape (count,).
         damping_ratio: -Re(lambda) / |lambda|, shape (count,).
         eigenvalue: lambda (rad/s, complex), shape (count,).
