@@ -7,16 +7,20 @@ general (damped, cross-coupled with kxy != kyx and cxy != cyx) solver paths; unb
 amplitudes, phases, orbits and peaks, run-up peaks as measurements and identification losses.
 
 Derivatives are taken in ln units (d y / d ln p) with `jax.jacfwd` and compared entry by entry
-with a 4-point central difference, relative step `STEP` = 1e-3 (truncation ~1e-12, float64):
+with a 4-point central difference, relative step `STEP` = 1e-3 (truncation ~1e-12, float64),
+on the ACWW example coarsened to 8 elements (`ELEMENTS`: each path and basis as on 24, at a
+fraction of the cost; one compiled program per case computes the values, `jax.jacfwd` and the
+differences of the same call, vmapped over the stencil):
 
-* reduced bases: the difference of the same reduced call (the small reduced eigenproblems are
-  accurate to ~1e-14, so the difference is good to ~1e-10 of the value);
+* reduced bases: the difference of the same reduced call, step `REDUCED_STEP` = 3e-3 (the
+  reduced values carry ~3e-11 of rounding from the basis);
 * the full model: the difference of an independent dense reference (scipy, the inverse
   state-space form as in tests/test_reduction.py, and the undamped critical-speed pencil):
   the full general first-order solver is only accurate to ~1e-10 of the value, which a
   difference with step 1e-3 would turn into 1e-7 of the value per unit ln p, while its
   derivative (first-order perturbation theory) has no such amplification;
-* response, peaks and losses (dense solves): the difference of the same call.
+* response, peaks and losses (dense solves): the difference of the same call (grid peaks:
+  steps per value, `GRID_STEP`).
 
 Tolerance: `RTOL` = 1e-6 of each entry, with an absolute floor of `FLOOR` x |value| per unit
 ln p (FLOOR = 3e-2): entries whose relative sensitivity |d ln y / d ln p| is below 3 % are
@@ -26,13 +30,17 @@ models, which are exactly 0 on both sides) and the tiny ones (a frequency agains
 damping), whose difference is dominated by roundoff: the general path's eigensolvers leave
 ~1e-12 of |lambda| in a value (a difference with step 1e-3 makes that 1e-9 per unit ln p), and
 a damping ratio, being relative to |lambda|, carries it absolutely, so its floor scale is 1.
-Measured worst (printed with -s): isotropic, all bases, 1e-7; Hermitian full 3.3e-7, reduced
-3.4e-6 before the bases were the analyses' own (see `REDUCTIONS`).
+Measured worst (printed with -s; per entry, in units of the tolerance's reference): isotropic,
+all bases, 6.3e-8; Hermitian full 1.4e-8, reduced 2.3e-7; general full 1.4e-8, (10, 6) 2.3e-7,
+12 6.4e-7 (a frequency against a damping, ~0, under the floor: the reduced call's rounding over
+the step; 9.6e-7 with step 1e-3, and 1.2e-6 of truncation elsewhere with 3e-3); responses
+1.1e-8; peaks 9.8e-8; identification residuals and loss 6.3e-8.
 """
 
 from __future__ import annotations
 
 import functools
+import tomllib
 
 import jax
 import jax.numpy as jnp
@@ -43,15 +51,20 @@ import scipy.linalg as sl
 import rotorjax as rj
 import rotorjax.identify as rid
 from rotorjax.assembly import assemble
+from rotorjax.examples import EXAMPLES
 
 STEP = 1e-3  # relative (ln units)
+#: step of the reduced calls' difference: their values carry ~3e-11 of rounding from the basis
+#: (a frequency's derivative in a damping, ~0, was off by 0.96 of its floor at step 1e-3, 0.64
+#: at 2e-3; at 3e-3 truncation leaves 1.2e-6 in the 6th mode against Id at 7000 rpm)
+REDUCED_STEP = 2e-3
 RTOL = 1e-6
 FLOOR = 3e-2
 SPEEDS = (0.0, 7000.0)  # rpm of `modes`
 CAMPBELL_RPM = (100.0, 3500.0, 7000.0)
 COUNT = 6
 
-#: the three solver paths on the ACWW example (24 elements)
+#: the three solver paths on the ACWW example (`ELEMENTS` elements)
 SUPPORTS = {
     "isotropic": {},
     "hermitian": {"bearing.lower.kyy": 0.7e8, "bearing.upper.kyy": 0.7e8},
@@ -91,9 +104,23 @@ REDUCTIONS = {"isotropic": ("full", 6, (5, 3)), "hermitian": ("full", 12, (10, 6
 CASES = [(s, r) for s, rs in REDUCTIONS.items() for r in rs]
 
 
+#: the ACWW example on 8 elements (the bearings and disks stay on nodes): every path as on 24,
+#: at a fraction of the cost; and its dynamic matrix near a resonance is ~80x better
+#: conditioned, which is what limits a difference of the response there (its rounding,
+#: ~3e-10 of a peak on 24 elements, over the step is the difference's error)
+ELEMENTS = 8
+
+
+@functools.cache
+def coarse_acww():
+    d = tomllib.loads(EXAMPLES["acww1000"].read_text())
+    d["shaft"][0]["elements"] = ELEMENTS
+    return rj.rotor_from_dict(d)
+
+
 @functools.cache
 def model(support):
-    r = rj.replace_values(rj.examples.acww1000(), SUPPORTS[support])
+    r = rj.replace_values(coarse_acww(), SUPPORTS[support])
     assert r.structure == support
     return r
 
@@ -109,16 +136,19 @@ def with_values(support, t):
     return rj.replace_values(model(support), vals, structure=support)
 
 
-def stencil(t0):
-    """The 4 P points of the central difference: t0 + k STEP e_j, k = 1, -1, 2, -2."""
+def stencil(t0, step=STEP):
+    """The 4 P points of the central difference: t0 + k step_j e_j, k = 1, -1, 2, -2 (`step` a
+    number or one per value)."""
     P = t0.shape[0]
-    return jnp.concatenate([t0[None, :] + k * STEP * jnp.eye(P) for k in (1, -1, 2, -2)])
+    D = jnp.diag(jnp.broadcast_to(jnp.asarray(step, dtype=float), (P,)))
+    return jnp.concatenate([t0[None, :] + k * D for k in (1, -1, 2, -2)])
 
 
-def central(vals, P):
+def central(vals, P, step=STEP):
     """The 4-point central difference from the values at `stencil` points: (out, P)."""
     v = np.asarray(vals).reshape(4, P, -1)
-    return ((8 * (v[0] - v[1]) - (v[2] - v[3])) / (12 * STEP)).T
+    h = np.broadcast_to(np.asarray(step, dtype=float), (P,))[:, None]
+    return ((8 * (v[0] - v[1]) - (v[2] - v[3])) / (12 * h)).T
 
 
 def check(J, fd, value, label):
@@ -166,10 +196,10 @@ def derivatives(support, reduction):
         J = jax.jacfwd(f)(t0)
         if reduction == "full":
             return f(t0), J, None
-        return f(t0), J, jax.vmap(f)(stencil(t0))
+        return f(t0), J, jax.vmap(f)(stencil(t0, REDUCED_STEP))
 
     v, J, vals = jax.jit(run)(jnp.zeros(P))
-    fd = None if vals is None else {k: central(a, P) for k, a in vals.items()}
+    fd = None if vals is None else {k: central(a, P, REDUCED_STEP) for k, a in vals.items()}
     return v, J, fd
 
 
@@ -246,7 +276,16 @@ def test_eigen_derivatives_match_finite_differences(support, reduction):
 # ============================================================================ response, peaks
 RESPONSE_RPM = (300.0, 1100.0, 1500.0, 2500.0, 5000.0)  # off the criticals (515, 689, 1910 rpm)
 UNBALANCE = ((1.2, 1e-3, 0.0), (0.0, 2e-4, 90.0))
-RUNUP_RPM = np.linspace(300.0, 3000.0, 271)
+#: 10 rpm steps, placed so that no peak is within 1.8 rpm of a midpoint between samples (where
+#: the highest sample, and so the parabola, would change within the grid peaks' stencil)
+RUNUP_RPM = np.linspace(296.5, 2996.5, 271)
+#: steps of the grid peaks' difference in ln p. A grid peak's samples sit on a resonance
+#: whose half-power width is ~4 rpm: a step that moves a peak by a sizeable part of that leaves
+#: a truncation error (step 1e-4 in ln od moves the third peak 0.5 rpm: 7e-6 of error; it
+#: scales as the 4th power of the move), a much smaller one the response's rounding over the
+#: step (1e-4 for a damping: 1e-6). Steps that move no peak by more than 0.09 rpm:
+GRID_STEP = {"shaft.0.od": 1e-5, "disk.separator.Id": 1e-4}
+GRID_STEP_DEFAULT = 1e-3
 
 
 def response_outputs(rotor):
@@ -264,14 +303,16 @@ def response_outputs(rotor):
     }
 
 
-def same_call_derivatives(f, P):
-    """(values, AD, FD of the same call) of `f` (t -> dict of arrays) in one compiled program."""
+def same_call_derivatives(f, P, step=STEP, raw=False):
+    """(values, AD, FD of the same call) of `f` (t -> dict of arrays) in one compiled program
+    (with `raw`, also the values at the stencil points)."""
 
     def run(t0):
-        return f(t0), jax.jacfwd(f)(t0), jax.vmap(f)(stencil(t0))
+        return f(t0), jax.jacfwd(f)(t0), jax.vmap(f)(stencil(t0, step))
 
     v, J, vals = jax.jit(run)(jnp.zeros(P))
-    return v, J, {k: central(a, P) for k, a in vals.items()}
+    fd = {k: central(a, P, step) for k, a in vals.items()}
+    return (v, J, fd, vals) if raw else (v, J, fd)
 
 
 @pytest.mark.parametrize("support", list(SUPPORTS))
@@ -290,15 +331,17 @@ def runup_peaks(rotor):
     return pk
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open: on the merged tree the grid-peak amplitude and peak-amplitude derivatives differ "
-    "from central differences by up to 1.5e-4 relative (see the issue notes)",
-)
 def test_peak_derivatives_match_finite_differences():
     """Peaks of the damped run-up curve (`UnbalanceResponse.peaks`, parabolic refinement on the
     grid) and run-up peaks as measurements (`rotorjax.identify.peak_speed`, Newton-refined):
-    speed and amplitude of each, on the damped, cross-coupled model."""
+    speed and amplitude of each, on the damped, cross-coupled model.
+
+    A grid peak is the vertex of the parabola through the highest sample and its neighbours:
+    piecewise smooth, with a jump where the highest sample changes. Its difference uses a
+    step (`GRID_STEP`) and a grid (`RUNUP_RPM`) that keep the same samples over the stencil,
+    which is asserted. Measured worst: grid peaks 7.8e-8, Newton-refined peaks 9.8e-8 (per
+    entry, floor as in the module docstring; on 24 elements the response's rounding near a
+    resonance, ~3e-10 of the peak, made the difference of the smallest entries 1e-5 off)."""
     support = "general"
     P = len(base_values(support))
     pk = runup_peaks(model(support))
@@ -312,30 +355,30 @@ def test_peak_derivatives_match_finite_differences():
     ms += [rid.peak_amplitude(m, 1e-4, 1e-6) for m in ms]
     lay = rid.layout(ms, model(support).n_dof)
 
-    def f(t):
-        rotor = with_values(support, t)
-        p = runup_peaks(rotor)
-        pred, _ = rid.predict(rotor, lay, {})
-        n = len(hz)
+    def grid(t):
+        p = runup_peaks(with_values(support, t))
         return {
             "grid peak rpm": p.rpm[valid],
             "grid peak amplitude": p.amplitude[valid],
-            "peak_speed hz": pred[:n],
-            "peak amplitude": pred[n:],
+            "index": p.index[valid].astype(float),
         }
 
-    v, J, fd = same_call_derivatives(f, P)
+    def refined(t):
+        pred, _ = rid.predict(with_values(support, t), lay, {})
+        return {"peak_speed hz": pred[: len(hz)], "peak amplitude": pred[len(hz) :]}
+
+    steps = np.array([GRID_STEP.get(g[0], GRID_STEP_DEFAULT) for g in VALUES[support]])
+    v, J, fd, at = same_call_derivatives(grid, P, steps, raw=True)
+    np.testing.assert_array_equal(np.asarray(at["index"]), np.broadcast_to(np.asarray(v["index"]), at["index"].shape))
+    for d in (v, J, fd):
+        d.pop("index")
+    v2, J2, fd2 = same_call_derivatives(refined, P)
     # the grid peaks (RUNUP_RPM: 10 rpm steps), refined: within one grid step
-    np.testing.assert_allclose(v["peak_speed hz"], hz, rtol=0, atol=10.0 / 60.0)
-    check_all(J, fd, v, "general peaks")
+    np.testing.assert_allclose(v2["peak_speed hz"], hz, rtol=0, atol=10.0 / 60.0)
+    check_all({**J, **J2}, {**fd, **fd2}, {**v, **v2}, "general peaks")
 
 
 # ============================================================================ identification
-@pytest.mark.xfail(
-    strict=False,
-    reason="open: one residual (peak amplitude vs Id) differs by 1.8e-6 > 1e-6, within the general "
-    "full solver's rounding over the FD step (see the issue notes)",
-)
 def test_loss_derivatives_match_finite_differences():
     """Residuals and loss of an identification problem (natural frequencies at rest and
     spinning, critical speeds, a run-up peak and its amplitude) in natural coordinates:
