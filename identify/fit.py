@@ -14,6 +14,8 @@ from pathlib import Path
 # like the `rotorjax` command (see rotorjax/__init__.py): the persistent compilation cache makes
 # XLA log a spurious error per cached program (jax-ml/jax#38445); set before jax is imported
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+# single-threaded LAPACK for the small matrices of these models (see rotorjax/__init__.py)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 try:
     from rotorjax.cli import main

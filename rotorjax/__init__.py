@@ -29,6 +29,11 @@ def _is_cli_process() -> bool:
 # first import of jax.
 if _is_cli_process():
     _os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+    # LAPACK (OpenBLAS, under numpy and jaxlib) runs single-threaded in that process unless the
+    # user says otherwise: the models' matrices are small (~100 unknowns), where threads buy
+    # nothing, and on a shared, loaded machine OpenBLAS's spinning threads made one 100 x 100
+    # complex solve take 140 ms instead of 0.25 ms (2 cores, load 8). Also before numpy loads.
+    _os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import jax as _jax  # noqa: E402
 

@@ -1,6 +1,10 @@
 import gc
 import os
 
+# single-threaded LAPACK for the small test matrices, as the CLI (see rotorjax/__init__.py):
+# on a shared, loaded machine OpenBLAS's threads slow a small solve down by 100x and more
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import jax
 import pytest
 
