@@ -42,7 +42,7 @@ import numpy as np
 from .._errors import AnalysisError, RotorjaxError
 from ..analyses import WHIRL_LABELS, critical_speeds, modes, node_index
 from ..model import Rotor
-from ._peaks import DEFAULT_WINDOW, OFS, PeakSpec, peak_speed
+from ._peaks import DEFAULT_WINDOW, OFS, QUANTITIES, PeakSpec, peak_speeds
 
 #: the amplitude of a response peak (made by `peak_amplitude`, or `amplitude` in a config)
 AMPLITUDE = "response_amplitude"
@@ -83,6 +83,11 @@ class Measurement:
         peak_hz: response amplitudes only: the measured speed of their peak (Hz).
         study_unbalance: response peaks only: `unbalance` is the study's `[[unbalance]]`
             (its amounts and phases follow the fitted values).
+        quantity: response peaks only: the run-up curve's quantity, "displacement",
+            "velocity" or "acceleration" (an amplitude is then in m, m/s or m/s^2).
+        band_hz: response peaks only: (low, high) Hz of rotation, or None: after the fit,
+            the measured peaks that share this band (and curve) must be the curve's
+            largest peaks in it (`rotorjax.identify.band_check`).
 
     `value` and `sigma` name the measured number and its std in its `unit` (`hz` and
     `sigma_hz` are the same numbers under their historical names: a response amplitude holds
@@ -103,6 +108,8 @@ class Measurement:
     window_hz: tuple | None = None
     peak_hz: float | None = None
     study_unbalance: bool = False
+    quantity: str = "displacement"
+    band_hz: tuple | None = None
 
     @property
     def value(self) -> float:
@@ -118,6 +125,8 @@ class Measurement:
 
     @property
     def unit(self) -> str:
+        if self.kind == AMPLITUDE:
+            return QUANTITIES[self.quantity][0]
         from .kinds import kind_of
 
         return kind_of(self).unit
@@ -156,6 +165,8 @@ def response_peak(
     probe: float,
     of: str = "major",
     window_hz: Sequence[float] | None = None,
+    quantity: str = "displacement",
+    band_hz: Sequence[float] | None = None,
     name: str = "",
 ) -> Measurement:
     """A measured run-up peak: the rotation frequency (Hz = rpm / 60) of a peak of the
@@ -167,6 +178,10 @@ def response_peak(
         of: "major" (orbit major semi-axis, default), "x" or "y" amplitude.
         window_hz: (low, high) speeds searched (Hz of rotation); default
             hz x (1 -+ 0.25).
+        quantity: the curve: "displacement" (default), "velocity" (|Omega X|, what a
+            velocity pickup and vibration-severity practice measure) or "acceleration".
+        band_hz: (low, high) Hz of rotation: the measured peaks sharing it must be the
+            curve's largest there (checked after the fit); None: no such condition.
 
     Raises:
         AnalysisError: one line naming the argument and value.
@@ -207,8 +222,27 @@ def response_peak(
         raise AnalysisError(f"{who}: window_hz: expected [low, high] (Hz), got {window_hz!r}") from None
     if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hz < hi):
         raise AnalysisError(f"{who}: window_hz: must satisfy 0 < low < hz ({hz:g}) < high, got [{lo:g}, {hi:g}]")
+    if quantity not in QUANTITIES:
+        raise AnalysisError(f"{who}: quantity: must be one of {', '.join(QUANTITIES)}, got {quantity!r}")
+    band = None
+    if band_hz is not None:
+        try:
+            band = tuple(float(v) for v in band_hz)
+        except (TypeError, ValueError):
+            raise AnalysisError(f"{who}: band_hz: expected [low, high] (Hz), got {band_hz!r}") from None
+        if len(band) != 2 or not (all(math.isfinite(v) for v in band) and 0 < band[0] <= hz <= band[1]):
+            raise AnalysisError(f"{who}: band_hz: must satisfy 0 < low <= hz ({hz:g}) <= high, got {band_hz!r}")
     return Measurement(
-        "response_peak", hz, sigma_hz, name, unbalance=tuple(out), probe=float(probe), of=of, window_hz=(lo, hi)
+        "response_peak",
+        hz,
+        sigma_hz,
+        name,
+        unbalance=tuple(out),
+        probe=float(probe),
+        of=of,
+        window_hz=(lo, hi),
+        quantity=quantity,
+        band_hz=band,
     )
 
 
@@ -265,6 +299,7 @@ def peak_spec(m: Measurement) -> PeakSpec:
         window_hz=m.window_hz,
         near_hz=float(near),
         study_unbalance=m.study_unbalance,
+        quantity=m.quantity,
     )
 
 
@@ -342,10 +377,10 @@ def mode_count(measurements, n_dof: int) -> int:
 def spectra(rotor: Rotor, lay: Layout, unbalance: Any = None, reduction: Any = "full") -> dict:
     """All predicted modes at the distinct speeds (frequency Hz, whirl, shape) and critical
     speeds (Hz of rotation, whirl) at the distinct orders, each kind in one batched call
-    (`jax.vmap`); the response peaks
-    (Hz of rotation, amplitude, position in the window, whirl), one `peak_speed` per distinct
-    peak; a peak driven by the study's unbalances uses `unbalance` = (kg_m (U,), phase_deg
-    (U,)) when given (traced welcome). `reduction`: "full", or a basis size for the modes and
+    (`jax.vmap`); the response peaks (Hz of rotation, amplitude, position in the window,
+    whirl), `peak_speeds` of the distinct peaks (one locating basis for all, one vmapped
+    evaluation per curve); a peak driven by the study's unbalances uses `unbalance` =
+    (kg_m (U,), phase_deg (U,)) when given (traced welcome). `reduction`: "full", or a basis size for the modes and
     critical speeds (the basis is built from the model at hand, so it follows the fit's
     iterate)."""
     out = {}
@@ -360,11 +395,7 @@ def spectra(rotor: Rotor, lay: Layout, unbalance: Any = None, reduction: Any = "
         )
         out["crit"] = (c.rpm / 60.0, c.whirl)
     if lay.peak_specs:
-        pk = [
-            peak_speed(rotor, spec, spec.near_hz, unbalance=unbalance if spec.study_unbalance else None)
-            for spec in lay.peak_specs
-        ]
-        out["peak"] = tuple(jnp.stack([p[k] for p in pk]) for k in range(4))
+        out["peak"] = peak_speeds(rotor, lay.peak_specs, unbalance)
     return out
 
 

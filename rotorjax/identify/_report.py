@@ -36,7 +36,7 @@ def to_json(result: Identification) -> dict:
     `paired_mode` is the 1-based position of the paired mode at the fitted model, in the
     ascending list `rotorjax modes` (at that rpm) or `rotorjax critical` (that order) prints
     (a response peak: among the peaks in its window). A response amplitude's entry holds
-    metres in the `*_hz` fields and says so with `"unit": "m"`.
+    its unit (m, m/s or m/s^2) in the `*_hz` fields and says so with `"unit"`.
     """
     prob = result.problem
     paths = prob.parameterisation.paths
@@ -75,7 +75,7 @@ def to_json(result: Identification) -> dict:
             "paired_mode": int(k) + 1,
         }
         if m.kind == AMPLITUDE:
-            entry["unit"] = "m"
+            entry["unit"] = m.unit
         meas.append(entry)
     unc = result.uncertainty
     corr = {a: {b: _num(unc.correlation[i, j]) for j, b in enumerate(paths)} for i, a in enumerate(paths)}
@@ -110,6 +110,17 @@ def to_json(result: Identification) -> dict:
             "accept_sigma": float(result.study.accept_sigma),
         },
         "global_search": {"candidates": int(result.candidates), "starts": len(result.start_losses)},
+        "band_check": [
+            {
+                "band_hz": list(b["band"]),
+                "curve": b["curve"],
+                "measurements": b["measurements"],
+                "peaks": [{"hz": h, "amplitude": a} for h, a in b["peaks"]],
+                "unit": b["unit"],
+                "ok": b["ok"],
+            }
+            for b in result.band
+        ],
     }
 
 
@@ -165,8 +176,8 @@ def text(result: Identification) -> str:
             )
             continue
         r = result.predicted[sl][0] - m.hz
-        # Hz, or micrometres for a response amplitude (marked "um")
-        f, u = (1e6, " um") if m.kind == AMPLITUDE else (1.0, "")
+        # Hz, or micro-units for a response amplitude (marked "um", "um/s", "um/s^2")
+        f, u = (1e6, " u" + m.unit) if m.kind == AMPLITUDE else (1.0, "")
         rows.append(
             [
                 m.name,
@@ -183,6 +194,8 @@ def text(result: Identification) -> str:
     )
     if result.repaired:
         L.append("Refits: " + "; ".join(result.repaired))
+    for b in result.band:
+        L.append("Band check: " + b["text"])
     L.append("")
     L.append("Parameters (std first order; 95 % interval; log-scale intervals are multiplicative):")
     rows = []

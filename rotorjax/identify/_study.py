@@ -30,8 +30,9 @@ from ._fit import (
     screen,
     starting_points,
 )
-from ._measurements import Layout, PairingError, check_measurements, describe_pairing, pair, spectra
+from ._measurements import Layout, PairingError, check_measurements, describe_pairing, pair, peak_spec, spectra
 from ._parameters import Parameterisation, parameterise
+from ._peaks import QUANTITIES, band_peaks
 from ._uncertainty import Uncertainty, analyse
 
 
@@ -302,6 +303,7 @@ class Identification:
     threshold: float = float("nan")  # chi-square below which a solution is acceptable
     candidates: int = 0  # candidates screened
     screen_s: float = 0.0
+    band: list = dataclasses.field(default_factory=list)  # `band_check` at the fit
 
     @property
     def residual_hz(self):
@@ -542,6 +544,66 @@ def _concat_results(results):
     )
 
 
+#: a fitted response peak is one of a band's peaks when they agree to this fraction of its sigma
+BAND_MATCH_SIGMA = 0.1
+
+
+def band_check(problem: Problem, z: Any, predicted: Any) -> list:
+    """The band condition of the response peaks that name a `band_hz`: the measured peaks of
+    one curve (probe, of, quantity, unbalance) naming one band must be the curve's largest
+    peaks in it, at the model at natural coordinates z with predicted rows `predicted`.
+
+    Returns one dict per (curve, band): "band" (low, high) Hz, "curve" (a description),
+    "measurements" (their names), "peaks" [(Hz, amplitude), ...] largest first (the
+    quantity's unit), "unit", "ok" (each fitted peak is one of the n largest, n the number
+    of measurements; a fitted peak matches a band peak within `BAND_MATCH_SIGMA` x its
+    sigma), "text" (one line)."""
+    groups = {}
+    for i, m in enumerate(problem.measurements):
+        if m.kind != "response_peak" or m.band_hz is None:
+            continue
+        sp = peak_spec(m)
+        key = (dataclasses.replace(sp, window_hz=(0.0, 0.0), near_hz=0.0), m.band_hz)
+        groups.setdefault(key, []).append(i)
+    if not groups:
+        return []
+    z = jnp.asarray(z)
+    rotor, unbalance = problem.rotor_at(z), problem.unbalance_at(z)
+    pred = np.asarray(predicted)
+    out = []
+    for (sp, band), idx in groups.items():
+        hz, amp = band_peaks(rotor, sp, band, unbalance if sp.study_unbalance else None)
+        n = len(idx)
+        top = hz[:n]
+        ok = len(top) == n
+        for i in idx:
+            p = pred[problem.plan.slices[i]][0]
+            tol = BAND_MATCH_SIGMA * problem.measurements[i].sigma_hz
+            ok = ok and bool(np.isfinite(p) and np.any(np.abs(top - p) <= tol))
+        ms = [problem.measurements[i] for i in idx]
+        unit = QUANTITIES[sp.quantity][0]
+        scale, shown = (1e3, "mm/s") if unit == "m/s" else (1e6, "um") if unit == "m" else (1.0, unit)
+        listed = ", ".join(f"{h:.2f} Hz ({scale * a:.3g} {shown})" for h, a in zip(hz, amp)) or "none"
+        curve = f"{sp.quantity} {sp.of} at z = {sp.probe:g} m"
+        verdict = (
+            f"the measured peaks are its {n} largest"
+            if ok
+            else f"NOT its {n} largest (the measured peaks must be the largest in the band)"
+        )
+        out.append(
+            {
+                "band": tuple(band),
+                "curve": curve,
+                "measurements": [m.name for m in ms],
+                "peaks": [(float(h), float(a)) for h, a in zip(hz, amp)],
+                "unit": unit,
+                "ok": bool(ok),
+                "text": f"{band[0]:g}-{band[1]:g} Hz, {curve}: peaks {listed}; {verdict}",
+            }
+        )
+    return out
+
+
 def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = None) -> Identification:
     """Run a study (`rotorjax.identify.load_study(...)`): the global search, uncertainty,
     the other solutions, diagnosis.
@@ -673,9 +735,24 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
     measured = problem.measured
     optimiser_ok = reason_code in CONVERGED_REASONS
     within = kinds.within(problem.plan, r, study.accept_sigma)
+    band = band_check(problem, z, hz)
+    band_ok = all(b["ok"] for b in band)
     reached = bool(np.all(within))
     whirl = _whirl_of(problem, z, pos)
     solutions = _solutions(problem, study, res, pairings, best, z, J, loss, hz, optimiser_ok, threshold, within)
+    if band:  # the other acceptable solutions must meet the band condition too
+        kept, dropped = [solutions[0]], 0
+        for s in solutions[1:]:
+            if all(b["ok"] for b in band_check(problem, s["z"], s["predicted"])):
+                kept.append(s)
+            else:
+                dropped += 1
+        if dropped:
+            kept[0]["note"] += (
+                f" ({dropped} other optim{'um' if dropped == 1 else 'a'} reached the peaks but failed the band "
+                "condition: another peak in the band is larger)"
+            )
+        solutions = kept
 
     binding, helpers = [], []
     grad_z = 2.0 * J.T @ r
@@ -687,7 +764,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
 
     iterations = int(np.asarray(res.iterations)[best])
     hist = np.asarray(res.history)[: int(np.max(np.asarray(res.iterations))) + 1]
-    converged = optimiser_ok and reached
+    converged = optimiser_ok and reached and band_ok
     message = _message(
         study,
         problem,
@@ -703,6 +780,8 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
         helpers,
         len(losses),
     )
+    if optimiser_ok and reached and not band_ok:
+        message = "not converged: the peaks are reached, but " + "; ".join(b["text"] for b in band if not b["ok"])
     n_ok = sum(s["acceptable"] for s in solutions)
     if n_ok > 1:
         message += f"; the data admit {n_ok} solutions (best first in the report)"
@@ -737,6 +816,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
         threshold=threshold,
         candidates=n_screened,
         screen_s=t_screen,
+        band=band,
     )
 
 
@@ -891,10 +971,12 @@ def _message(
 
 __all__ = [
     "ACCEPT_PROBABILITY",
+    "BAND_MATCH_SIGMA",
     "FIT_BASIS_MIN_DOF",
     "FIT_BASIS_TOLERANCE_SIGMA",
     "Identification",
     "Problem",
+    "band_check",
     "fit_basis",
     "identify",
     "make_problem",

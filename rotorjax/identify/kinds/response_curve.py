@@ -36,12 +36,12 @@ import math
 
 import numpy as np
 
+from .._peaks import QUANTITIES
 from .._tables import ConfigError, num, number_pair, on_node, string
 from ._base import Kind
 from ._csv import MIN_ROWS, read_columns
 
 DIRECTIONS = ("x", "y", "major")
-QUANTITIES = {"displacement": ("m", 0), "velocity": ("m/s", 1), "acceleration": ("m/s^2", 2)}
 DEFAULT_SIGMA_REL = 0.05
 DEFAULT_SIGMA_PHASE_DEG = 5.0
 

@@ -1,6 +1,15 @@
 """kind = "response_peak": the rotation frequency (Hz = rpm / 60) of a peak of the run-up
 (steady-state unbalance response) curve at a probe, optionally with the curve's value there
-(`amplitude`, m zero-to-peak: a second measurement of kind "response_amplitude", in metres).
+(`amplitude`, zero-to-peak in the quantity's unit: a second measurement of kind
+"response_amplitude").
+
+The curve: `quantity` = "displacement" (default, m), "velocity" (m/s: |Omega X|, what a
+velocity pickup and vibration-severity practice measure) or "acceleration" (m/s^2), of the
+orbit's major semi-axis or the x or y amplitude (`of`). `band_hz = [low, high]` (Hz of
+rotation, optional): the measured peaks of one curve that name the same band must be the
+curve's largest peaks in it; checked after the fit on a fine grid (a fit whose peaks are
+reached but smaller than another peak in the band is not converged; the report lists the
+band's peaks).
 
 The unbalance is the table's own `unbalance = [{at, kg_m, phase_deg}, ...]`, or, when the
 table has none, the study's `[[unbalance]]` entries (whose amounts and phases can be fitted).
@@ -10,7 +19,7 @@ from __future__ import annotations
 
 from ...analyses import WHIRL_LABELS
 from .._measurements import AMPLITUDE, Measurement, peak_amplitude
-from .._peaks import DEFAULT_WINDOW, OFS
+from .._peaks import DEFAULT_WINDOW, OFS, QUANTITIES
 from .._tables import ConfigError, keys, num, number_pair, on_node, string
 from ._base import Kind
 
@@ -20,7 +29,18 @@ _UNBALANCE = ("at", "kg_m", "phase_deg")
 class ResponsePeak(Kind):
     name = "response_peak"
     unit = "Hz"
-    keys = ("hz", "sigma_hz", "unbalance", "probe", "of", "window_hz", "amplitude", "sigma_amplitude")
+    keys = (
+        "hz",
+        "sigma_hz",
+        "unbalance",
+        "probe",
+        "of",
+        "quantity",
+        "window_hz",
+        "band_hz",
+        "amplitude",
+        "sigma_amplitude",
+    )
 
     def from_table(self, table, where, ctx):
         if "whirl" in table:
@@ -68,6 +88,12 @@ class ResponsePeak(Kind):
                 raise ConfigError(f"{where}.window_hz: must satisfy 0 < low < hz ({hz:g}) < high, got [{lo:g}, {hi:g}]")
         else:
             lo, hi = hz * (1.0 - DEFAULT_WINDOW), hz * (1.0 + DEFAULT_WINDOW)
+        quantity = string(table, "quantity", where, choices=tuple(QUANTITIES), default="displacement")
+        band = number_pair(table, "band_hz", where, "Hz of rotation")
+        if band is not None and not 0 < band[0] <= hz <= band[1]:
+            raise ConfigError(
+                f"{where}.band_hz: must satisfy 0 < low <= hz ({hz:g}) <= high, got [{band[0]:g}, {band[1]:g}]"
+            )
         peak = Measurement(
             self.name,
             hz,
@@ -78,6 +104,8 @@ class ResponsePeak(Kind):
             of=of,
             window_hz=(lo, hi),
             study_unbalance=study_unbalance,
+            quantity=quantity,
+            band_hz=band,
         )
         amp = num(table, "amplitude", where, positive=True)
         sig = num(table, "sigma_amplitude", where, positive=True)
@@ -89,7 +117,8 @@ class ResponsePeak(Kind):
         return [peak, peak_amplitude(peak, amp, sig)]
 
     def describe(self, m):
-        return f"response peak ({m.of} at z = {m.probe:g} m)"
+        what = "" if m.quantity == "displacement" else f"{m.quantity} "
+        return f"response peak ({what}{m.of} at z = {m.probe:g} m)"
 
     def describe_pairing(self, m, position, whirl_code=None):
         w = f" ({WHIRL_LABELS[int(whirl_code)]})" if whirl_code is not None else ""
@@ -102,11 +131,12 @@ class ResponseAmplitude(ResponsePeak):
     `amplitude`, or `peak_amplitude`); metres, zero-to-peak."""
 
     name = AMPLITUDE
-    unit = "m"
+    unit = "m"  # of a displacement curve (`Measurement.unit` gives the quantity's)
     loadable = False
 
     def describe(self, m):
-        return f"response peak amplitude ({m.of} at z = {m.probe:g} m)"
+        what = "" if m.quantity == "displacement" else f"{m.quantity} "
+        return f"response peak amplitude ({what}{m.of} at z = {m.probe:g} m)"
 
 
 KIND = ResponsePeak()
