@@ -1,14 +1,18 @@
 #!/usr/bin/env python3
-"""Write the README figures (run from anywhere; about a minute on a 2-core machine).
+"""Write the README figures (run from anywhere; a few minutes on a 2-core machine).
 
     python docs/make_figures.py [--force]
 
 * docs/campbell.png: Campbell diagram of the embedded ACWW 1000 model, 0-10000 rpm, with its 1X
   critical speeds;
+* docs/runup_fit.png: the main job's run-up figure (identify/acww1000.toml, the soft-support
+  reading: the 1X velocity run-up at the upper bearing before and after the fit, the 10-30 Hz
+  band shaded, the measured peaks marked), `runup_peaks_before_after.png` of
+  `rotorjax identify --plot`;
 * docs/fit.png: the before/after Campbell diagrams that `rotorjax identify --plot` draws, with the
   measured run-up peaks (19 Hz and 29 Hz), for identify/acww1000_shaft.toml (equivalent shaft
-  diameter and anisotropic supports: the study that reaches both peaks; the default study
-  identify/acww1000.toml, supports and separator inertias only, cannot reach 19 Hz).
+  diameter and anisotropic supports: the critical-speed reading that reaches both peaks; the
+  rigid-support study identify/acww1000_rigid_supports.toml cannot reach 19 Hz).
 
 Existing figures are kept unless --force is given (exit code 2 names them).
 """
@@ -32,6 +36,8 @@ ROOT = DOCS.parent
 CAMPBELL = DOCS / "campbell.png"
 FIT = DOCS / "fit.png"
 FIT_CONFIG = ROOT / "identify" / "acww1000_shaft.toml"
+RUNUP = DOCS / "runup_fit.png"
+RUNUP_CONFIG = ROOT / "identify" / "acww1000.toml"
 
 
 def make_campbell(path: Path) -> None:
@@ -53,16 +59,29 @@ def make_fit(path: Path) -> None:
         shutil.copyfile(files[0], path)  # campbell_before_after.png
 
 
+def make_runup(path: Path) -> None:
+    """The main job's run-up figure (`runup_peaks_before_after.png`)."""
+    from rotorjax.identify.kinds._plots import RUNUP_PEAKS_FILE
+
+    result = rid.identify(rid.load_study(RUNUP_CONFIG), quiet=True)
+    print(result.message)
+    with tempfile.TemporaryDirectory() as tmp:
+        rid.plots(result, tmp)
+        shutil.copyfile(Path(tmp) / RUNUP_PEAKS_FILE, path)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--force", action="store_true", help="overwrite existing figures")
     args = p.parse_args(argv)
-    existing = [str(f.relative_to(ROOT)) for f in (CAMPBELL, FIT) if f.exists()]
+    existing = [str(f.relative_to(ROOT)) for f in (CAMPBELL, RUNUP, FIT) if f.exists()]
     if existing and not args.force:
         print(f"make_figures: {', '.join(existing)} exist; use --force to overwrite", file=sys.stderr)
         return 2
     make_campbell(CAMPBELL)
     print(f"wrote {CAMPBELL.relative_to(ROOT)}")
+    make_runup(RUNUP)
+    print(f"wrote {RUNUP.relative_to(ROOT)}")
     make_fit(FIT)
     print(f"wrote {FIT.relative_to(ROOT)}")
     return 0

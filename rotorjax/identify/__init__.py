@@ -76,12 +76,13 @@ from ._parameters import (
     natural_transform,
     parameterise,
 )
-from ._peaks import PeakSpec, peak_speed
+from ._peaks import QUANTITIES, PeakSpec, band_peaks, peak_speed
 from ._report import PLOT_FILES, plot_files, plots, text, to_json
 from ._study import (
     ACCEPT_PROBABILITY,
     Identification,
     Problem,
+    band_check,
     fit_basis,
     identify,
     make_problem,
@@ -99,6 +100,7 @@ __all__ = [
     "KINDS",
     "OPTIMIZERS",
     "PLOT_FILES",
+    "QUANTITIES",
     "REASONS",
     "REGISTRY",
     "SCALES",
@@ -118,6 +120,8 @@ __all__ = [
     "Transform",
     "Uncertainty",
     "analyse",
+    "band_check",
+    "band_peaks",
     "chain",
     "check_measurements",
     "chi2_quantile",

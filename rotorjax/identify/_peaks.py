@@ -422,6 +422,13 @@ def band_peaks(rotor: Rotor, spec: PeakSpec, band_hz: tuple, unbalance: Any = No
     return hz[order], amp[order]
 
 
+def curve_on_grid(rotor: Rotor, spec: PeakSpec, band_hz: tuple, n: int, unbalance: Any = None) -> tuple:
+    """The run-up curve of `spec` on n speeds over `band_hz` (Hz of rotation): (hz (n,),
+    value (n,)) numpy arrays, the quantity's SI unit (reduced model, as `band_peaks`)."""
+    rpm, curve = _band_curve(rotor, spec, float(band_hz[0]), float(band_hz[1]), int(n), unbalance)
+    return np.asarray(rpm) / 60.0, np.asarray(curve)
+
+
 @partial(jax.jit, static_argnames=("spec", "n"))
 def _band_curve(rotor, spec, lo, hi, n, unbalance):
     system = None if rotor.speed_dependent else assemble(rotor)
@@ -442,6 +449,7 @@ __all__ = [
     "QUANTITIES",
     "PeakSpec",
     "band_peaks",
+    "curve_on_grid",
     "locating_basis",
     "peak_speed",
     "peak_speeds",

@@ -491,16 +491,23 @@ def _local_round(problem: Problem, study, u_starts, pairings, options, repaired)
         # would nearest pairing at the optimum choose other modes than the fit tracked?
         z_best = param.natural_from_u(jnp.asarray(u_best))
         again, _ = problem.pair_at(u_best)
-        hz_old, pos_old, r_old = (np.asarray(a) for a in problem.evaluate_z(z_best, problem.data(pairing)))
-        hz_new, pos_new, _ = (np.asarray(a) for a in problem.evaluate_z(z_best, problem.data(again)))
+        # one compiled program for predictions, residuals and Jacobians (`evaluate_and_jacobian_z`):
+        # each further one costs its own compilation, most of a cold run's time
+        hz_old, pos_old, r_old, J_best = (
+            np.asarray(a) for a in problem.evaluate_and_jacobian_z(z_best, problem.data(pairing))
+        )
+        hz_new, pos_new, _, _ = (np.asarray(a) for a in problem.evaluate_and_jacobian_z(z_best, problem.data(again)))
         # a parameter saturated at a bound while the loss would fall moving back inside: the
         # bounded transform's derivative vanishes there, so the fit cannot return by itself
-        J_best = np.asarray(problem.jacobian_z(z_best, problem.data(pairing)))
         g_best = 2.0 * J_best.T @ r_old
+        # (only where moving 2 % of the range inside would lower the loss by more than 1e-6 of
+        # max(loss, 1): at an exact fit, loss ~1e-20, the gradient's sign is round-off)
+        width = np.array([p.natural_bounds[1] - p.natural_bounds[0] for p in param.parameters])
+        worth = np.abs(g_best) * 0.02 * width > 1e-6 * max(float(losses[best]), 1.0)
         trapped = [
             i
             for i, b in enumerate(param.at_bound(np.asarray(z_best)))
-            if (b == "lower" and g_best[i] < 0) or (b == "upper" and g_best[i] > 0)
+            if worth[i] and ((b == "lower" and g_best[i] < 0) or (b == "upper" and g_best[i] > 0))
         ]
         same = np.allclose(hz_old, hz_new, rtol=1e-9, atol=0.0)
         if (same and not trapped) or _round == 2:
@@ -706,7 +713,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
     z = np.asarray(param.natural_from_u(jnp.asarray(u_best)))
     hz, pos, r, J = (np.asarray(a) for a in full.evaluate_and_jacobian_z(jnp.asarray(z), data))
     if full is not problem:
-        hz_reduced = np.asarray(problem.evaluate_z(jnp.asarray(z), data)[0])
+        hz_reduced = np.asarray(problem.evaluate_and_jacobian_z(jnp.asarray(z), data)[0])
         off = float(np.max(np.abs(hz - hz_reduced) / problem.sigma))
         if not off <= FIT_BASIS_TOLERANCE_SIGMA:
             one = jax.tree_util.tree_map(lambda a: jnp.asarray(a)[None], data)
@@ -728,7 +735,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
                 "finished on the full model"
             )
     values = np.asarray(param.values_from_natural(jnp.asarray(z)))
-    hz0, _, _ = problem.evaluate_z(param.natural_from_u(jnp.asarray(u_init)), problem.data(start_pairing))
+    hz0 = problem.evaluate_and_jacobian_z(param.natural_from_u(jnp.asarray(u_init)), problem.data(start_pairing))[0]
     unc = analyse(J, problem.n_data, param.column_scales)
     bounds = param.at_bound(z)
     loss = float(r @ r)
@@ -850,8 +857,9 @@ def _solutions(problem, study, res, pairings, best, z_best, J_best, loss_best, h
             Js.append(np.full_like(J_best, np.nan))
             preds.append(np.full(problem.n_data, np.nan))
             continue
-        Js.append(np.asarray(problem.jacobian_z(jnp.asarray(zs[b]), d)))
-        preds.append(np.asarray(problem.evaluate_z(jnp.asarray(zs[b]), d)[0]))
+        hz_b, _, _, J_b = problem.evaluate_and_jacobian_z(jnp.asarray(zs[b]), d)
+        Js.append(np.asarray(J_b))
+        preds.append(np.asarray(hz_b))
     order = np.argsort(np.where(np.isfinite(losses), losses, np.inf), kind="stable")
     order = np.array([best] + [int(i) for i in order if i != best], dtype=int)
     groups = cluster(zs[order], losses[order], [Js[i] for i in order], scales=scales)
@@ -883,7 +891,7 @@ def _solutions(problem, study, res, pairings, best, z_best, J_best, loss_best, h
         um = np.asarray(param.u_from_natural(jnp.asarray(zm)))
         try:
             pm, _ = problem.pair_at(um)
-            hm, _, rm = (np.asarray(a) for a in problem.evaluate_z(jnp.asarray(zm), problem.data(pm)))
+            hm, _, rm, _ = (np.asarray(a) for a in problem.evaluate_and_jacobian_z(jnp.asarray(zm), problem.data(pm)))
             lm = float(rm @ rm)
         except PairingError:
             lm = np.inf

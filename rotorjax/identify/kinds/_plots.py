@@ -1,5 +1,6 @@
 """Figures of the response measurements: measured against predicted Bode plots (amplitude and
-phase against speed), before (starting model) and after (fitted model)."""
+phase against speed), before (starting model) and after (fitted model); the run-up curves of
+the response peaks with the measured peaks marked."""
 
 from __future__ import annotations
 
@@ -9,16 +10,22 @@ import numpy as np
 
 BODE_FILE = "bode_before_after.png"
 FRF_FILE = "frf_before_after.png"
-FILES = (BODE_FILE, FRF_FILE)
+RUNUP_PEAKS_FILE = "runup_peaks_before_after.png"
+FILES = (BODE_FILE, FRF_FILE, RUNUP_PEAKS_FILE)
+#: speeds per Hz of rotation on the drawn run-up curves of the response peaks
+CURVE_POINTS_PER_HZ = 100
 
 
 def plots(result, directory) -> list:
     """Write `bode_before_after.png` (run-up curves) and `frf_before_after.png` (transfer
-    functions) when the study has them; returns the paths."""
+    functions) when the study has them, and `runup_peaks_before_after.png` when it has
+    response peaks; returns the paths."""
     plan = result.problem.plan
-    if plan.response is None:
-        return []
     out = []
+    if any(m.kind == "response_peak" for m in result.problem.measurements):
+        out.append(_peaks_figure(result, directory))
+    if plan.response is None:
+        return out
     if plan.response.curves:
         out.append(_figure(result, directory, plan.response.curves, plan.response_slices, "rpm", BODE_FILE))
     if plan.response.frfs:
@@ -68,6 +75,73 @@ def _figure(result, directory, curves, slices, x, filename):
     fig.suptitle(f"{result.study.title or result.study.source}: measured and predicted {what}")
     fig.tight_layout()
     path = Path(directory) / filename
+    fig.savefig(path)
+    plt.close(fig)
+    return str(path)
+
+
+def _peaks_figure(result, directory):
+    """The run-up curve of every response-peak curve (probe, of, quantity, unbalance) at the
+    starting and the fitted model against the rotation frequency (Hz), from 0 to the top of
+    its windows and band, with the measured peaks (2 sigma) and the fitted ones marked and
+    the band shaded."""
+    import dataclasses
+
+    import jax.numpy as jnp
+    import matplotlib.pyplot as plt  # the user's backend; figures are saved and closed
+
+    from .._measurements import peak_spec
+    from .._peaks import QUANTITIES, band_peaks, curve_on_grid
+
+    prob = result.problem
+    par = prob.parameterisation
+    groups = {}
+    for i, m in enumerate(prob.measurements):
+        if m.kind == "response_peak":
+            key = dataclasses.replace(peak_spec(m), window_hz=(0.0, 0.0), near_hz=0.0)
+            groups.setdefault(key, []).append(i)
+    z0 = np.asarray(par.natural_from_u(par.init()))
+    n = len(groups)
+    fig, axes = plt.subplots(n, 1, figsize=(7.5, 3.6 * n), dpi=100, squeeze=False)
+    for ax, (spec, idx) in zip(axes[:, 0], groups.items()):
+        ms = [prob.measurements[i] for i in idx]
+        bands = {m.band_hz for m in ms if m.band_hz is not None}
+        top = max([m.window_hz[1] for m in ms] + [b[1] for b in bands])
+        lo = 0.02 * top
+        unit = QUANTITIES[spec.quantity][0]
+        scale, shown = {"m/s": (1e3, "mm/s"), "m": (1e6, "um"), "m/s^2": (1.0, "m/s^2")}[unit]
+        for z, style, label in (
+            (z0, dict(ls="--", color="0.5", lw=1.2), "before (starting model)"),
+            (result.z, dict(ls="-", color="tab:blue", lw=1.6), "after (fitted model)"),
+        ):
+            zz = jnp.asarray(z)
+            rotor, ub = prob.rotor_at(zz), prob.unbalance_at(zz)
+            ub = ub if spec.study_unbalance else None
+            hz, v = curve_on_grid(rotor, spec, (lo, top), int(CURVE_POINTS_PER_HZ * (top - lo)) + 1, ub)
+            ax.semilogy(hz, scale * v, label=label, **style)
+        for b in bands:
+            ax.axvspan(b[0], b[1], color="tab:orange", alpha=0.12, lw=0)
+            ax.plot([], [], "s", color="tab:orange", alpha=0.3, label=f"band {b[0]:g}-{b[1]:g} Hz")
+        for k, (m, i) in enumerate(zip(ms, idx)):
+            ax.axvspan(m.hz - 2 * m.sigma_hz, m.hz + 2 * m.sigma_hz, color="k", alpha=0.12, lw=0)
+            ax.axvline(m.hz, color="k", lw=0.8, label="measured peak (2 sigma)" if k == 0 else None)
+            p = float(np.asarray(result.predicted)[prob.plan.slices[i]][0])
+            if np.isfinite(p):
+                rotor = prob.rotor_at(jnp.asarray(result.z))
+                ub = prob.unbalance_at(jnp.asarray(result.z)) if spec.study_unbalance else None
+                hz, amp = band_peaks(rotor, spec, (max(lo, p - 0.5), p + 0.5), ub)
+                j = int(np.argmin(np.abs(hz - p))) if hz.size else None
+                if j is not None:
+                    ax.plot([p], [scale * amp[j]], "o", color="tab:red", ms=6, label="fitted peak" if k == 0 else None)
+        ax.set_xlim(0, top)
+        ax.set_xlabel("rotation frequency [Hz]")
+        ax.set_ylabel(f"{spec.quantity} {spec.of} at z = {spec.probe:g} m [{shown}]")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8, loc="lower right")
+    state = "converged" if result.converged else "NOT converged"
+    fig.suptitle(f"{result.study.title or result.study.source}: run-up, {state}", fontsize=9)
+    fig.tight_layout()
+    path = Path(directory) / RUNUP_PEAKS_FILE
     fig.savefig(path)
     plt.close(fig)
     return str(path)
