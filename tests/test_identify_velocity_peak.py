@@ -179,7 +179,12 @@ def test_python_api_errors():
 # the main job: identify/acww1000.toml at the values `python3 identify/fit.py` calibrated
 # (its first solution, copied from the report)
 CALIBRATED = {
-    "bearing.upper.kxx": None,
+    "bearing.upper.kxx": 326213.0,
+    "bearing.upper.kyy": 100000.0,
+    "bearing.lower.kxx": 1.32425e6,
+    "bearing.lower.kyy": 5.49452e6,
+    "disk.separator.Id": 21.6965,
+    "disk.separator.Ip": 21.5097,
 }
 
 
@@ -203,9 +208,10 @@ def test_main_job_calibrated_values_reach_the_peaks():
     prob = rid.make_problem(s.rotor, param, s.measurements)
     x = np.array([CALIBRATED[p.path] for p in s.parameters])
     z = np.where([p.scale == "log" for p in s.parameters], np.log(x), x)
-    u = param.u_from_natural(jnp.asarray(z))
-    pred, _, r = (np.asarray(a) for a in prob.evaluate_z(jnp.asarray(z), prob.data(prob.pair_at(u)[0])))
-    assert np.all(np.abs(r[:2]) <= 3.0), (pred, r)
+    data = prob.data(prob.pair_at(param.init())[0])  # response peaks pair nothing: any start's will do
+    pred, _, r = (np.asarray(a) for a in prob.evaluate_z(jnp.asarray(z), data))
+    # the 6 digits above leave the peaks within 0.01 sigma (the fit: 3e-12 sigma)
+    assert np.all(np.abs(r[:2]) <= 0.01), (pred, r)
     (band,) = rid.band_check(prob, z, pred)
     assert band["ok"], band["text"]
     assert [round(h, 1) for h, _ in band["peaks"][:2]] in ([19.0, 29.0], [29.0, 19.0])

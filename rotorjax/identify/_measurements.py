@@ -87,7 +87,8 @@ class Measurement:
             "velocity" or "acceleration" (an amplitude is then in m, m/s or m/s^2).
         band_hz: response peaks only: (low, high) Hz of rotation, or None: after the fit,
             the measured peaks that share this band (and curve) must be the curve's
-            largest peaks in it (`rotorjax.identify.band_check`).
+            largest peaks in it, each at least a tenth of the largest
+            (`rotorjax.identify.band_check`).
 
     `value` and `sigma` name the measured number and its std in its `unit` (`hz` and
     `sigma_hz` are the same numbers under their historical names: a response amplitude holds

@@ -553,6 +553,9 @@ def _concat_results(results):
 
 #: a fitted response peak is one of a band's peaks when they agree to this fraction of its sigma
 BAND_MATCH_SIGMA = 0.1
+#: and it is "clearly marked" only when it reaches this fraction of the band's largest peak (on
+#: a linear resonance curve a maximum below a tenth of the largest is hardly seen)
+BAND_MIN_RELATIVE = 0.1
 
 
 def band_check(problem: Problem, z: Any, predicted: Any) -> list:
@@ -563,8 +566,8 @@ def band_check(problem: Problem, z: Any, predicted: Any) -> list:
     Returns one dict per (curve, band): "band" (low, high) Hz, "curve" (a description),
     "measurements" (their names), "peaks" [(Hz, amplitude), ...] largest first (the
     quantity's unit), "unit", "ok" (each fitted peak is one of the n largest, n the number
-    of measurements; a fitted peak matches a band peak within `BAND_MATCH_SIGMA` x its
-    sigma), "text" (one line)."""
+    of measurements, and at least `BAND_MIN_RELATIVE` of the largest; a fitted peak matches
+    a band peak within `BAND_MATCH_SIGMA` x its sigma), "text" (one line)."""
     groups = {}
     for i, m in enumerate(problem.measurements):
         if m.kind != "response_peak" or m.band_hz is None:
@@ -587,16 +590,22 @@ def band_check(problem: Problem, z: Any, predicted: Any) -> list:
             p = pred[problem.plan.slices[i]][0]
             tol = BAND_MATCH_SIGMA * problem.measurements[i].sigma_hz
             ok = ok and bool(np.isfinite(p) and np.any(np.abs(top - p) <= tol))
+        weak = ok and bool(amp[n - 1] < BAND_MIN_RELATIVE * amp[0])
+        ok = ok and not weak
         ms = [problem.measurements[i] for i in idx]
         unit = QUANTITIES[sp.quantity][0]
         scale, shown = (1e3, "mm/s") if unit == "m/s" else (1e6, "um") if unit == "m" else (1.0, unit)
         listed = ", ".join(f"{h:.2f} Hz ({scale * a:.3g} {shown})" for h, a in zip(hz, amp)) or "none"
         curve = f"{sp.quantity} {sp.of} at z = {sp.probe:g} m"
-        verdict = (
-            f"the measured peaks are its {n} largest"
-            if ok
-            else f"NOT its {n} largest (the measured peaks must be the largest in the band)"
-        )
+        if ok:
+            verdict = f"the measured peaks are its {n} largest"
+        elif weak:
+            verdict = (
+                f"its {n} largest, but the smallest of them is under {BAND_MIN_RELATIVE:g} of the largest "
+                "(not clearly marked)"
+            )
+        else:
+            verdict = f"NOT its {n} largest (the measured peaks must be the largest in the band)"
         out.append(
             {
                 "band": tuple(band),
@@ -757,7 +766,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
         if dropped:
             kept[0]["note"] += (
                 f" ({dropped} other optim{'um' if dropped == 1 else 'a'} reached the peaks but failed the band "
-                "condition: another peak in the band is larger)"
+                "condition: another peak in the band is larger, or a measured one is not clearly marked)"
             )
         solutions = kept
 
@@ -980,6 +989,7 @@ def _message(
 __all__ = [
     "ACCEPT_PROBABILITY",
     "BAND_MATCH_SIGMA",
+    "BAND_MIN_RELATIVE",
     "FIT_BASIS_MIN_DOF",
     "FIT_BASIS_TOLERANCE_SIGMA",
     "Identification",

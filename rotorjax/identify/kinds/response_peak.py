@@ -7,9 +7,9 @@ The curve: `quantity` = "displacement" (default, m), "velocity" (m/s: |Omega X|,
 velocity pickup and vibration-severity practice measure) or "acceleration" (m/s^2), of the
 orbit's major semi-axis or the x or y amplitude (`of`). `band_hz = [low, high]` (Hz of
 rotation, optional): the measured peaks of one curve that name the same band must be the
-curve's largest peaks in it; checked after the fit on a fine grid (a fit whose peaks are
-reached but smaller than another peak in the band is not converged; the report lists the
-band's peaks).
+curve's largest peaks in it, each at least a tenth of the largest ("clearly marked";
+`rotorjax.identify.band_check`); checked after the fit on a fine grid (a fit whose peaks are
+reached but fail this is not converged; the report lists the band's peaks).
 
 The unbalance is the table's own `unbalance = [{at, kg_m, phase_deg}, ...]`, or, when the
 table has none, the study's `[[unbalance]]` entries (whose amounts and phases can be fitted).
