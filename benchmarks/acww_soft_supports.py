@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """The soft-support reading of the ACWW 1000 run-up (not a test): 1X velocity run-up peaks in the
-10-30 Hz band of the examples in identify/acww1000.toml's header.
+10-30 Hz band of the examples in identify/acww1000_rigid_supports.toml's header (the main job,
+identify/acww1000.toml, fits this reading).
 
     python benchmarks/acww_soft_supports.py
 
