@@ -36,7 +36,9 @@ def to_json(result: Identification) -> dict:
     `paired_mode` is the 1-based position of the paired mode at the fitted model, in the
     ascending list `rotorjax modes` (at that rpm) or `rotorjax critical` (that order) prints
     (a response peak: among the peaks in its window). A response amplitude's entry holds
-    its unit (m, m/s or m/s^2) in the `*_hz` fields and says so with `"unit"`.
+    its unit (m, m/s or m/s^2) in the `*_hz` fields and says so with `"unit"`. `band_check`
+    (only when a response peak names a `band_hz`): per band, its peaks and whether the
+    measured ones are its largest (`rotorjax.identify.band_check`).
     """
     prob = result.problem
     paths = prob.parameterisation.paths
@@ -90,7 +92,7 @@ def to_json(result: Identification) -> dict:
         }
         for s in result.solutions
     ]
-    return {
+    doc = {
         "converged": bool(result.converged),
         "message": result.message,
         "loss": _num(result.loss),
@@ -110,7 +112,9 @@ def to_json(result: Identification) -> dict:
             "accept_sigma": float(result.study.accept_sigma),
         },
         "global_search": {"candidates": int(result.candidates), "starts": len(result.start_losses)},
-        "band_check": [
+    }
+    if result.band:  # only when a response peak names a band_hz
+        doc["band_check"] = [
             {
                 "band_hz": list(b["band"]),
                 "curve": b["curve"],
@@ -120,8 +124,8 @@ def to_json(result: Identification) -> dict:
                 "ok": b["ok"],
             }
             for b in result.band
-        ],
-    }
+        ]
+    return doc
 
 
 def _interval(p, x, s):
