@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """The soft-support reading of the ACWW 1000 run-up (not a test): 1X velocity run-up peaks in the
-10-30 Hz band of the examples in identify/acww1000.toml's header.
+10-30 Hz band of the examples in identify/acww1000_rigid_supports.toml's header (the main job,
+identify/acww1000.toml, fits this reading).
 
     python benchmarks/acww_soft_supports.py
 
@@ -8,6 +9,12 @@ Prints, per example and loss factor eta (bearing damping c = eta k / (2 pi 20 Hz
 (>= 10 Hz of rotation) local maxima of |Omega X| (mm/s) at the bearings, largest first, for
 0.01 kg m of unbalance at the separator, and the 1X critical speeds (Hz, whirl +1/-1) below 40 Hz.
 """
+
+import os
+
+# BLAS single-threaded, as the ROSS side and the `rotorjax` command: on 2 shared cores
+# OpenBLAS threads slow the small solves of these models by 10-100x (set before numpy loads)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 

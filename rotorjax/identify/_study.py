@@ -30,8 +30,9 @@ from ._fit import (
     screen,
     starting_points,
 )
-from ._measurements import Layout, PairingError, check_measurements, describe_pairing, pair, spectra
+from ._measurements import Layout, PairingError, check_measurements, describe_pairing, pair, peak_spec, spectra
 from ._parameters import Parameterisation, parameterise
+from ._peaks import QUANTITIES, band_peaks
 from ._uncertainty import Uncertainty, analyse
 
 
@@ -302,6 +303,7 @@ class Identification:
     threshold: float = float("nan")  # chi-square below which a solution is acceptable
     candidates: int = 0  # candidates screened
     screen_s: float = 0.0
+    band: list = dataclasses.field(default_factory=list)  # `band_check` at the fit
 
     @property
     def residual_hz(self):
@@ -489,16 +491,23 @@ def _local_round(problem: Problem, study, u_starts, pairings, options, repaired)
         # would nearest pairing at the optimum choose other modes than the fit tracked?
         z_best = param.natural_from_u(jnp.asarray(u_best))
         again, _ = problem.pair_at(u_best)
-        hz_old, pos_old, r_old = (np.asarray(a) for a in problem.evaluate_z(z_best, problem.data(pairing)))
-        hz_new, pos_new, _ = (np.asarray(a) for a in problem.evaluate_z(z_best, problem.data(again)))
+        # one compiled program for predictions, residuals and Jacobians (`evaluate_and_jacobian_z`):
+        # each further one costs its own compilation, most of a cold run's time
+        hz_old, pos_old, r_old, J_best = (
+            np.asarray(a) for a in problem.evaluate_and_jacobian_z(z_best, problem.data(pairing))
+        )
+        hz_new, pos_new, _, _ = (np.asarray(a) for a in problem.evaluate_and_jacobian_z(z_best, problem.data(again)))
         # a parameter saturated at a bound while the loss would fall moving back inside: the
         # bounded transform's derivative vanishes there, so the fit cannot return by itself
-        J_best = np.asarray(problem.jacobian_z(z_best, problem.data(pairing)))
         g_best = 2.0 * J_best.T @ r_old
+        # (only where moving 2 % of the range inside would lower the loss by more than 1e-6 of
+        # max(loss, 1): at an exact fit, loss ~1e-20, the gradient's sign is round-off)
+        width = np.array([p.natural_bounds[1] - p.natural_bounds[0] for p in param.parameters])
+        worth = np.abs(g_best) * 0.02 * width > 1e-6 * max(float(losses[best]), 1.0)
         trapped = [
             i
             for i, b in enumerate(param.at_bound(np.asarray(z_best)))
-            if (b == "lower" and g_best[i] < 0) or (b == "upper" and g_best[i] > 0)
+            if worth[i] and ((b == "lower" and g_best[i] < 0) or (b == "upper" and g_best[i] > 0))
         ]
         same = np.allclose(hz_old, hz_new, rtol=1e-9, atol=0.0)
         if (same and not trapped) or _round == 2:
@@ -540,6 +549,75 @@ def _concat_results(results):
         reason=np.concatenate([np.asarray(r.reason) for r in results]),
         history=np.concatenate([pad(r.history) for r in results], axis=1),
     )
+
+
+#: a fitted response peak is one of a band's peaks when they agree to this fraction of its sigma
+BAND_MATCH_SIGMA = 0.1
+#: and it is "clearly marked" only when it reaches this fraction of the band's largest peak (on
+#: a linear resonance curve a maximum below a tenth of the largest is hardly seen)
+BAND_MIN_RELATIVE = 0.1
+
+
+def band_check(problem: Problem, z: Any, predicted: Any) -> list:
+    """The band condition of the response peaks that name a `band_hz`: the measured peaks of
+    one curve (probe, of, quantity, unbalance) naming one band must be the curve's largest
+    peaks in it, at the model at natural coordinates z with predicted rows `predicted`.
+
+    Returns one dict per (curve, band): "band" (low, high) Hz, "curve" (a description),
+    "measurements" (their names), "peaks" [(Hz, amplitude), ...] largest first (the
+    quantity's unit), "unit", "ok" (each fitted peak is one of the n largest, n the number
+    of measurements, and at least `BAND_MIN_RELATIVE` of the largest; a fitted peak matches
+    a band peak within `BAND_MATCH_SIGMA` x its sigma), "text" (one line)."""
+    groups = {}
+    for i, m in enumerate(problem.measurements):
+        if m.kind != "response_peak" or m.band_hz is None:
+            continue
+        sp = peak_spec(m)
+        key = (dataclasses.replace(sp, window_hz=(0.0, 0.0), near_hz=0.0), m.band_hz)
+        groups.setdefault(key, []).append(i)
+    if not groups:
+        return []
+    z = jnp.asarray(z)
+    rotor, unbalance = problem.rotor_at(z), problem.unbalance_at(z)
+    pred = np.asarray(predicted)
+    out = []
+    for (sp, band), idx in groups.items():
+        hz, amp = band_peaks(rotor, sp, band, unbalance if sp.study_unbalance else None)
+        n = len(idx)
+        top = hz[:n]
+        ok = len(top) == n
+        for i in idx:
+            p = pred[problem.plan.slices[i]][0]
+            tol = BAND_MATCH_SIGMA * problem.measurements[i].sigma_hz
+            ok = ok and bool(np.isfinite(p) and np.any(np.abs(top - p) <= tol))
+        weak = ok and bool(amp[n - 1] < BAND_MIN_RELATIVE * amp[0])
+        ok = ok and not weak
+        ms = [problem.measurements[i] for i in idx]
+        unit = QUANTITIES[sp.quantity][0]
+        scale, shown = (1e3, "mm/s") if unit == "m/s" else (1e6, "um") if unit == "m" else (1.0, unit)
+        listed = ", ".join(f"{h:.2f} Hz ({scale * a:.3g} {shown})" for h, a in zip(hz, amp)) or "none"
+        curve = f"{sp.quantity} {sp.of} at z = {sp.probe:g} m"
+        if ok:
+            verdict = f"the measured peaks are its {n} largest"
+        elif weak:
+            verdict = (
+                f"its {n} largest, but the smallest of them is under {BAND_MIN_RELATIVE:g} of the largest "
+                "(not clearly marked)"
+            )
+        else:
+            verdict = f"NOT its {n} largest (the measured peaks must be the largest in the band)"
+        out.append(
+            {
+                "band": tuple(band),
+                "curve": curve,
+                "measurements": [m.name for m in ms],
+                "peaks": [(float(h), float(a)) for h, a in zip(hz, amp)],
+                "unit": unit,
+                "ok": bool(ok),
+                "text": f"{band[0]:g}-{band[1]:g} Hz, {curve}: peaks {listed}; {verdict}",
+            }
+        )
+    return out
 
 
 def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = None) -> Identification:
@@ -644,7 +722,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
     z = np.asarray(param.natural_from_u(jnp.asarray(u_best)))
     hz, pos, r, J = (np.asarray(a) for a in full.evaluate_and_jacobian_z(jnp.asarray(z), data))
     if full is not problem:
-        hz_reduced = np.asarray(problem.evaluate_z(jnp.asarray(z), data)[0])
+        hz_reduced = np.asarray(problem.evaluate_and_jacobian_z(jnp.asarray(z), data)[0])
         off = float(np.max(np.abs(hz - hz_reduced) / problem.sigma))
         if not off <= FIT_BASIS_TOLERANCE_SIGMA:
             one = jax.tree_util.tree_map(lambda a: jnp.asarray(a)[None], data)
@@ -666,16 +744,31 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
                 "finished on the full model"
             )
     values = np.asarray(param.values_from_natural(jnp.asarray(z)))
-    hz0, _, _ = problem.evaluate_z(param.natural_from_u(jnp.asarray(u_init)), problem.data(start_pairing))
+    hz0 = problem.evaluate_and_jacobian_z(param.natural_from_u(jnp.asarray(u_init)), problem.data(start_pairing))[0]
     unc = analyse(J, problem.n_data, param.column_scales)
     bounds = param.at_bound(z)
     loss = float(r @ r)
     measured = problem.measured
     optimiser_ok = reason_code in CONVERGED_REASONS
     within = kinds.within(problem.plan, r, study.accept_sigma)
+    band = band_check(problem, z, hz)
+    band_ok = all(b["ok"] for b in band)
     reached = bool(np.all(within))
     whirl = _whirl_of(problem, z, pos)
     solutions = _solutions(problem, study, res, pairings, best, z, J, loss, hz, optimiser_ok, threshold, within)
+    if band:  # the other acceptable solutions must meet the band condition too
+        kept, dropped = [solutions[0]], 0
+        for s in solutions[1:]:
+            if all(b["ok"] for b in band_check(problem, s["z"], s["predicted"])):
+                kept.append(s)
+            else:
+                dropped += 1
+        if dropped:
+            kept[0]["note"] += (
+                f" ({dropped} other optim{'um' if dropped == 1 else 'a'} reached the peaks but failed the band "
+                "condition: another peak in the band is larger, or a measured one is not clearly marked)"
+            )
+        solutions = kept
 
     binding, helpers = [], []
     grad_z = 2.0 * J.T @ r
@@ -687,7 +780,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
 
     iterations = int(np.asarray(res.iterations)[best])
     hist = np.asarray(res.history)[: int(np.max(np.asarray(res.iterations))) + 1]
-    converged = optimiser_ok and reached
+    converged = optimiser_ok and reached and band_ok
     message = _message(
         study,
         problem,
@@ -703,6 +796,8 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
         helpers,
         len(losses),
     )
+    if optimiser_ok and reached and not band_ok:
+        message = "not converged: the peaks are reached, but " + "; ".join(b["text"] for b in band if not b["ok"])
     n_ok = sum(s["acceptable"] for s in solutions)
     if n_ok > 1:
         message += f"; the data admit {n_ok} solutions (best first in the report)"
@@ -737,6 +832,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
         threshold=threshold,
         candidates=n_screened,
         screen_s=t_screen,
+        band=band,
     )
 
 
@@ -770,8 +866,9 @@ def _solutions(problem, study, res, pairings, best, z_best, J_best, loss_best, h
             Js.append(np.full_like(J_best, np.nan))
             preds.append(np.full(problem.n_data, np.nan))
             continue
-        Js.append(np.asarray(problem.jacobian_z(jnp.asarray(zs[b]), d)))
-        preds.append(np.asarray(problem.evaluate_z(jnp.asarray(zs[b]), d)[0]))
+        hz_b, _, _, J_b = problem.evaluate_and_jacobian_z(jnp.asarray(zs[b]), d)
+        Js.append(np.asarray(J_b))
+        preds.append(np.asarray(hz_b))
     order = np.argsort(np.where(np.isfinite(losses), losses, np.inf), kind="stable")
     order = np.array([best] + [int(i) for i in order if i != best], dtype=int)
     groups = cluster(zs[order], losses[order], [Js[i] for i in order], scales=scales)
@@ -803,7 +900,7 @@ def _solutions(problem, study, res, pairings, best, z_best, J_best, loss_best, h
         um = np.asarray(param.u_from_natural(jnp.asarray(zm)))
         try:
             pm, _ = problem.pair_at(um)
-            hm, _, rm = (np.asarray(a) for a in problem.evaluate_z(jnp.asarray(zm), problem.data(pm)))
+            hm, _, rm, _ = (np.asarray(a) for a in problem.evaluate_and_jacobian_z(jnp.asarray(zm), problem.data(pm)))
             lm = float(rm @ rm)
         except PairingError:
             lm = np.inf
@@ -891,10 +988,13 @@ def _message(
 
 __all__ = [
     "ACCEPT_PROBABILITY",
+    "BAND_MATCH_SIGMA",
+    "BAND_MIN_RELATIVE",
     "FIT_BASIS_MIN_DOF",
     "FIT_BASIS_TOLERANCE_SIGMA",
     "Identification",
     "Problem",
+    "band_check",
     "fit_basis",
     "identify",
     "make_problem",
