@@ -131,6 +131,14 @@ def serve():
             out = dict(s=time.perf_counter() - t, cpu_s=time.process_time() - c)
             out["wd_hz"] = (np.asarray(camp.wd) * HZ).tolist()
             out["whirl"] = [[None if np.isnan(w) else float(w) for w in row] for row in np.asarray(camp.whirl_values)]
+        elif req["op"] == "modal_dense":
+            # untimed reference for the cross-check: run_campbell's default sparse (ARPACK)
+            # solve drifts to ~3e-6 in the higher modes at 96 elements; the dense one does not
+            out = dict(wd_hz=[], whirl=[])
+            for rpm in req["rpm"]:
+                m = r.run_modal(rpm * RPM, num_modes=req["frequencies"], sparse=False)
+                out["wd_hz"].append((np.asarray(m.wd) * HZ).tolist())
+                out["whirl"].append([None if np.isnan(w) else float(w) for w in np.asarray(m.whirl_values())])
         elif req["op"] == "critical":
             t, c = time.perf_counter(), time.process_time()
             cs = r.run_critical_speed()
