@@ -36,13 +36,13 @@ import math
 
 import numpy as np
 
+from .._peaks import QUANTITIES
 from .._tables import ConfigError, num, on_node, string
 from ._base import Kind
 from ._csv import read_columns
 from ._curve import CurveRows, check_positive, in_range, phase_sigma, relative_sigma
 
 DIRECTIONS = ("x", "y", "major")
-QUANTITIES = {"displacement": ("m", 0), "velocity": ("m/s", 1), "acceleration": ("m/s^2", 2)}
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
