@@ -139,8 +139,11 @@ def test_gradients_on_the_isotropic_path_with_a_table():
     rotor = rj.rotor_from_dict(data)
     assert rotor.structure == "isotropic"
     fn = lambda r: rj.modes(r, 1700.0, count=6).frequency_hz
+    # the lowest four modes barely feel these entries (|d ln f / d ln k| ~ 1e-3): at a relative
+    # step of 1e-4 the differences carry eigenvalue rounding of up to 1.3e-6 (it grows as the step
+    # shrinks); at 1e-3, worst 1.2e-7, and 4.4e-7 at 1e-2 (truncation)
     for path in ("bearing.upper.kxx.2", "bearing.upper.kyy.3"):
-        _check_grad(rotor, path, fn, rel_step=1e-4)
+        _check_grad(rotor, path, fn, rel_step=1e-3)
 
 
 def test_gradients_of_fixed_point_critical_speeds():
