@@ -26,6 +26,39 @@ UNBALANCE = ((1.2, 1e-3, 0.0),)
 WINDOWS = ((6.0, 10.0), (10.0, 14.0))
 
 
+#: the model values the peak-derivative checks move, in groups moved together (ln units)
+PEAK_PATHS = (
+    ("bearing.lower.kxx", "bearing.upper.kxx"),
+    ("bearing.lower.kyy", "bearing.upper.kyy"),
+    ("bearing.lower.cxx", "bearing.upper.cxx", "bearing.lower.cyy", "bearing.upper.cyy"),
+    ("disk.separator.Id",),
+)
+
+
+def peak_derivatives(rotor, lay, row, h=3e-3):
+    """The predicted peak values of layout `lay` and their derivatives with respect to ln of each
+    `PEAK_PATHS` group at the model's values: (values, jax.jacfwd, jax.grad of entry `row`,
+    4-point central differences with step h in ln units)."""
+    base = np.array([KXX, KYY, DAMPING, 19.95])
+
+    def peaks(t):
+        vals = {p: base[i] * jnp.exp(t[i]) for i, group in enumerate(PEAK_PATHS) for p in group}
+        hz, _ = rid.predict(rj.replace_values(rotor, vals), lay, {})
+        return hz
+
+    t0 = jnp.zeros(len(PEAK_PATHS))
+    J = np.asarray(jax.jit(jax.jacfwd(peaks))(t0))
+    g = np.asarray(jax.jit(jax.grad(lambda t: peaks(t)[row]))(t0))
+    f = jax.jit(peaks)
+
+    def central(i):
+        e = lambda d: np.asarray(f(t0.at[i].add(d)))
+        return (-e(2 * h) + 8 * e(h) - 8 * e(-h) + e(-2 * h)) / (12 * h)
+
+    fd = np.stack([central(i) for i in range(len(PEAK_PATHS))], axis=1)
+    return np.asarray(f(t0)), J, g, fd
+
+
 def damped_dict(kxx=KXX, kyy=KYY, c=DAMPING):
     d = small_model_dict(kxx=kxx, kyy=kyy)
     for b in d["bearing"]:
@@ -100,36 +133,13 @@ def test_peak_derivatives_match_central_differences(rotor):
     differences to 1e-6 relative, entry by entry."""
     _ms, lay, hz0, amp0, _ = peaks_of(rotor, amplitudes=True)
     assert len(lay.peak_specs) == 2 and lay.peak_group == (0, 1, 0, 1)  # one solve per peak
-    paths = [
-        ("bearing.lower.kxx", "bearing.upper.kxx"),
-        ("bearing.lower.kyy", "bearing.upper.kyy"),
-        ("bearing.lower.cxx", "bearing.upper.cxx", "bearing.lower.cyy", "bearing.upper.cyy"),
-        ("disk.separator.Id",),
-    ]
-    base = np.array([KXX, KYY, DAMPING, 19.95])
-
-    def peaks(t):
-        vals = {p: base[i] * jnp.exp(t[i]) for i, group in enumerate(paths) for p in group}
-        hz, _ = rid.predict(rj.replace_values(rotor, vals), lay, {})
-        return hz
-
-    t0 = jnp.zeros(len(paths))
-    J = np.asarray(jax.jit(jax.jacfwd(peaks))(t0))
-    g0 = np.asarray(jax.jit(jax.grad(lambda t: peaks(t)[0]))(t0))
+    values, J, g0, fd = peak_derivatives(rotor, lay, 0)
     np.testing.assert_allclose(g0, J[0], rtol=1e-10, atol=0)
-    f = jax.jit(peaks)
-    np.testing.assert_allclose(np.asarray(f(t0)), np.concatenate([hz0, amp0]), rtol=1e-12)
+    np.testing.assert_allclose(values, np.concatenate([hz0, amp0]), rtol=1e-12)
     # 4-point central differences, h = 3e-3 ln units: truncation ~1e-11 relative; the round-off
     # of the refined peak (~1e-12 Hz) over h leaves the smallest entry, d(peak 1)/d ln c =
     # 4.2e-5 Hz, at 8.4e-8 relative (at h = 1e-4 with 2 points it was 2.9e-6). Every entry is
     # checked on its own: measured <= 8.4e-8 relative.
-    h = 3e-3
-
-    def central(i):
-        e = lambda d: np.asarray(f(t0.at[i].add(d)))
-        return (-e(2 * h) + 8 * e(h) - 8 * e(-h) + e(-2 * h)) / (12 * h)
-
-    fd = np.stack([central(i) for i in range(len(paths))], axis=1)
     np.testing.assert_allclose(J, fd, rtol=1e-6, atol=0)
     assert np.all(np.abs(J[:2, :2]) > 1e-3)  # both stiffnesses move the peaks
     assert np.all(J[:2, 2] != 0.0)  # damping moves them too (not a piecewise-constant grid index)

@@ -16,7 +16,15 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from test_identify import model_toml
-from test_identify_response_peak import DAMPING, GOOD, KXX, KYY, UNBALANCE, WINDOWS, damped_dict, dense_curve
+from test_identify_response_peak import (
+    GOOD,
+    KXX,
+    UNBALANCE,
+    WINDOWS,
+    damped_dict,
+    dense_curve,
+    peak_derivatives,
+)
 
 import rotorjax as rj
 import rotorjax.identify as rid
@@ -73,32 +81,9 @@ def test_velocity_peak_derivatives_match_central_differences(rotor, quantity):
     jax.grad and jax.jacfwd agree with 4-point central differences to 1e-6 relative, entry by
     entry (the displacement peaks reach 8.4e-8: tests/test_identify_response_peak.py)."""
     _ms, lay, hz0, amp0 = peaks_of(rotor, quantity)
-    paths = [
-        ("bearing.lower.kxx", "bearing.upper.kxx"),
-        ("bearing.lower.kyy", "bearing.upper.kyy"),
-        ("bearing.lower.cxx", "bearing.upper.cxx", "bearing.lower.cyy", "bearing.upper.cyy"),
-        ("disk.separator.Id",),
-    ]
-    base = np.array([KXX, KYY, DAMPING, 19.95])
-
-    def peaks(t):
-        vals = {p: base[i] * jnp.exp(t[i]) for i, group in enumerate(paths) for p in group}
-        hz, _ = rid.predict(rj.replace_values(rotor, vals), lay, {})
-        return hz
-
-    t0 = jnp.zeros(len(paths))
-    J = np.asarray(jax.jit(jax.jacfwd(peaks))(t0))
-    g1 = np.asarray(jax.jit(jax.grad(lambda t: peaks(t)[1]))(t0))
+    values, J, g1, fd = peak_derivatives(rotor, lay, 1)
     np.testing.assert_allclose(g1, J[1], rtol=1e-10, atol=0)
-    f = jax.jit(peaks)
-    np.testing.assert_allclose(np.asarray(f(t0)), np.concatenate([hz0, amp0]), rtol=1e-12)
-    h = 3e-3
-
-    def central(i):
-        e = lambda d: np.asarray(f(t0.at[i].add(d)))
-        return (-e(2 * h) + 8 * e(h) - 8 * e(-h) + e(-2 * h)) / (12 * h)
-
-    fd = np.stack([central(i) for i in range(len(paths))], axis=1)
+    np.testing.assert_allclose(values, np.concatenate([hz0, amp0]), rtol=1e-12)
     np.testing.assert_allclose(J, fd, rtol=1e-6, atol=0)
     assert np.all(J[:2, 2] != 0.0)  # the damping moves the peak speeds (no grid index survives)
     assert np.all(J[2:, 2] / amp0 < -0.5)  # a damping-controlled resonance: d ln a / d ln c ~ -1
