@@ -377,16 +377,21 @@ def test_good_config_loads():
     assert s.measurements[0].hz == 19.0 and s.measurements[0].rpm == 0.0
 
 
-@pytest.mark.parametrize("old,new,field,value", BAD)
-def test_bad_config_exit_2_one_line(tmp_path, capsys, old, new, field, value):
-    assert old in GOOD
-    cfg = tmp_path / "bad.toml"
-    cfg.write_text(GOOD.replace(old, new, 1), encoding="utf-8")
+def assert_bad_config(cfg, capsys, field, value):
+    """`rotorjax identify cfg` exits 2 with one line naming `field` and `value`, no traceback."""
     assert main(["identify", str(cfg), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1, err
     assert field in err and value in err, err
     assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("old,new,field,value", BAD)
+def test_bad_config_exit_2_one_line(tmp_path, capsys, old, new, field, value):
+    assert old in GOOD
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(GOOD.replace(old, new, 1), encoding="utf-8")
+    assert_bad_config(cfg, capsys, field, value)
 
 
 def test_default_acww_config_is_valid():

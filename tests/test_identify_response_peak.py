@@ -15,7 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from test_identify import model_toml, small_model_dict
+from test_identify import assert_bad_config, model_toml, small_model_dict
 
 import rotorjax as rj
 import rotorjax.identify as rid
@@ -270,11 +270,7 @@ def test_bad_response_peak_config_one_line(tmp_path, capsys, old, new, field, va
     assert old in GOOD
     cfg = tmp_path / "bad.toml"
     cfg.write_text(GOOD.replace(old, new, 1), encoding="utf-8")
-    assert main(["identify", str(cfg), "--quiet"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1, err
-    assert field in err and value in err, err
-    assert "Traceback" not in err
+    assert_bad_config(cfg, capsys, field, value)
 
 
 def test_good_response_peak_config_loads(tmp_path):

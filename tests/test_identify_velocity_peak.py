@@ -15,7 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from test_identify import model_toml
+from test_identify import assert_bad_config, model_toml
 from test_identify_response_peak import (
     GOOD,
     KXX,
@@ -28,7 +28,6 @@ from test_identify_response_peak import (
 
 import rotorjax as rj
 import rotorjax.identify as rid
-from rotorjax.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 POWER = {"displacement": 0, "velocity": 1, "acceleration": 2}
@@ -144,11 +143,7 @@ def test_bad_quantity_or_band_is_one_line(tmp_path, capsys, old, new, field, val
     (tmp_path / "rotor.toml").write_text(model_toml(damped_dict()), encoding="utf-8")
     cfg = tmp_path / "bad.toml"
     cfg.write_text(GOOD.replace(old, new, 1), encoding="utf-8")
-    assert main(["identify", str(cfg), "--quiet"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1, err
-    assert field in err and value in err, err
-    assert "Traceback" not in err
+    assert_bad_config(cfg, capsys, field, value)
 
 
 def test_python_api_errors():
