@@ -35,6 +35,9 @@ from ._parameters import Parameterisation, parameterise
 from ._peaks import QUANTITIES, band_peaks
 from ._uncertainty import Uncertainty, analyse
 
+#: |d chi-square / d z| (z: the fitted coordinate) above which a bound at the fit counts as binding
+BINDING_GRADIENT = 1e-6
+
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Problem:
@@ -780,8 +783,12 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
     binding, helpers = [], []
     grad_z = 2.0 * J.T @ r
     for i, (p, b) in enumerate(zip(param.parameters, bounds)):
-        if b is not None:
-            binding.append((p.path, b, "lower" if grad_z[i] > 0 else "higher"))
+        # a bound binds when the loss falls across it: the gradient points outward and is more than
+        # round-off (at an exact fit, r ~ 1e-12, its sign is noise); a value merely sitting at its
+        # bound is flagged in the parameter table
+        outward = grad_z[i] > 0 if b == "lower" else grad_z[i] < 0
+        if b is not None and outward and abs(grad_z[i]) > BINDING_GRADIENT:
+            binding.append((p.path, b, b))
     if not reached:
         helpers = sensitivity_to_others(problem, z, data, r)
 
