@@ -219,13 +219,7 @@ def half_power_peak(rpm, amp, k):
 
 def half_power(rpm, amp, k):
     """Parabolic peak at sample k and linear-interpolated half-power speeds."""
-    x0, x1, x2 = rpm[k - 1 : k + 2]
-    y0, y1, y2 = amp[k - 1 : k + 2]
-    d0, d2 = x0 - x1, x2 - x1
-    s0, s2 = (y0 - y1) / d0, (y2 - y1) / d2
-    c = (s2 - s0) / (d2 - d0)
-    b = s0 - c * d0
-    peak_rpm, peak = x1 - b / (2 * c), y1 - b * b / (4 * c)
+    peak_rpm, peak = half_power_peak(rpm, amp, k)
     hp = peak / np.sqrt(2.0)
     j = k
     while amp[j] >= hp:
