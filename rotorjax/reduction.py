@@ -224,6 +224,14 @@ def basis_dim(rotor: Rotor, solver: str) -> int:
     return full - len(attachment_dofs(rotor, solver))
 
 
+def capacity(rotor: Rotor, solver: str, m: int) -> int:
+    """Number of modes the reduced model of basis size m has (m + q reduced DOFs per plane on
+    the isotropic path, each giving a forward and a backward mode; m + q [+ attachments]
+    otherwise; `basis_spec`)."""
+    size = sum(basis_spec(m)) + len(attachment_dofs(rotor, solver))
+    return 2 * size if solver == "isotropic" else size
+
+
 def max_size(rotor: Rotor, solver: str) -> int:
     """Largest usable int basis size m (m modes + m corrections) for this model and path."""
     return basis_dim(rotor, solver) // 2

@@ -95,3 +95,28 @@ def test_one_batch_map():
 
     assert not hasattr(rid, "batch_map")
     assert rotorjax.batch_map is rotorjax.analyses.batch_map
+
+
+def test_no_private_cross_package_imports():
+    """A subpackage reaches another subpackage only through its public names: `from ..analyses
+    import node_index`, never `from ..analyses._response import node_index` (the private modules
+    are free to move). Checked on the import statements of every module under rotorjax/."""
+    import ast
+    import pathlib
+
+    root = pathlib.Path(importlib.import_module("rotorjax").__file__).parent
+    bad = []
+    for path in root.rglob("*.py"):
+        package = path.relative_to(root).parts[:-1]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, ast.ImportFrom) or node.level == 0 or not node.module:
+                continue
+            # the package the import resolves into, relative to rotorjax/
+            base = package[: len(package) - (node.level - 1)] if node.level > 1 else package
+            target = (*base, *node.module.split("."))
+            # a private name may be reached only inside the package that holds it (or below it)
+            for i, part in enumerate(target):
+                if part.startswith("_") and tuple(package[:i]) != target[:i]:
+                    bad.append(f"{path.relative_to(root)}:{node.lineno}: from {'.' * node.level}{node.module}")
+                    break
+    assert not bad, bad

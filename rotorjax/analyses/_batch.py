@@ -25,8 +25,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from .._errors import AnalysisError
 from .._pytree import pytree_dataclass, static
 from ..eigen import choose_solver, critical, prepare, solve
-from ..model import Rotor, check_path, replace_values
-from ..model._fields import field_of_path
+from ..model import Rotor, check_path, field_of_path, replace_values
 from ..reduction import DEFAULT_TOLERANCE, basis_of_method, reduced_factors
 from ._campbell import _campbell_core, campbell
 from ._common import ArrayLike, check_count, check_speeds, is_concrete, rad_s_to_rpm, rpm_to_rad_s

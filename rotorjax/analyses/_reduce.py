@@ -7,9 +7,8 @@ import numpy as np
 from .._errors import AnalysisError
 from ..eigen import prepare
 from ..reduction import (
-    attachment_dofs,
     basis_dim,
-    basis_spec,
+    capacity,
     check_speeds_for,
     choose_size,
     estimate_error,
@@ -123,14 +122,6 @@ def _is_pair(x):
         and len(x) == 2
         and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in x)
     )
-
-
-def capacity(rotor, solver, m):
-    """Number of modes the reduced model of basis size m has (m + q reduced DOFs per plane on
-    the isotropic path, each giving a forward and a backward mode; m + q [+ attachments]
-    otherwise; `basis_spec`)."""
-    size = sum(basis_spec(m)) + len(attachment_dofs(rotor, solver))
-    return 2 * size if solver == "isotropic" else size
 
 
 def reduced_or_full_factors(rotor, solver, m, Phi=None):

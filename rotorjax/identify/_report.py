@@ -321,9 +321,9 @@ def _table(headers, rows):
 
 def plot_files(directory: str | Path) -> list[Path]:
     """Every figure `plots` may write into `directory` (the kinds' figures too)."""
-    from .kinds._plots import FILES
+    from .kinds import FIGURE_FILES
 
-    return [Path(directory) / name for name in (*PLOT_FILES, *FILES)]
+    return [Path(directory) / name for name in (*PLOT_FILES, *FIGURE_FILES)]
 
 
 def plots(result: Identification, directory: str | Path, *, max_rpm: float | None = None, count: int = 6) -> list[str]:
@@ -438,9 +438,9 @@ def plots(result: Identification, directory: str | Path, *, max_rpm: float | Non
     fig.tight_layout()
     fig.savefig(out[2])
     plt.close(fig)
-    from .kinds._plots import plots as kind_plots
+    from .kinds import figures
 
-    return [str(p) for p in out] + kind_plots(result, directory)
+    return [str(p) for p in out] + figures(result, directory)
 
 
 __all__ = ["PLOT_FILES", "plot_files", "plots", "text", "to_json"]

@@ -244,9 +244,8 @@ def fit_basis(rotor: Rotor, lay: Layout, *, structure: str | None = None) -> int
     and `identify` checks the optimum on the full model."""
     if rotor.n_dof < FIT_BASIS_MIN_DOF or not (lay.speeds or lay.orders):
         return "full"
-    from ..analyses._reduce import capacity
     from ..eigen import choose_solver
-    from ..reduction import max_size
+    from ..reduction import capacity, max_size
 
     solver = structure or choose_solver(rotor, None)
     for m in range(2, max_size(rotor, solver) // 2 + 1):

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from .._errors import RotorjaxError
 from .._validate import check_keys, number
-from ..analyses._response import node_index
+from ..analyses import node_index
 
 
 class ConfigError(RotorjaxError):

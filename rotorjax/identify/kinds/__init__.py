@@ -28,6 +28,8 @@ from .. import _measurements as _spectral
 from .._tables import ConfigError
 from . import _response, critical_speed, frf, mode_shape, natural_frequency, response_curve, response_peak
 from ._base import COMMON_KEYS, Kind
+from ._plots import FILES as FIGURE_FILES
+from ._plots import plots as figures
 
 REGISTRY = {
     k.name: k
@@ -204,4 +206,16 @@ def search_starts(problem, data, make_problem, *, seed=0, quiet=True):
     return starts(problem, data, make_problem, seed=seed, quiet=quiet)
 
 
-__all__ = ["KINDS", "REGISTRY", "Kind", "Plan", "allowed_keys", "check_table_keys", "kind_of", "make_plan", "predict"]
+__all__ = [
+    "FIGURE_FILES",
+    "KINDS",
+    "REGISTRY",
+    "Kind",
+    "Plan",
+    "allowed_keys",
+    "check_table_keys",
+    "figures",
+    "kind_of",
+    "make_plan",
+    "predict",
+]
