@@ -28,6 +28,7 @@ Mode shapes are differentiable the same way; whirl labels and tracking are discr
 from __future__ import annotations
 
 import dataclasses
+from functools import partial
 
 import jax
 import jax.numpy as jnp
@@ -91,6 +92,55 @@ def _eig_jvp(primals, tangents):
     X = jnp.linalg.solve(V, dS.astype(V.dtype) @ V)
     dV = V @ (_coupling(lam) * X)
     return (lam, V), (jnp.diagonal(X), dV)
+
+
+def _pencil(A, B):
+    L = jnp.linalg.cholesky(B)
+    X = jsl.solve_triangular(L.astype(A.dtype), A, lower=True)
+    C = jsl.solve_triangular(L.astype(A.dtype), jnp.conj(X.T), lower=True)
+    mu, W = jnp.linalg.eigh(0.5 * (C + jnp.conj(C.T)))
+    Q = jsl.solve_triangular(jnp.conj(L.T).astype(W.dtype), W, lower=False)
+    return mu, Q
+
+
+@partial(jax.custom_jvp, nondiff_argnums=(2,))
+def eigh_pencil(A, B, top=None):
+    """Hermitian-definite pencil A q = mu B q (B positive definite): ascending mu and the
+    B-orthonormal eigenvectors Q (columns, Q^H B Q = I), through the Cholesky factor of B;
+    `top` (static): only the `top` largest eigenpairs.
+
+    Derivatives by perturbation theory on the pencil itself, with C = Q^H dA Q_k - Q^H dB Q_k
+    diag(mu_k) over all eigenvectors Q and the returned ones Q_k: dmu_k = diag of its block, and
+    dQ_k = Q Z, Z_ij = C_ij / (mu_j - mu_i) outside a degenerate cluster (`_coupling`), and
+    -(Q_k^H dB Q_k)_jj / 2 on the eigenpair itself. The Cholesky factorisation and the triangular
+    solves are not differentiated: a tangent costs the products dA Q_k and Q^H (dA Q_k), O(N^2 k),
+    and the eigenvalues alone (all a fit of frequencies needs) one product and an O(N k) sum.
+    """
+    mu, Q = _pencil(A, B)
+    if top is not None:
+        mu, Q = mu[-top:], Q[:, -top:]
+    return mu, Q
+
+
+@eigh_pencil.defjvp
+def _eigh_pencil_jvp(top, primals, tangents):
+    (A, B), (dA, dB) = primals, tangents
+    mu_all, Q_all = _pencil(A, B)
+    N = mu_all.shape[0]
+    k = N if top is None else top
+    mu, Q = mu_all[N - k :], Q_all[:, N - k :]
+    dAQ = dA.astype(Q.dtype) @ Q
+    dBQ = dB.astype(Q.dtype) @ Q
+    own_B = jnp.sum(jnp.conj(Q) * dBQ, axis=0)  # diag(Q_k^H dB Q_k)
+    dmu = jnp.real(jnp.sum(jnp.conj(Q) * dAQ, axis=0) - mu * own_B)
+    Qh = jnp.conj(Q_all.T)
+    C = Qh @ dAQ - (Qh @ dBQ) * mu[None, :]  # (N, k)
+    gap = mu[None, :] - mu_all[:, None]
+    scale = jnp.max(jnp.abs(mu_all))
+    apart = jnp.abs(gap) > DEGENERATE * jnp.where(scale > 0, scale, 1.0)
+    Z = jnp.where(apart, C / jnp.where(apart, gap, 1.0), 0.0)
+    Z = Z.at[jnp.arange(N - k, N), jnp.arange(k)].add(-0.5 * own_B)
+    return (mu, Q), (dmu.astype(mu.dtype), Q_all @ Z)
 
 
 # ---------------------------------------------------------------------------------------
@@ -356,7 +406,28 @@ def solve(f: Factors, omega) -> Eigensolution:
     )
 
 
-# ---------------------------------------------------------------------------------------
+def solve_at_rest(sysm, n_nodes: int, count: int | None = None) -> Eigensolution:
+    """All modes of an undamped rotor at rest from its system matrices: the real symmetric
+    pencil M q = mu K q, mu = 1 / w^2 (`eigh_pencil`; the inverse form keeps the lowest modes,
+    the largest mu, accurate to rounding), half the size of the Hermitian path's state pencil
+    and real. The same modes as `solve` on the Hermitian path at Omega = 0 (planar shapes,
+    whirl 0); `state` holds the shapes. Symmetric stiffness (its symmetric part) only. `count`
+    (static): only the lowest `count` modes (their derivatives then cost O(N^2 count))."""
+    K = 0.5 * (sysm.K + sysm.K.T)
+    mu, q = eigh_pencil(sysm.M, K, count)
+    mu, q = mu[::-1], q[:, ::-1]  # ascending in frequency
+    w = 1.0 / jnp.sqrt(mu)
+    shape = q.T.astype(complex)
+    return Eigensolution(
+        omega_d=w,
+        whirl=jnp.zeros(w.shape, jnp.int32),
+        damping_ratio=jnp.zeros_like(w),
+        eigenvalue=1j * w.astype(complex),
+        shape=_normalise(shape),
+        state=shape,
+    )
+
+
 @pytree_dataclass
 class CriticalSolution:
     """Candidate synchronous critical speeds (rad/s), `inf` where a mode never becomes
@@ -457,9 +528,8 @@ def _speeds(mu):
 def critical_plane(pm, order) -> CriticalSolution:
     """Isotropic critical speeds from (full or reduced) one-plane matrices."""
     n = jnp.asarray(order, dtype=float)
-    LK = jnp.linalg.cholesky(pm.K)
-    mu_f, _ = eigh_values_vectors(_congruence(LK, n**2 * pm.M - n * pm.G))
-    mu_b, _ = eigh_values_vectors(_congruence(LK, n**2 * pm.M + n * pm.G))
+    mu_f, _ = eigh_pencil(n**2 * pm.M - n * pm.G, pm.K)
+    mu_b, _ = eigh_pencil(n**2 * pm.M + n * pm.G, pm.K)
     om = jnp.concatenate([_speeds(mu_f), _speeds(mu_b)])
     wh = jnp.concatenate([jnp.ones(mu_f.shape, jnp.int32), -jnp.ones(mu_b.shape, jnp.int32)])
     order_ = jnp.argsort(om)
@@ -470,13 +540,9 @@ def critical_system(sysm, order, n_nodes: int, V=None) -> CriticalSolution:
     """Undamped critical speeds from (full or reduced) system matrices; V expands shapes."""
     n = jnp.asarray(order, dtype=float)
     K = 0.5 * (sysm.K + sysm.K.T)
-    LK = jnp.linalg.cholesky(K)
     P = (n**2 * sysm.M).astype(complex) - 1j * (n * sysm.G).astype(complex)
-    X = jsl.solve_triangular(LK.astype(complex), P, lower=True)
-    Q = jsl.solve_triangular(LK.astype(complex), jnp.conj(X.T), lower=True)
-    Q = 0.5 * (Q + jnp.conj(Q.T))
-    mu, W = eigh_values_vectors(Q)
-    q = jsl.solve_triangular(LK.T.astype(complex), W, lower=False).T
+    mu, q = eigh_pencil(0.5 * (P + jnp.conj(P.T)), K)
+    q = q.T
     if V is not None:
         q = q @ V.T
     om = _speeds(mu)

@@ -44,9 +44,9 @@ import numpy as np
 from ._errors import AnalysisError
 from .assembly import PlaneMatrices, System, assemble, isotropic_plane_system
 from .eigen import (
-    _congruence,
     critical_plane,
     critical_system,
+    eigh_pencil,
     eigh_values_vectors,
     prepare_plane,
     prepare_system,
@@ -59,18 +59,25 @@ from .model import Rotor, table_range
 DEFAULT_TOLERANCE = 1e-6
 
 
-def _rest_modes(K, M):
-    """All undamped modes of (K, M), M-normalised, lowest first: Phi (n, n).
+def _rest_modes(K, M, count=None):
+    """The undamped modes of (K, M), M-normalised, lowest first: Phi (n, n), or (n, count) for
+    only the lowest `count` (static; their derivatives then cost O(n^2 count), not O(n^3)).
 
     Solved in the inverse form (L_K^-1 M L_K^-T, eigenvalues 1 / w^2) as in eq. (2.27) of
     Zachwieja, "Numerical analysis of vertical rotor dynamics of ACWW 1000 centrifuge": the lowest modes are then the
     best-conditioned ones even on fine meshes, where cond(K) makes the direct form lose the low end.
     """
     Ks = 0.5 * (K + K.T)
-    LK = jnp.linalg.cholesky(Ks)
-    _, Y = eigh_values_vectors(_congruence(LK, M))
-    Phi = jsl.solve_triangular(LK.T, Y[:, ::-1], lower=False)
+    top = None if count is None or count >= K.shape[0] else int(count)
+    _, Y = eigh_pencil(M, Ks, top)
+    Phi = Y[:, ::-1]
     return Phi / jnp.sqrt(jnp.einsum("ij,ik,kj->j", Phi, M, Phi))
+
+
+def _columns(m, attach) -> int:
+    """Rest modes a basis of size m with attachment DOFs `attach` reads (`plane_basis`,
+    `system_basis`: m modes, then one spare per correction and attachment mode)."""
+    return sum(basis_spec(m)) + len(attach if attach is not None else ())
 
 
 def _m_orthonormal(B, M):
@@ -297,8 +304,9 @@ def reduced_factors(rotor: Rotor, solver: str, m, Phi=None):
     """Eigen-solver factors of the reduced model of basis size m (jit-compatible,
     differentiable)."""
     mats = model_matrices(rotor, solver)
-    Phi = _rest_modes(mats.K, mats.M) if Phi is None else Phi
-    return factors_from_matrices(mats, solver, m, Phi, rotor.n_nodes, attachment_dofs(rotor, solver), rotor)
+    attach = attachment_dofs(rotor, solver)
+    Phi = _rest_modes(mats.K, mats.M, _columns(m, attach)) if Phi is None else Phi
+    return factors_from_matrices(mats, solver, m, Phi, rotor.n_nodes, attach, rotor)
 
 
 def reduced_pair(rotor: Rotor, solver: str, m, Phi=None):
@@ -306,10 +314,10 @@ def reduced_pair(rotor: Rotor, solver: str, m, Phi=None):
     from one assembly and one set of rest modes (for analyses that estimate inside their
     compiled program)."""
     mats = model_matrices(rotor, solver)
-    Phi = _rest_modes(mats.K, mats.M) if Phi is None else Phi
     attach = attachment_dofs(rotor, solver)
-    f = factors_from_matrices(mats, solver, m, Phi, rotor.n_nodes, attach, rotor)
     m2 = _doubled(rotor, solver, m)
+    Phi = _rest_modes(mats.K, mats.M, max(_columns(m, attach), _columns(m2, attach))) if Phi is None else Phi
+    f = factors_from_matrices(mats, solver, m, Phi, rotor.n_nodes, attach, rotor)
     f2 = None if m2 == basis_spec(m) else factors_from_matrices(mats, solver, m2, Phi, rotor.n_nodes, attach, rotor)
     return f, f2
 

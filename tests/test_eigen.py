@@ -219,3 +219,78 @@ def test_strict_dtype_promotion(rotors):
         jax.eval_shape(jax.grad(lambda k: freq(k, gen, "general")), 5e7)
         jax.eval_shape(lambda: rj.critical_speeds(iso))
         jax.eval_shape(lambda: rj.critical_speeds(gen))
+
+
+# ----------------------------------------------------------------------------- pencils
+def _pencil_family(complex_a, seed=3, n=9):
+    """A(t) Hermitian (real symmetric, or with a skew imaginary part like -i n G), B(t)
+    positive definite; smooth in t."""
+    rng = np.random.default_rng(seed)
+    A0, A1, G0, G1, B0, B1 = (rng.standard_normal((n, n)) for _ in range(6))
+
+    def at(t):
+        A = (A0 + t * A1) + (A0 + t * A1).T
+        if complex_a:
+            G = (G0 + t * G1) - (G0 + t * G1).T
+            A = A.astype(complex) - 1j * G
+        B = (B0 + t * B1) @ (B0 + t * B1).T + n * np.eye(n)
+        return jax.numpy.asarray(A), jax.numpy.asarray(B)
+
+    return at
+
+
+@pytest.mark.parametrize("complex_a", [False, True])
+@pytest.mark.parametrize("top", [None, 3])
+def test_eigh_pencil_values_and_derivatives(complex_a, top):
+    """`eigh_pencil` against scipy's generalized eigh, and its perturbation-theory tangents
+    (eigenvalues and the phase-free |Q_0j|^2, B-orthonormality kept) against central
+    differences of the primal, with and without `top`."""
+    from rotorjax.eigen import eigh_pencil
+
+    at = _pencil_family(complex_a)
+    A, B = at(0.3)
+    mu, Q = eigh_pencil(A, B, top)
+    ref = sl.eigh(np.asarray(A), np.asarray(B), eigvals_only=True)
+    k = len(ref) if top is None else top
+    np.testing.assert_allclose(np.asarray(mu), ref[len(ref) - k :], rtol=1e-12, atol=1e-12 * np.max(np.abs(ref)))
+    np.testing.assert_allclose(np.conj(np.asarray(Q)).T @ np.asarray(B) @ np.asarray(Q), np.eye(k), atol=1e-12)
+
+    def g(t):
+        A, B = at(t)
+        mu, Q = eigh_pencil(A, B, top)
+        return mu, jax.numpy.abs(Q[0]) ** 2
+
+    _, (dmu, dq) = jax.jvp(g, (0.3,), (1.0,))
+    h = 1e-5
+    (m1, q1), (m2, q2) = g(0.3 + h), g(0.3 - h)
+    np.testing.assert_allclose(np.asarray(dmu), (np.asarray(m1) - np.asarray(m2)) / (2 * h), rtol=1e-7, atol=1e-8)
+    np.testing.assert_allclose(np.asarray(dq), (np.asarray(q1) - np.asarray(q2)) / (2 * h), rtol=1e-6, atol=1e-8)
+
+
+def test_rest_path_matches_the_hermitian_state_pencil_and_scipy():
+    """An undamped anisotropic rotor at rest: `modes` solves the real pencil K q = w^2 M q
+    (`solve_at_rest`) when the speed is a number; the traced speed takes the Hermitian state
+    pencil. Frequencies agree to 1e-11, shapes by MAC, frequency derivatives to 1e-9, and both
+    against scipy's symmetric-definite solve."""
+    from rotorjax.model import replace_values
+
+    r = replace_values(rj.examples.acww1000(), {"bearing.upper.kxx": 3e7, "bearing.lower.kyy": 2e8})
+    assert r.structure == "hermitian"
+    rest = rj.modes(r, 0.0, count=12, reduction="full")
+    traced = jax.jit(lambda rr, s: rj.modes(rr, s, count=12, reduction="full"))(r, jax.numpy.asarray(0.0))
+    np.testing.assert_allclose(np.asarray(rest.frequency_hz), np.asarray(traced.frequency_hz), rtol=1e-11)
+    assert np.all(np.asarray(rest.whirl) == 0)
+    a, b = np.asarray(rest.shape), np.asarray(traced.shape)
+    mac = np.abs(np.sum(np.conj(a) * b, 1)) ** 2 / np.sum(np.abs(a) ** 2, 1) / np.sum(np.abs(b) ** 2, 1)
+    assert mac.min() > 1 - 1e-9
+    M, _, _, K = system(r, undamped_symmetric=True)
+    ref = 1.0 / np.sqrt(sl.eigh(M, K, eigvals_only=True)[::-1][:12]) / (2 * np.pi)
+    np.testing.assert_allclose(np.asarray(rest.frequency_hz), ref, rtol=1e-10)
+
+    paths = ["bearing.upper.kxx", "disk.separator.Id", "shaft.0.od"]
+    x0 = jax.numpy.array([3e7, 19.95, 0.07])
+    f = lambda x, s: rj.modes(replace_values(r, dict(zip(paths, x))), s, count=8, reduction="full").frequency_hz
+    J_rest = np.asarray(jax.jacfwd(f)(x0, 0.0))
+    J_traced = np.asarray(jax.jit(jax.jacfwd(f))(x0, jax.numpy.asarray(0.0)))
+    scale = np.max(np.abs(J_traced), axis=0)  # per parameter (units differ)
+    np.testing.assert_allclose(J_rest / scale, J_traced / scale, rtol=1e-9, atol=1e-9)

@@ -106,3 +106,33 @@ def test_suite_sample_recovered_by_default_settings(seed):
     ok, err = suite.recovered(res, truth)
     assert ok, (family, err, res.message)
     assert res.converged
+
+
+def test_creeping_starts_are_abandoned_only_in_a_global_search():
+    """Rosenbrock's valley, r(u) = (100 (u1 - u0^2), 1 - u0, 1): Levenberg-Marquardt creeps
+    along it for 90 iterations to the minimum loss 1. Beside a reference loss of 0 from an
+    earlier round, and with a finite acceptable loss (a global search), both starts give up once
+    their pace would need more than `ABANDON_PACE` iterations to reach it (reason 8, not
+    converged, after at least `ABANDON_AFTER` iterations). With no reference the batch's best
+    start is never abandoned; with no acceptable loss (a plain multi-start `fit`) nothing is,
+    and both starts reach the minimum."""
+    import dataclasses
+
+    import jax.numpy as jnp
+
+    def residuals(u, a):
+        return jnp.stack([a * (u[1] - u[0] ** 2), 1.0 - u[0], jnp.asarray(1.0)])
+
+    u0 = jnp.asarray([[-1.2, 1.0], [-2.0, 3.0]])
+    a = jnp.full(2, 100.0)
+    search = dataclasses.replace(rid.FitOptions(), quiet=True, max_iterations=500, acceptable_loss=0.5)
+    res = rid.fit(residuals, u0, a, 3, options=search, reference_loss=0.0)
+    assert np.all(np.asarray(res.reason) == 8), res.reason
+    assert np.all(np.asarray(res.iterations) >= rid.ABANDON_AFTER) and np.all(np.asarray(res.loss) > 1.0 + 1e-3)
+    res = rid.fit(residuals, u0, a, 3, options=search)
+    assert int(np.asarray(res.reason)[int(np.argmin(np.asarray(res.loss)))]) in rid.CONVERGED_REASONS
+    plain = dataclasses.replace(search, acceptable_loss=float("inf"))
+    res = rid.fit(residuals, u0, a, 3, options=plain, reference_loss=0.0)
+    assert np.all(np.isin(np.asarray(res.reason), rid.CONVERGED_REASONS)), res.reason
+    np.testing.assert_allclose(np.asarray(res.loss), 1.0, rtol=1e-9)
+    assert np.all(np.asarray(res.iterations) > 60)

@@ -91,9 +91,24 @@ OVERDAMPED = {
 }
 
 
+#: a thin 1 m span beside a stiff 0.1 m one: the state matrix's eigenvalues lose 3e-9 at 2.77 Hz
+THIN_SPAN = {
+    "beam": "rayleigh",
+    "material": {"m": {"E": 7e10, "rho": 2700.0, "nu": 0.25}},
+    "shaft": [
+        {"length": 0.1, "od": 0.02, "id": 0.0, "elements": 1},
+        {"length": 1.0, "od": 0.02, "id": 0.0, "elements": 1},
+        {"length": 0.1, "od": 0.12, "id": 0.0, "elements": 1},
+    ],
+    "disk": [],
+    "bearing": [{"at": 0.0, "kxx": 1e6, "kyy": 1e6}, {"at": 0.1, "kxx": 1e6, "kyy": 1e6}],
+}
+
+
 @SETTINGS
 @given(model=rotors(), rpm=st.sampled_from([0.0, 1800.0, 6000.0]))
 @example(model=OVERDAMPED, rpm=0.0)
+@example(model=THIN_SPAN, rpm=0.0)
 def test_matrices_and_frequencies(model, rpm):
     rotor = rj.rotor_from_dict(model)
     s = rj.assemble(rotor)
@@ -119,4 +134,10 @@ def test_matrices_and_frequencies(model, rpm):
     A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ (C + omega * G)]])
     lam = scipy.linalg.eigvals(A)
     ref = np.sort(lam.imag)[n:][:count] / (2 * np.pi)  # the n largest Im: one per mode, 0 if overdamped
+    if rpm == 0.0 and not np.any(C):
+        # undamped at rest: the symmetric-definite pencil M q = mu K q (scipy's dsygvd), the
+        # reference that does not lose the low modes of a badly conditioned model (the
+        # non-symmetric state matrix of a thin 1 m span beside a stiff 0.1 m one is 3e-9 off at
+        # 2.77 Hz; 40-digit arithmetic agrees with this one and with rotorjax to 4e-11)
+        ref = np.sort(1.0 / np.sqrt(scipy.linalg.eigh(M, 0.5 * (K + K.T), eigvals_only=True)))[:count] / (2 * np.pi)
     np.testing.assert_allclose(f, ref, rtol=2e-9)

@@ -8,10 +8,11 @@ import jax
 import jax.numpy as jnp
 
 from .._pytree import pytree_dataclass, static
-from ..eigen import choose_solver, solve
+from ..assembly import assemble
+from ..eigen import choose_solver, solve, solve_at_rest
 from ..model import Rotor, warn_outside_tables
 from ..reduction import DEFAULT_TOLERANCE, basis_name
-from ._common import ArrayLike, check_count, check_speeds, rpm_to_rad_s, whirl_labels
+from ._common import ArrayLike, check_count, check_speeds, is_concrete, rpm_to_rad_s, whirl_labels
 from ._reduce import plan_reduction, reduced_or_full_factors
 
 #: `modes` reduces automatically only from this many DOFs (one speed: the full solve is cheap)
@@ -116,4 +117,30 @@ def modes(
     m, err, Phi = plan_reduction(
         rotor, solver, count, tolerance, jnp.atleast_1d(rpm), reduction, min_dof=MODES_AUTO_MIN_DOF
     )
+    if m is None and solver == "hermitian" and _at_rest(rpm):
+        return _rest_modes(rotor, count)
     return _modes(rotor, rpm, count, solver, m, err, Phi)
+
+
+def _at_rest(rpm) -> bool:
+    """A speed known to be 0 when traced (a Python or concrete scalar)."""
+    return is_concrete(rpm) and jnp.ndim(rpm) == 0 and float(rpm) == 0.0
+
+
+@partial(jax.jit, static_argnames=("count",))
+def _rest_modes(rotor, count):
+    """Undamped anisotropic rotor at rest (Hermitian path, full model): the real pencil
+    K q = w^2 M q (`rotorjax.eigen.solve_at_rest`), the same modes at a fraction of the cost."""
+    sol = solve_at_rest(assemble(rotor), rotor.n_nodes, count)
+    take = lambda a: a[:count]
+    return Modes(
+        rpm=jnp.asarray(0.0),
+        frequency_hz=take(sol.omega_d) / (2 * jnp.pi),
+        whirl=take(sol.whirl),
+        damping_ratio=take(sol.damping_ratio),
+        eigenvalue=take(sol.eigenvalue),
+        shape=take(sol.shape),
+        error_estimate=jnp.asarray(0.0),
+        solver="hermitian",
+        method="full",
+    )

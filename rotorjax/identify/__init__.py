@@ -30,6 +30,9 @@ Example::
 
 from ._config import ConfigError, Study, load_study, study_from_dict
 from ._fit import (
+    ABANDON_AFTER,
+    ABANDON_PACE,
+    ABANDON_WINDOW,
     CONVERGED_REASONS,
     EDGE,
     OPTIMIZERS,
@@ -93,6 +96,9 @@ from ._uncertainty import Uncertainty, analyse, covariance_from_jacobian, jacobi
 from .kinds import KINDS, REGISTRY
 
 __all__ = [
+    "ABANDON_AFTER",
+    "ABANDON_PACE",
+    "ABANDON_WINDOW",
     "ACCEPT_PROBABILITY",
     "AMPLITUDE",
     "CONVERGED_REASONS",

@@ -45,8 +45,19 @@ REASONS = {
     5: "iteration limit reached before the tolerances were met",
     6: "the loss became non-finite",
     7: "abandoned: another start converged to an acceptable loss while this one was 10 x above it",
+    8: "abandoned: above the best loss of the search and, at its pace, far from reaching it",
 }
 CONVERGED_REASONS = (1, 2, 3, 4)
+#: in a global search (finite `FitOptions.acceptable_loss`), a start still running after this
+#: many iterations...
+ABANDON_AFTER = 15
+#: ...above the best loss of the search (this batch's or `fit`'s `reference_loss`) and above
+#: the acceptable loss is abandoned (reason 8) when, at its mean pace over the last
+#: `ABANDON_WINDOW` iterations, it would need more than `ABANDON_PACE` iterations to reach the
+#: best: creeping starts (slow valleys, parameters drifting to a bound) cost every start's
+#: time in the vmapped loop and end where the best already is, or above it
+ABANDON_WINDOW = 5
+ABANDON_PACE = 100.0
 
 
 # ---------------------------------------------------------------------------------------
@@ -140,7 +151,8 @@ class FitOptions:
         quiet: no progress line.
         acceptable_loss: once a start has converged at or below this loss, the starts still
             running above 10 x this loss are abandoned (reason 7; the global search's
-            acceptance threshold; inf: never).
+            acceptance threshold; inf: never); finite, creeping starts above the best loss are
+            abandoned too (reason 8, `ABANDON_PACE`).
     """
 
     optimizer: str = "levenberg-marquardt"
@@ -244,7 +256,13 @@ def _loss_fn(residual_fn):
 
 @partial(jax.jit, static_argnames=("residual_fn", "n_data", "options"))
 def fit(
-    residual_fn: Callable, u0: jax.Array, data: Any, n_data: int, *, options: FitOptions = FitOptions()
+    residual_fn: Callable,
+    u0: jax.Array,
+    data: Any,
+    n_data: int,
+    *,
+    options: FitOptions = FitOptions(),
+    reference_loss: ArrayLike = math.inf,
 ) -> FitResult:
     """Minimise sum(residual_fn(u, data)^2) from every start in one compiled loop.
 
@@ -257,6 +275,9 @@ def fit(
             `residual_fn` takes besides u, one per start (or one per data set).
         n_data: number of measurement residuals (for the progress line's worst residual).
         options: a `FitOptions`.
+        reference_loss: the best loss found before (earlier rounds of a global search; traced,
+            no recompilation): starts far above it that creep are abandoned (reason 8,
+            `ABANDON_PACE`), as are those far above the best start of this batch.
 
     Returns:
         A `FitResult` with a leading axis B.
@@ -337,6 +358,20 @@ def fit(
                 ),
             ),
         )
+        if math.isfinite(options.acceptable_loss):
+            # a global search: creeping starts above the best loss found (and above the
+            # acceptable loss) give up
+            current = jnp.where(running, loss_new, loss)
+            best_loss = jnp.minimum(reference_loss, jnp.min(jnp.where(jnp.isfinite(current), current, jnp.inf)))
+            pace = (hist[jnp.maximum(it + 1 - ABANDON_WINDOW, 0)] - loss_new) / ABANDON_WINDOW
+            creeping = (
+                (it + 1 >= ABANDON_AFTER)
+                & (new_reason == 0)
+                & (loss_new > best_loss * (1.0 + 1e-9))
+                & (loss_new > options.acceptable_loss)
+                & (loss_new - best_loss > ABANDON_PACE * pace)
+            )
+            new_reason = jnp.where(creeping, 8, new_reason)
         if math.isfinite(options.acceptable_loss):
             ok_before = (reason > 0) & (reason < 5) & (loss <= options.acceptable_loss)
             ok_now = running & (new_reason > 0) & (new_reason < 5) & (loss_new <= options.acceptable_loss)
@@ -510,6 +545,9 @@ def chi2_quantile(p: float, dof: int) -> float:
 
 
 __all__ = [
+    "ABANDON_AFTER",
+    "ABANDON_PACE",
+    "ABANDON_WINDOW",
     "CONVERGED_REASONS",
     "EDGE",
     "OPTIMIZERS",

@@ -386,10 +386,22 @@ def spectra(rotor: Rotor, lay: Layout, unbalance: Any = None, reduction: Any = "
     iterate)."""
     out = {}
     if lay.speeds:
-        m = jax.vmap(lambda r: modes(rotor, r, count=lay.count, reduction=reduction))(
-            jnp.asarray(lay.speeds, dtype=float)
-        )
-        out["freq"] = (m.frequency_hz, m.whirl, m.shape)
+        # a speed of 0 is passed as a number, so that `modes` can take its rest path (the real
+        # pencil K q = w^2 M q on an undamped rotor); the others in one vmapped call
+        moving = [s for s in lay.speeds if s != 0.0]
+        parts = []
+        if 0.0 in lay.speeds:
+            m0 = modes(rotor, 0.0, count=lay.count, reduction=reduction)
+            parts.append(jax.tree_util.tree_map(lambda a: a[None], (m0.frequency_hz, m0.whirl, m0.shape)))
+        if moving:
+            m = jax.vmap(lambda r: modes(rotor, r, count=lay.count, reduction=reduction))(
+                jnp.asarray(moving, dtype=float)
+            )
+            parts.append((m.frequency_hz, m.whirl, m.shape))
+        # back to the order of lay.speeds (ascending): 0 sits among the others by its sign
+        where = ([lay.speeds.index(0.0)] if 0.0 in lay.speeds else []) + [lay.speeds.index(s) for s in moving]
+        order = np.argsort(where)
+        out["freq"] = tuple(jnp.concatenate([p[i] for p in parts], axis=0)[order] for i in range(3))
     if lay.orders:
         c = jax.vmap(lambda n: critical_speeds(rotor, order=n, reduction=reduction))(
             jnp.asarray(lay.orders, dtype=float)

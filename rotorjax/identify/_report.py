@@ -17,6 +17,15 @@ if TYPE_CHECKING:
 PLOT_FILES = ("campbell_before_after.png", "convergence.png", "posterior.png")
 
 
+def _abandoned(result) -> str:
+    """', N abandoned (...)' for the starts the global search gave up (reasons 7 and 8)."""
+    if result.start_reasons is None:
+        return ""
+    codes = np.asarray(result.start_reasons)
+    n = int(np.sum((codes == 7) | (codes == 8)))
+    return f", {n} abandoned above a better one" if n else ""
+
+
 def _num(x):
     """JSON number, or None for inf/NaN (JSON has neither)."""
     x = float(x)
@@ -111,7 +120,14 @@ def to_json(result: Identification) -> dict:
             "probability": ACCEPT_PROBABILITY,
             "accept_sigma": float(result.study.accept_sigma),
         },
-        "global_search": {"candidates": int(result.candidates), "starts": len(result.start_losses)},
+        "global_search": {
+            "candidates": int(result.candidates),
+            "starts": len(result.start_losses),
+            "converged_starts": int(np.sum(result.start_converged)),
+            "abandoned_starts": 0
+            if result.start_reasons is None
+            else int(np.sum(np.isin(np.asarray(result.start_reasons), (7, 8)))),
+        },
     }
     if result.band:  # only when a response peak names a band_hz
         doc["band_check"] = [
@@ -151,7 +167,7 @@ def text(result: Identification) -> str:
     L.append(
         f"loss (chi-square) {result.loss:.6g} for {prob.n_data} measurements; {result.iterations} iterations "
         f"(best of {len(result.start_losses)} starts: start {result.best_start}; "
-        f"{int(np.sum(result.start_converged))} stopped on tolerance); {result.wall_s:.2f} s"
+        f"{int(np.sum(result.start_converged))} stopped on tolerance{_abandoned(result)}); {result.wall_s:.2f} s"
     )
     if result.candidates:
         L.append(

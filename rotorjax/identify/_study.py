@@ -239,15 +239,21 @@ FIT_BASIS_TOLERANCE_SIGMA = 0.01
 def fit_basis(rotor: Rotor, lay: Layout, *, structure: str | None = None) -> int | str:
     """Basis size of the reduced model used inside fits: the smallest whose model has 4 modes
     more than the fit computes (`Layout.count`), or "full" for small models (fewer than
-    `FIT_BASIS_MIN_DOF` DOFs) or when no basis would be smaller than half the model. The basis
-    is rebuilt from every iterate's model (its rest modes and their gyroscopic corrections),
-    and `identify` checks the optimum on the full model."""
-    if rotor.n_dof < FIT_BASIS_MIN_DOF or not (lay.speeds or lay.orders):
-        return "full"
+    `FIT_BASIS_MIN_DOF` DOFs), when no basis would be smaller than half the model, and when
+    the full model is the cheaper one: critical speeds (one pencil of the DOFs' size) and
+    natural frequencies at rest of an undamped rotor (the real pencil K q = w^2 M q) cost less
+    than the rebuilt basis, whose rest modes need that very solve (measured on the ACWW model at
+    24 / 96 elements: 2.9 / 74 ms against 16 / 321 ms per Jacobian at rest, 8.2 / 236 ms against
+    14 / 318 ms for critical speeds). Spinning natural frequencies are reduced. The basis is
+    rebuilt from every iterate's model (its rest modes and their gyroscopic corrections), and
+    `identify` checks the optimum on the full model."""
     from ..eigen import choose_solver
     from ..reduction import capacity, max_size
 
     solver = structure or choose_solver(rotor, None)
+    spinning = [s for s in lay.speeds if s != 0.0 or solver == "general"]
+    if rotor.n_dof < FIT_BASIS_MIN_DOF or not spinning:
+        return "full"
     for m in range(2, max_size(rotor, solver) // 2 + 1):
         if capacity(rotor, solver, m) >= lay.count + 4:
             return m
@@ -307,6 +313,7 @@ class Identification:
     screen_s: float = 0.0
     search: str = ""  # how the starts were found (the report's global-search line)
     band: list = dataclasses.field(default_factory=list)  # `band_check` at the fit
+    start_reasons: np.ndarray = None  # `REASONS` code of every start
 
     @property
     def residual_hz(self):
@@ -461,10 +468,11 @@ def _start_rounds(problem: Problem, study, u_init, quiet=True) -> tuple:
     return rounds, n_cand
 
 
-def _local_round(problem: Problem, study, u_starts, pairings, options, repaired):
+def _local_round(problem: Problem, study, u_starts, pairings, options, repaired, reference=np.inf):
     """One vmapped local fit from `u_starts` (one pairing each), with the re-pairing and
-    bound-release refits of its best start; returns (res, losses, conv, best, u_best,
-    pairing, pairings)."""
+    bound-release refits of its best start; `reference`: the best loss of earlier rounds
+    (creeping starts above it are abandoned, `rotorjax.identify.ABANDON_PACE`); returns (res,
+    losses, conv, best, u_best, pairing, pairings)."""
     param = problem.parameterisation
     previous = None
     for _round in range(3):
@@ -476,7 +484,14 @@ def _local_round(problem: Problem, study, u_starts, pairings, options, repaired)
         if not options.quiet:
             PROGRESS.start(f"local fits from {len(pairings)} starts", options.max_iterations)
         try:
-            res = fit(problem.residuals_u, jnp.asarray(u_starts), batch, problem.n_data, options=options)
+            res = fit(
+                problem.residuals_u,
+                jnp.asarray(u_starts),
+                batch,
+                problem.n_data,
+                options=options,
+                reference_loss=jnp.asarray(reference, dtype=float),
+            )
             jax.block_until_ready(res)
         finally:
             PROGRESS.close()
@@ -705,10 +720,10 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
                 pairings.append(start_pairing)
         if k == 0:
             pairings[0] = start_pairing
-        out = _local_round(problem, study, u_starts, pairings, options, repaired)
+        before = np.inf if best_round is None else best_round[1][1][best_round[1][3]]
+        out = _local_round(problem, study, u_starts, pairings, options, repaired, reference=before)
         res_k, losses_k, _conv, best_k, _u, _p, pairings_k = out
         done.append((res_k, pairings_k))
-        before = np.inf if best_round is None else best_round[1][1][best_round[1][3]]
         if losses_k[best_k] < before:
             best_round = (k, out)
         elif k > 1 and not losses_k[best_k] < 0.99 * before:
@@ -847,6 +862,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
         screen_s=t_screen,
         search=search,
         band=band,
+        start_reasons=np.asarray(res.reason),
     )
 
 
