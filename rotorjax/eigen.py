@@ -183,9 +183,8 @@ def prepare(rotor: Rotor, solver: str | None = None, rpm=None):
         if rpm is None:
             return speed_dependent_factors(rotor, solver)
         rotor = rotor.at_speed(rpm)
-    if solver == "isotropic":
-        return prepare_plane(isotropic_plane_system(rotor), rotor.n_nodes)
-    return prepare_system(assemble(rotor), solver, rotor.n_nodes)
+    path = SOLVER_PATHS[solver]
+    return path.prepare(path.matrices(rotor), rotor.n_nodes)
 
 
 @pytree_dataclass
@@ -211,7 +210,7 @@ class SpeedDependentFactors:
         K, C = self.base.K, getattr(self.base, "C", None)
         for b, R in zip(self.tables, self.rows):
             S = b.stiffness(rpm)
-            if self.solver == "isotropic":
+            if SOLVER_PATHS[self.solver].one_plane:
                 p = R.shape[0]
                 K = K + R.T @ (0.5 * (S[:p, :p] + S[p:, p:])) @ R
             else:
@@ -222,9 +221,7 @@ class SpeedDependentFactors:
     def at(self, omega) -> Factors:
         """Factors at the spin speed `omega` (rad/s)."""
         mats = self.matrices(omega * (30.0 / jnp.pi))
-        if self.solver == "isotropic":
-            return prepare_plane(mats, self.n_nodes, self.V)
-        return prepare_system(mats, self.solver, self.n_nodes, self.V)
+        return SOLVER_PATHS[self.solver].prepare(mats, self.n_nodes, self.V)
 
 
 def speed_dependent_factors(rotor: Rotor, solver: str, V=None) -> SpeedDependentFactors:
@@ -232,14 +229,14 @@ def speed_dependent_factors(rotor: Rotor, solver: str, V=None) -> SpeedDependent
     basis V (one-plane on the isotropic path)."""
     tables = tuple(b for b in rotor.bearings if b.is_speed_dependent)
     rest = rotor.replace(bearings=tuple(b for b in rotor.bearings if not b.is_speed_dependent))
-    iso = solver == "isotropic"
-    mats = isotropic_plane_system(rest) if iso else assemble(rest)
+    path = SOLVER_PATHS[solver]
+    iso = path.one_plane
+    mats = path.matrices(rest)
     n = mats.M.shape[0]
     basis = jnp.eye(n) if V is None else V
     rows = []
     for b in tables:
-        d = b.dofs(rotor)
-        rows.append(basis[jnp.asarray(d[: len(d) // 2] if iso else d), :])
+        rows.append(basis[jnp.asarray(path.plane_dofs(b.dofs(rotor))), :])
     if V is not None:
         proj = lambda X: V.T @ X @ V
         mats = dataclasses.replace(
@@ -267,13 +264,19 @@ def prepare_plane(pm, n_nodes: int, V=None) -> Factors:
 
 def prepare_system(sysm, solver: str, n_nodes: int, V=None) -> Factors:
     """Hermitian- or general-path factors from full (or reduced) system matrices."""
-    if solver == "hermitian":
-        K = 0.5 * (sysm.K + sysm.K.T)
-        LK = jnp.linalg.cholesky(K)
-        LM = jnp.linalg.cholesky(sysm.M)
-        F = jsl.solve_triangular(LM, LK, lower=True)
-        H = _congruence(LM, sysm.G)
-        return Factors(F=F, H=H, D=jnp.zeros(()), LK=LK, V=V, solver=solver, n_nodes=n_nodes)
+    return SOLVER_PATHS[solver].prepare(sysm, n_nodes, V)
+
+
+def _prepare_hermitian(sysm, n_nodes: int, V=None) -> Factors:
+    K = 0.5 * (sysm.K + sysm.K.T)
+    LK = jnp.linalg.cholesky(K)
+    LM = jnp.linalg.cholesky(sysm.M)
+    F = jsl.solve_triangular(LM, LK, lower=True)
+    H = _congruence(LM, sysm.G)
+    return Factors(F=F, H=H, D=jnp.zeros(()), LK=LK, V=V, solver="hermitian", n_nodes=n_nodes)
+
+
+def _prepare_general(sysm, n_nodes: int, V=None) -> Factors:
     cM = jsl.cho_factor(sysm.M, lower=True)
     return Factors(
         F=jsl.cho_solve(cM, sysm.K),
@@ -281,7 +284,7 @@ def prepare_system(sysm, solver: str, n_nodes: int, V=None) -> Factors:
         D=jsl.cho_solve(cM, sysm.C),
         LK=jnp.zeros(()),
         V=V,
-        solver=solver,
+        solver="general",
         n_nodes=n_nodes,
     )
 
@@ -341,49 +344,58 @@ def _unit(v):
 
 def solve(f: Factors, omega) -> Eigensolution:
     """All modes at spin speed `omega` (rad/s) from prepared factors (`Factors`, or
-    `SpeedDependentFactors`, which are evaluated at that speed first)."""
+    `SpeedDependentFactors`, which are evaluated at that speed first), on the factors' path
+    (`SOLVER_PATHS`)."""
     omega = jnp.asarray(omega, dtype=float)
     if isinstance(f, SpeedDependentFactors):
         f = f.at(omega)
-    if f.solver == "isotropic":
-        n1 = f.F.shape[0]
-        Z = jnp.zeros_like(f.F)
-        A = jnp.block([[Z, f.F.T], [f.F, omega * f.H]])
-        w, V = eigh_values_vectors(A)
-        order = jnp.argsort(jnp.abs(w))
-        w, V = w[order], V[:, order]
-        R = jsl.solve_triangular(f.LK.T, V[:n1, :], lower=False).T  # modes x n1
-        if f.V is not None:
-            R = R @ f.V.T
-        s = jnp.sign(w)
-        R = R.astype(complex)
-        shape = jnp.concatenate([R, -1j * s[:, None].astype(complex) * R], axis=1)
-        whirl = (s * jnp.sign(omega)).astype(jnp.int32)
-        return Eigensolution(
-            omega_d=jnp.abs(w),
-            whirl=whirl,
-            damping_ratio=jnp.zeros_like(w),
-            eigenvalue=1j * jnp.abs(w).astype(complex),
-            shape=_normalise(shape.astype(complex)),
-            state=V.T,  # real: the MACs of tracking then cost a real product, not a complex one
-        )
-    if f.solver == "hermitian":
-        N = f.F.shape[0]
-        Z = jnp.zeros_like(f.F)
-        S = jnp.block([[Z, f.F.T], [-f.F, -omega * f.H]])
-        w, V = eigh_values_vectors(-1j * S.astype(complex))
-        w, V = w[N:], V[:, N:]  # the positive half, ascending
-        q = jsl.solve_triangular(f.LK.T.astype(complex), V[:N, :], lower=False).T
-        if f.V is not None:
-            q = q @ f.V.T
-        return Eigensolution(
-            omega_d=w,
-            whirl=whirl_of_shapes(q, f.n_nodes, omega),
-            damping_ratio=jnp.zeros_like(w),
-            eigenvalue=1j * w.astype(complex),
-            shape=_normalise(q),
-            state=V.T,
-        )
+    return SOLVER_PATHS[f.solver].solve(f, omega)
+
+
+def _solve_isotropic(f: Factors, omega) -> Eigensolution:
+    n1 = f.F.shape[0]
+    Z = jnp.zeros_like(f.F)
+    A = jnp.block([[Z, f.F.T], [f.F, omega * f.H]])
+    w, V = eigh_values_vectors(A)
+    order = jnp.argsort(jnp.abs(w))
+    w, V = w[order], V[:, order]
+    R = jsl.solve_triangular(f.LK.T, V[:n1, :], lower=False).T  # modes x n1
+    if f.V is not None:
+        R = R @ f.V.T
+    s = jnp.sign(w)
+    R = R.astype(complex)
+    shape = jnp.concatenate([R, -1j * s[:, None].astype(complex) * R], axis=1)
+    whirl = (s * jnp.sign(omega)).astype(jnp.int32)
+    return Eigensolution(
+        omega_d=jnp.abs(w),
+        whirl=whirl,
+        damping_ratio=jnp.zeros_like(w),
+        eigenvalue=1j * jnp.abs(w).astype(complex),
+        shape=_normalise(shape.astype(complex)),
+        state=V.T,  # real: the MACs of tracking then cost a real product, not a complex one
+    )
+
+
+def _solve_hermitian(f: Factors, omega) -> Eigensolution:
+    N = f.F.shape[0]
+    Z = jnp.zeros_like(f.F)
+    S = jnp.block([[Z, f.F.T], [-f.F, -omega * f.H]])
+    w, V = eigh_values_vectors(-1j * S.astype(complex))
+    w, V = w[N:], V[:, N:]  # the positive half, ascending
+    q = jsl.solve_triangular(f.LK.T.astype(complex), V[:N, :], lower=False).T
+    if f.V is not None:
+        q = q @ f.V.T
+    return Eigensolution(
+        omega_d=w,
+        whirl=whirl_of_shapes(q, f.n_nodes, omega),
+        damping_ratio=jnp.zeros_like(w),
+        eigenvalue=1j * w.astype(complex),
+        shape=_normalise(q),
+        state=V.T,
+    )
+
+
+def _solve_general(f: Factors, omega) -> Eigensolution:
     N = f.F.shape[0]
     I, Z = jnp.eye(N), jnp.zeros((N, N))
     S = jnp.block([[Z, I], [-f.F, -(f.D + omega * f.H)]])
@@ -449,9 +461,8 @@ def critical(rotor: Rotor, order, solver: str | None = None) -> CriticalSolution
     solver = solver if solver == "hermitian" else choose_solver(rotor, solver)
     if rotor.speed_dependent:
         return critical_fixed_point(rotor, order, solver)
-    if solver == "isotropic":
-        return critical_plane(isotropic_plane_system(rotor), order)
-    return critical_system(assemble(rotor), order, rotor.n_nodes)
+    path = SOLVER_PATHS[SOLVER_PATHS[solver].critical_path]
+    return path.critical(path.matrices(rotor), order, rotor.n_nodes)
 
 
 #: critical speeds a speed-dependent rotor's fixed point is iterated for (the lowest)
@@ -549,3 +560,132 @@ def critical_system(sysm, order, n_nodes: int, V=None) -> CriticalSolution:
     wh = whirl_of_shapes(q, n_nodes, 1.0)
     order_ = jnp.argsort(om)
     return CriticalSolution(omega=om[order_], whirl=wh[order_])
+
+
+# ---------------------------------------------------------------------------------------
+# solver paths as strategy objects
+class SolverPath:
+    """One eigen-solver path (a strategy object): the matrices it reads of a model, how it
+    prepares its `Factors`, solves a speed and finds critical speeds, and the facts about it
+    that the layers above ask (`SOLVER_PATHS` holds one per name; a new path is one more
+    entry, not one more branch in every module).
+
+    Class attributes:
+        name: the path's name (`Rotor.structure`, the `solver` option).
+        one_plane: solved in complex one-plane coordinates (`PlaneMatrices`, n_dof / 2 DOFs).
+        critical_path: the path its undamped critical speeds are solved on.
+        critical_ignores_damping: its models' damping (and stiffness asymmetry) is dropped for
+            critical speeds (the `undamped` flag of `CriticalSpeeds`).
+        real_at_rest: at rest it solves a real symmetric problem of the model's size (cheap
+            enough that fits at rest use the full model, `rotorjax.identify.fit_basis`).
+        rest_pencil: `modes` at a speed known to be 0 (full model) solves `solve_at_rest`,
+            the real pencil K q = w^2 M q, instead of the path's own problem.
+        modes_per_dof: modes per (reduced) DOF of its matrices (2 on the one-plane path: a
+            forward and a backward mode each).
+        attaches_supports: its reduced bases carry a static attachment mode at every support DOF
+            (damped or cross-coupled supports exert local forces the modes do not span).
+        k_orthonormal_basis: its reduced bases are K-orthonormal (else Euclidean-orthonormal,
+            so that reduced state vectors keep the full model's MACs for Campbell tracking).
+    """
+
+    name: str = ""
+    one_plane: bool = False
+    critical_path: str = "hermitian"
+    critical_ignores_damping: bool = False
+    real_at_rest: bool = False
+    rest_pencil: bool = False
+    modes_per_dof: int = 1
+    attaches_supports: bool = False
+    k_orthonormal_basis: bool = True
+
+    def matrices(self, rotor: Rotor):
+        """The matrices of `rotor` this path works on (bearings at their constant values)."""
+        return assemble(rotor)
+
+    def plane_dofs(self, dofs):
+        """Global DOF indices -> indices into `matrices` (the x half on the one-plane path)."""
+        return list(dofs)
+
+    def prepare(self, mats, n_nodes: int, V=None) -> Factors:
+        raise NotImplementedError
+
+    def solve(self, f: Factors, omega) -> Eigensolution:
+        raise NotImplementedError
+
+    def critical(self, mats, order, n_nodes: int, V=None) -> CriticalSolution:
+        """Undamped critical speeds of order `order` from (full or reduced) `matrices`."""
+        return critical_system(mats, order, n_nodes, V)
+
+    def __repr__(self) -> str:
+        return f"SolverPath({self.name!r})"
+
+
+class IsotropicPath(SolverPath):
+    """kxx = kyy, no cross-coupling, no damping: the real symmetric signed-whirl pencil of one
+    plane in complex coordinates (`_solve_isotropic`)."""
+
+    name = "isotropic"
+    one_plane = True
+    critical_path = "isotropic"
+    real_at_rest = True
+    modes_per_dof = 2
+
+    def matrices(self, rotor: Rotor):
+        return isotropic_plane_system(rotor)
+
+    def plane_dofs(self, dofs):
+        dofs = list(dofs)
+        return dofs[: len(dofs) // 2]
+
+    def prepare(self, mats, n_nodes: int, V=None) -> Factors:
+        return prepare_plane(mats, n_nodes, V)
+
+    def solve(self, f: Factors, omega) -> Eigensolution:
+        return _solve_isotropic(f, omega)
+
+    def critical(self, mats, order, n_nodes: int, V=None) -> CriticalSolution:
+        return critical_plane(mats, order)
+
+
+class HermitianPath(SolverPath):
+    """No damping, symmetric stiffness: the Hermitian state pencil (`_solve_hermitian`), the
+    real pencil K q = w^2 M q at rest (`solve_at_rest`)."""
+
+    name = "hermitian"
+    real_at_rest = True
+    rest_pencil = True
+
+    def prepare(self, mats, n_nodes: int, V=None) -> Factors:
+        return _prepare_hermitian(mats, n_nodes, V)
+
+    def solve(self, f: Factors, omega) -> Eigensolution:
+        return _solve_hermitian(f, omega)
+
+
+class GeneralPath(SolverPath):
+    """Damping or cross-coupling: the non-symmetric state matrix (`_solve_general`); its
+    critical speeds drop both (the Hermitian pencil of the undamped, symmetric model)."""
+
+    name = "general"
+    critical_ignores_damping = True
+    attaches_supports = True
+    k_orthonormal_basis = False
+
+    def prepare(self, mats, n_nodes: int, V=None) -> Factors:
+        return _prepare_general(mats, n_nodes, V)
+
+    def solve(self, f: Factors, omega) -> Eigensolution:
+        return _solve_general(f, omega)
+
+
+#: the solver paths by name, fastest first (`SOLVERS` order)
+SOLVER_PATHS: dict[str, SolverPath] = {p.name: p for p in (IsotropicPath(), HermitianPath(), GeneralPath())}
+assert tuple(SOLVER_PATHS) == tuple(SOLVERS)
+
+
+def solver_path(solver: str) -> SolverPath:
+    """The `SolverPath` named `solver` (one of `SOLVERS`)."""
+    try:
+        return SOLVER_PATHS[solver]
+    except KeyError:
+        raise AnalysisError(f"solver: must be one of {', '.join(SOLVERS)}, got {solver!r}") from None

@@ -48,9 +48,8 @@ from .eigen import (
     critical_system,
     eigh_pencil,
     eigh_values_vectors,
-    prepare_plane,
-    prepare_system,
     solve,
+    solver_path,
     speed_dependent_factors,
 )
 from .model import Rotor, table_range
@@ -174,13 +173,13 @@ def attachment_dofs(rotor: Rotor, solver: str):
     span); on the other paths the DOFs of speed-dependent bearings (plane a only on the
     isotropic path), whose stiffness changes with speed: with these the basis spans the exact
     static response to the change, which the error estimate then checks at the sweep's speeds."""
-    if solver == "general":
+    path = solver_path(solver)
+    if path.attaches_supports:
         return bearing_dofs(rotor)
     out = set()
     for b in rotor.bearings:
         if b.is_speed_dependent:
-            d = b.dofs(rotor)
-            out.update(d[: len(d) // 2] if solver == "isotropic" else d)
+            out.update(path.plane_dofs(b.dofs(rotor)))
     return sorted(out)
 
 
@@ -227,7 +226,7 @@ def project_system(sysm: System, V) -> System:
 def basis_dim(rotor: Rotor, solver: str) -> int:
     """Number of vectors a basis can have: one-plane DOFs (isotropic), else all DOFs less the
     attachment modes of the general path."""
-    full = rotor.n_dof // 2 if solver == "isotropic" else rotor.n_dof
+    full = rotor.n_dof // 2 if solver_path(solver).one_plane else rotor.n_dof
     return full - len(attachment_dofs(rotor, solver))
 
 
@@ -236,7 +235,7 @@ def capacity(rotor: Rotor, solver: str, m: int) -> int:
     the isotropic path, each giving a forward and a backward mode; m + q [+ attachments]
     otherwise; `basis_spec`)."""
     size = sum(basis_spec(m)) + len(attachment_dofs(rotor, solver))
-    return 2 * size if solver == "isotropic" else size
+    return solver_path(solver).modes_per_dof * size
 
 
 def max_size(rotor: Rotor, solver: str) -> int:
@@ -270,8 +269,7 @@ def rest_modes(rotor: Rotor, solver: str):
 def model_matrices(rotor: Rotor, solver: str):
     """The matrices the bases of `solver` are built from: one-plane `PlaneMatrices`
     (isotropic) or the full `System`; a speed-dependent rotor's at `reference_rpm`."""
-    rotor = rotor.at_speed(reference_rpm(rotor))
-    return isotropic_plane_system(rotor) if solver == "isotropic" else assemble(rotor)
+    return solver_path(solver).matrices(rotor.at_speed(reference_rpm(rotor)))
 
 
 def factors_from_matrices(mats, solver: str, m, Phi, n_nodes: int, attach=None, rotor=None):
@@ -280,24 +278,22 @@ def factors_from_matrices(mats, solver: str, m, Phi, n_nodes: int, attach=None, 
     (`attachment_dofs`). With a speed-dependent `rotor`, `SpeedDependentFactors` on the basis
     (the tabulated bearings projected at every speed)."""
     tabulated = rotor is not None and rotor.speed_dependent
-    if solver == "isotropic":
+    path = solver_path(solver)
+    if path.one_plane:
         W = k_orthonormal(mats.K, plane_basis(mats, m, Phi, attach))
-        if tabulated:
-            return speed_dependent_factors(rotor, solver, W)
-        return prepare_plane(_project_plane_k(mats, W), n_nodes, W)
-    V = system_basis(mats, m, attach, Phi)
-    if solver == "hermitian":
-        W = k_orthonormal(mats.K, V)
-        if tabulated:
-            return speed_dependent_factors(rotor, solver, W)
-        return prepare_system(_project_system_k(mats, W), solver, n_nodes, W)
-    # Euclidean-orthonormal basis: reduced state vectors then have the full model's norms and
-    # MACs, so Campbell tracking makes the same choices (an M-orthonormal basis changes the
-    # metric and, near a veering of damped cross-coupled branches, the branch assignment)
-    V, _ = jnp.linalg.qr(V)
+        project = _project_plane_k
+    elif path.k_orthonormal_basis:
+        W = k_orthonormal(mats.K, system_basis(mats, m, attach, Phi))
+        project = _project_system_k
+    else:
+        # Euclidean-orthonormal basis: reduced state vectors then have the full model's norms and
+        # MACs, so Campbell tracking makes the same choices (an M-orthonormal basis changes the
+        # metric and, near a veering of damped cross-coupled branches, the branch assignment)
+        W, _ = jnp.linalg.qr(system_basis(mats, m, attach, Phi))
+        project = project_system
     if tabulated:
-        return speed_dependent_factors(rotor, solver, V)
-    return prepare_system(project_system(mats, V), solver, n_nodes, V)
+        return speed_dependent_factors(rotor, solver, W)
+    return path.prepare(project(mats, W), n_nodes, W)
 
 
 def reduced_factors(rotor: Rotor, solver: str, m, Phi=None):
@@ -324,7 +320,7 @@ def reduced_pair(rotor: Rotor, solver: str, m, Phi=None):
 
 def reduced_critical(rotor: Rotor, order, solver: str, m: int, Phi=None):
     """Critical speeds of the m-mode reduced model (undamped, like the full path)."""
-    if solver == "isotropic":
+    if solver_path(solver).one_plane:
         pm = isotropic_plane_system(rotor)
         return critical_plane(_project_plane_k(pm, k_orthonormal(pm.K, plane_basis(pm, m, Phi))), order)
     sysm = assemble(rotor)
@@ -381,12 +377,13 @@ def size_ladder(rotor: Rotor, solver: str, count: int):
     (m = 3, q = 3) is 5e-6 and (m = 6, q = 6), 24 x 24, is 1e-11. Larger rungs correct every
     rest mode in the basis (m = q), for tolerances near the full model's own accuracy.
     """
-    if solver == "isotropic":
+    one_plane = solver_path(solver).one_plane
+    if one_plane:
         q0, extra = -(-count // 2), 2
     else:
         q0, extra = 2 * (-(-count // 2)), 4
     dim = basis_dim(rotor, solver)
-    c = count if solver == "isotropic" else 2 * count
+    c = count if one_plane else 2 * count
     rungs = [(q0 + extra, q0), (c, c), (2 * c, 2 * c), (4 * c, 4 * c)]
     # a rung is worth trying when its doubled comparison basis still fits in the model
     return [r if r[0] != r[1] else r[0] for r in rungs if 2 * (r[0] + r[1]) <= dim]

@@ -294,3 +294,32 @@ def test_rest_path_matches_the_hermitian_state_pencil_and_scipy():
     J_traced = np.asarray(jax.jit(jax.jacfwd(f))(x0, jax.numpy.asarray(0.0)))
     scale = np.max(np.abs(J_traced), axis=0)  # per parameter (units differ)
     np.testing.assert_allclose(J_rest / scale, J_traced / scale, rtol=1e-9, atol=1e-9)
+
+
+def test_solver_paths_are_one_registry():
+    """The solver paths are strategy objects in one registry (`SOLVER_PATHS`), one per model
+    structure; the layers above ask the path object, never compare its name (checked on the
+    source: no `solver == "..."` test outside `rotorjax/eigen.py`)."""
+    import pathlib
+    import re
+
+    from rotorjax._errors import AnalysisError
+    from rotorjax.eigen import SOLVER_PATHS, SolverPath, solver_path
+    from rotorjax.model import STRUCTURES
+
+    assert tuple(SOLVER_PATHS) == tuple(STRUCTURES)
+    for name, path in SOLVER_PATHS.items():
+        assert isinstance(path, SolverPath) and path.name == name and solver_path(name) is path
+        assert path.critical_path in SOLVER_PATHS
+    with pytest.raises(AnalysisError, match="solver: must be one of"):
+        solver_path("sparse")
+    root = pathlib.Path(rj.__file__).parent
+    pattern = re.compile(r"""solver\s*[!=]=\s*["'](isotropic|hermitian|general)["']""")
+    found = [
+        f"{p.relative_to(root)}:{i + 1}"
+        for p in root.rglob("*.py")
+        if p.name != "eigen.py"
+        for i, line in enumerate(p.read_text().splitlines())
+        if pattern.search(line)
+    ]
+    assert not found, found

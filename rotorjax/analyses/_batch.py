@@ -24,7 +24,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from .._errors import AnalysisError
 from .._pytree import pytree_dataclass, static
-from ..eigen import choose_solver, critical, prepare, solve
+from ..eigen import choose_solver, critical, prepare, solve, solver_path
 from ..model import Rotor, check_path, field_of_path, replace_values
 from ..reduction import DEFAULT_TOLERANCE, basis_of_method, reduced_factors
 from ._campbell import _campbell_core, campbell
@@ -275,7 +275,7 @@ def batch_critical_speeds(
         raise AnalysisError(f"order: must be > 0, got {order!r}")
     items, _ = _split_paths(samples, rotor)
     solver = _batch_solver(rotor, items, solver)
-    path = "isotropic" if solver == "isotropic" else "hermitian"
+    path = solver_path(solver).critical_path
 
     def one(x):
         c = critical(_variant(rotor, items, x), order, path)
@@ -285,7 +285,11 @@ def batch_critical_speeds(
         one, _stack(items), chunk_size=chunk_size, progress=progress, devices=devices, label="critical speeds"
     )
     return BatchCriticalSpeeds(
-        rpm=rpm, whirl=whirl, order=np.asarray(float(order)), solver=path, undamped=solver == "general"
+        rpm=rpm,
+        whirl=whirl,
+        order=np.asarray(float(order)),
+        solver=path,
+        undamped=solver_path(solver).critical_ignores_damping,
     )
 
 

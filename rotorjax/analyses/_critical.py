@@ -10,7 +10,7 @@ import numpy as np
 
 from .._errors import AnalysisError
 from .._pytree import pytree_dataclass, static
-from ..eigen import choose_solver, critical
+from ..eigen import choose_solver, critical, solver_path
 from ..model import Rotor, warn_outside_tables
 from ..reduction import DEFAULT_TOLERANCE, basis_name, reduced_critical
 from ._common import ArrayLike, is_concrete, rad_s_to_rpm, whirl_labels
@@ -63,7 +63,7 @@ class CriticalSpeeds:
 
 @partial(jax.jit, static_argnames=("solver", "m"))
 def _critical(rotor, order, max_rpm, solver, m, error_estimate, Phi):
-    path = "isotropic" if solver == "isotropic" else "hermitian"
+    path = solver_path(solver).critical_path
     sol = critical(rotor, order, path) if m is None else reduced_critical(rotor, order, path, m, Phi)
     rpm = rad_s_to_rpm(sol.omega)
     return CriticalSpeeds(
@@ -73,7 +73,7 @@ def _critical(rotor, order, max_rpm, solver, m, error_estimate, Phi):
         order=jnp.asarray(order, dtype=float),
         error_estimate=jnp.asarray(error_estimate, dtype=float),
         solver=path,
-        undamped=solver == "general",
+        undamped=solver_path(solver).critical_ignores_damping,
         method="full" if m is None else basis_name(m),
     )
 
@@ -118,7 +118,7 @@ def critical_speeds(
     if is_concrete(max_rpm) and not float(max_rpm) > 0:
         raise AnalysisError(f"max_rpm: must be > 0, got {max_rpm!r}")
     solver = choose_solver(rotor, solver)
-    path = "isotropic" if solver == "isotropic" else "hermitian"
+    path = solver_path(solver).critical_path
     if rotor.speed_dependent:
         if reduction == "reduced" or not isinstance(reduction, str):
             raise AnalysisError(

@@ -9,7 +9,7 @@ import jax.numpy as jnp
 
 from .._pytree import pytree_dataclass, static
 from ..assembly import assemble
-from ..eigen import choose_solver, solve, solve_at_rest
+from ..eigen import choose_solver, solve, solve_at_rest, solver_path
 from ..model import Rotor, warn_outside_tables
 from ..reduction import DEFAULT_TOLERANCE, basis_name
 from ._common import ArrayLike, check_count, check_speeds, is_concrete, rpm_to_rad_s, whirl_labels
@@ -117,7 +117,7 @@ def modes(
     m, err, Phi = plan_reduction(
         rotor, solver, count, tolerance, jnp.atleast_1d(rpm), reduction, min_dof=MODES_AUTO_MIN_DOF
     )
-    if m is None and solver == "hermitian" and _at_rest(rpm):
+    if m is None and solver_path(solver).rest_pencil and _at_rest(rpm):
         return _rest_modes(rotor, count)
     return _modes(rotor, rpm, count, solver, m, err, Phi)
 

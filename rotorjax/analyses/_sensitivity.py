@@ -10,7 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._pytree import pytree_dataclass, static
-from ..eigen import choose_solver, critical, prepare, solve
+from ..eigen import choose_solver, critical, prepare, solve, solver_path
 from ..model import Rotor, check_path, get_value, replace_values, value_paths
 from ._common import ArrayLike, check_count, check_speeds, rad_s_to_rpm, rpm_to_rad_s
 
@@ -79,7 +79,7 @@ def _sensitivity(rotor, x, rpm, max_rpm, paths, count, solver):
         return sol.omega_d[:count] / (2 * jnp.pi), sol.whirl[:count]
 
     def crits(v):
-        c = critical(build(v), 1.0, "isotropic" if solver == "isotropic" else "hermitian")
+        c = critical(build(v), 1.0, solver_path(solver).critical_path)
         rpm_c = rad_s_to_rpm(c.omega)
         return jnp.where(jnp.isfinite(rpm_c), rpm_c, 0.0), (rpm_c, c.whirl)
 

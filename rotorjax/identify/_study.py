@@ -247,11 +247,11 @@ def fit_basis(rotor: Rotor, lay: Layout, *, structure: str | None = None) -> int
     14 / 318 ms for critical speeds). Spinning natural frequencies are reduced. The basis is
     rebuilt from every iterate's model (its rest modes and their gyroscopic corrections), and
     `identify` checks the optimum on the full model."""
-    from ..eigen import choose_solver
+    from ..eigen import choose_solver, solver_path
     from ..reduction import capacity, max_size
 
     solver = structure or choose_solver(rotor, None)
-    spinning = [s for s in lay.speeds if s != 0.0 or solver == "general"]
+    spinning = [s for s in lay.speeds if s != 0.0 or not solver_path(solver).real_at_rest]
     if rotor.n_dof < FIT_BASIS_MIN_DOF or not spinning:
         return "full"
     for m in range(2, max_size(rotor, solver) // 2 + 1):
