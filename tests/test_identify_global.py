@@ -136,3 +136,23 @@ def test_creeping_starts_are_abandoned_only_in_a_global_search():
     assert np.all(np.isin(np.asarray(res.reason), rid.CONVERGED_REASONS)), res.reason
     np.testing.assert_allclose(np.asarray(res.loss), 1.0, rtol=1e-9)
     assert np.all(np.asarray(res.iterations) > 60)
+
+
+def test_fit_basis_is_full_where_the_full_model_is_cheaper():
+    """Critical speeds and natural frequencies at rest of an undamped rotor are fitted on the
+    full model (its pencil is one of the model's size; a rebuilt basis needs that very solve);
+    spinning natural frequencies, and rest frequencies of a damped rotor (the general path has
+    no real pencil at rest), on a reduced basis."""
+    import rotorjax as rj
+    from rotorjax.model import replace_values
+
+    aniso = replace_values(rj.examples.acww1000(), {"bearing.upper.kxx": 3e7})
+    damped = replace_values(aniso, {"bearing.upper.cxx": 1e3})
+    assert (aniso.structure, damped.structure) == ("hermitian", "general")
+    rest = [rid.natural_frequency(9.8, 0.1, rpm=0.0), rid.natural_frequency(41.0, 0.1, rpm=0.0)]
+    crit = [rid.critical_speed(11.0, 0.1, whirl="forward")]
+    spin = [rid.natural_frequency(13.9, 0.1, rpm=1800.0)]
+    basis = lambda r, ms: rid.fit_basis(r, rid.layout(ms, r.n_dof))
+    assert basis(aniso, rest) == "full" and basis(aniso, crit) == "full" and basis(aniso, rest + crit) == "full"
+    assert isinstance(basis(aniso, rest + spin), int)
+    assert isinstance(basis(damped, rest), int)
