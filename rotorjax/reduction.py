@@ -194,6 +194,7 @@ def project_plane(pm: PlaneMatrices, V) -> PlaneMatrices:
     return PlaneMatrices(M=V.T @ pm.M @ V, K=V.T @ pm.K @ V, G=V.T @ pm.G @ V, f=V.T @ pm.f)
 
 
+@jax.custom_jvp
 def k_orthonormal(K, V):
     """A basis W of span(V) with W^T K W = I by construction: W = L_K^-T Q from the QR
     factorisation L_K^T V = Q R (K = L_K L_K^T, its symmetric part).
@@ -203,10 +204,28 @@ def k_orthonormal(K, V):
     instead squares the condition number of the reduced stiffness: on the ACWW model the
     lowest frequency then drifts by 2e-9 (m = 12) to 1e-8 (m = 25) from the full model,
     where the basis W gives ~1e-11 at every m.
+
+    Derivative (`_k_orthonormal_jvp`): W = V T with T = R^-1 upper triangular, so with
+    U = dV T and P = U^T K W + W^T dK W + W^T K U (r x r), dW = U + W Y where Y is upper
+    triangular with Y + Y^T = -P: O(N^2 r) per tangent, where differentiating the Cholesky
+    factor of the full K would cost O(N^3).
     """
     LK = jnp.linalg.cholesky(0.5 * (K + K.T))
     Q, _ = jnp.linalg.qr(LK.T @ V)
     return jsl.solve_triangular(LK.T, Q, lower=False)
+
+
+@k_orthonormal.defjvp
+def _k_orthonormal_jvp(primals, tangents):
+    (K, V), (dK, dV) = primals, tangents
+    W = k_orthonormal(K, V)
+    Ks, dKs = 0.5 * (K + K.T), 0.5 * (dK + dK.T)
+    KW = Ks @ W
+    R = jnp.triu(KW.T @ V)  # = T^-1 (W^T K V; upper triangular up to rounding)
+    U = jsl.solve_triangular(R.T, dV.T, lower=True).T  # dV R^-1
+    P = U.T @ KW + W.T @ (dKs @ W) + KW.T @ U
+    Y = -(jnp.triu(P, 1) + 0.5 * jnp.diag(jnp.diagonal(P)))
+    return W, U + W @ Y
 
 
 def _project_plane_k(pm: PlaneMatrices, W) -> PlaneMatrices:
