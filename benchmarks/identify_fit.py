@@ -105,11 +105,13 @@ def per_iteration(elements: int, iterations: int = 5, starts: int = 8):
     }
     # tolerance 0: the loop runs exactly `iterations` iterations
     opts = dataclasses.replace(rid.FitOptions(), quiet=True, tolerance=1e-300, max_iterations=iterations)
+    # compilation timed on its own (tracing, lowering and XLA), then the compiled loop run
     t = time.perf_counter()
-    jax.block_until_ready(rid.fit(prob.residuals_u, u0, batch, prob.n_data, options=opts))
-    first = time.perf_counter() - t
+    compiled = rid.fit.lower(prob.residuals_u, u0, batch, prob.n_data, options=opts).compile()
+    compile_s = time.perf_counter() - t
+    jax.block_until_ready(compiled(u0, batch))
     t = time.perf_counter()
-    r = jax.block_until_ready(rid.fit(prob.residuals_u, u0, batch, prob.n_data, options=opts))
+    r = jax.block_until_ready(compiled(u0, batch))
     loop = time.perf_counter() - t
     n = int(max(r.iterations))
     return {
@@ -119,7 +121,7 @@ def per_iteration(elements: int, iterations: int = 5, starts: int = 8):
         "starts": starts,
         "iterations": n,
         "per_iteration_s": loop / max(n, 1),
-        "compile_s": first - loop,
+        "compile_s": compile_s,
     }
 
 
