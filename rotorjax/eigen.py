@@ -50,9 +50,10 @@ _ORDER = {s: i for i, s in enumerate(STRUCTURES)}
 DEGENERATE = 1e-10
 
 
-def _coupling(w):
-    """F_ij = 1 / (w_j - w_i) for eigenvalues of different clusters, 0 within one (and i = j)."""
-    gap = w[None, :] - w[:, None]
+def _coupling(w, cols=None):
+    """F_ij = 1 / (c_j - w_i) for eigenvalues of different clusters, 0 within one (and i = j);
+    c = `cols` (some of the w, e.g. the ones a pencil returns), or w itself."""
+    gap = (w if cols is None else cols)[None, :] - w[:, None]
     scale = jnp.max(jnp.abs(w))
     apart = jnp.abs(gap) > DEGENERATE * jnp.where(scale > 0, scale, 1.0)
     return jnp.where(apart, 1.0 / jnp.where(apart, gap, 1.0), 0.0)
@@ -107,7 +108,7 @@ def _pencil(A, B):
 def eigh_pencil(A, B, top=None):
     """Hermitian-definite pencil A q = mu B q (B positive definite): ascending mu and the
     B-orthonormal eigenvectors Q (columns, Q^H B Q = I), through the Cholesky factor of B;
-    `top` (static): only the `top` largest eigenpairs.
+    `top` (static): only the `top` largest eigenpairs (all of them when `top` >= N).
 
     Derivatives by perturbation theory on the pencil itself, with C = Q^H dA Q_k - Q^H dB Q_k
     diag(mu_k) over all eigenvectors Q and the returned ones Q_k: dmu_k = diag of its block, and
@@ -117,7 +118,7 @@ def eigh_pencil(A, B, top=None):
     and the eigenvalues alone (all a fit of frequencies needs) one product and an O(N k) sum.
     """
     mu, Q = _pencil(A, B)
-    if top is not None:
+    if top is not None and top < mu.shape[0]:
         mu, Q = mu[-top:], Q[:, -top:]
     return mu, Q
 
@@ -127,7 +128,7 @@ def _eigh_pencil_jvp(top, primals, tangents):
     (A, B), (dA, dB) = primals, tangents
     mu_all, Q_all = _pencil(A, B)
     N = mu_all.shape[0]
-    k = N if top is None else top
+    k = N if top is None else min(top, N)
     mu, Q = mu_all[N - k :], Q_all[:, N - k :]
     dAQ = dA.astype(Q.dtype) @ Q
     dBQ = dB.astype(Q.dtype) @ Q
@@ -135,10 +136,7 @@ def _eigh_pencil_jvp(top, primals, tangents):
     dmu = jnp.real(jnp.sum(jnp.conj(Q) * dAQ, axis=0) - mu * own_B)
     Qh = jnp.conj(Q_all.T)
     C = Qh @ dAQ - (Qh @ dBQ) * mu[None, :]  # (N, k)
-    gap = mu[None, :] - mu_all[:, None]
-    scale = jnp.max(jnp.abs(mu_all))
-    apart = jnp.abs(gap) > DEGENERATE * jnp.where(scale > 0, scale, 1.0)
-    Z = jnp.where(apart, C / jnp.where(apart, gap, 1.0), 0.0)
+    Z = _coupling(mu_all, mu).astype(C.dtype) * C
     Z = Z.at[jnp.arange(N - k, N), jnp.arange(k)].add(-0.5 * own_B)
     return (mu, Q), (dmu.astype(mu.dtype), Q_all @ Z)
 

@@ -67,8 +67,7 @@ def _rest_modes(K, M, count=None):
     best-conditioned ones even on fine meshes, where cond(K) makes the direct form lose the low end.
     """
     Ks = 0.5 * (K + K.T)
-    top = None if count is None or count >= K.shape[0] else int(count)
-    _, Y = eigh_pencil(M, Ks, top)
+    _, Y = eigh_pencil(M, Ks, count)
     Phi = Y[:, ::-1]
     return Phi / jnp.sqrt(jnp.einsum("ij,ik,kj->j", Phi, M, Phi))
 
@@ -131,8 +130,8 @@ def plane_basis(pm: PlaneMatrices, m, Phi=None, attach=None):
     """One-plane basis (n1, m + q [+ len(attach)]): m rest modes, the gyroscopic correction
     Kp^-1 Gp Phi_q of the lowest q of them (`basis_spec`) and static attachment modes
     Kp^-1 e_j at the DOFs `attach` (those of speed-dependent bearings)."""
+    Phi = _rest_modes(pm.K, pm.M, _columns(m, attach)) if Phi is None else Phi
     m, q = basis_spec(m)
-    Phi = _rest_modes(pm.K, pm.M) if Phi is None else Phi
     P = Phi[:, :m]
     X = jnp.linalg.solve(pm.K, pm.G @ Phi[:, :q])
     if attach is not None and len(attach):
@@ -150,8 +149,8 @@ def system_basis(sysm: System, m, attach=None, Phi=None):
         attach: DOF indices that get a static attachment mode K^-1 e_j (the bearing DOFs of
             damped or cross-coupled bearings, whose local forces the modes do not span).
     """
+    Phi = _rest_modes(sysm.K, sysm.M, _columns(m, attach)) if Phi is None else Phi
     m, q = basis_spec(m)
-    Phi = _rest_modes(sysm.K, sysm.M) if Phi is None else Phi
     P = Phi[:, :m]
     Ks = 0.5 * (sysm.K + sysm.K.T)
     blocks = [jnp.linalg.solve(Ks, sysm.G @ Phi[:, :q])]
@@ -319,9 +318,8 @@ def reduced_factors(rotor: Rotor, solver: str, m, Phi=None):
     """Eigen-solver factors of the reduced model of basis size m (jit-compatible,
     differentiable)."""
     mats = model_matrices(rotor, solver)
-    attach = attachment_dofs(rotor, solver)
-    Phi = _rest_modes(mats.K, mats.M, _columns(m, attach)) if Phi is None else Phi
-    return factors_from_matrices(mats, solver, m, Phi, rotor.n_nodes, attach, rotor)
+    # Phi None: the basis solves for the rest modes it reads (`_columns`)
+    return factors_from_matrices(mats, solver, m, Phi, rotor.n_nodes, attachment_dofs(rotor, solver), rotor)
 
 
 def reduced_pair(rotor: Rotor, solver: str, m, Phi=None):

@@ -118,7 +118,7 @@ def modes(
         rotor, solver, count, tolerance, jnp.atleast_1d(rpm), reduction, min_dof=MODES_AUTO_MIN_DOF
     )
     if m is None and solver_path(solver).rest_pencil and _at_rest(rpm):
-        return _rest_modes(rotor, count)
+        return _modes_at_rest(rotor, count)
     return _modes(rotor, rpm, count, solver, m, err, Phi)
 
 
@@ -128,7 +128,7 @@ def _at_rest(rpm) -> bool:
 
 
 @partial(jax.jit, static_argnames=("count",))
-def _rest_modes(rotor, count):
+def _modes_at_rest(rotor, count):
     """Undamped anisotropic rotor at rest (Hermitian path, full model): the real pencil
     K q = w^2 M q (`rotorjax.eigen.solve_at_rest`), the same modes at a fraction of the cost."""
     sol = solve_at_rest(assemble(rotor), rotor.n_nodes, count)

@@ -33,6 +33,7 @@ from ._fit import (
     ABANDON_AFTER,
     ABANDON_PACE,
     ABANDON_WINDOW,
+    ABANDONED_REASONS,
     CONVERGED_REASONS,
     EDGE,
     OPTIMIZERS,
@@ -96,6 +97,7 @@ from ._uncertainty import Uncertainty, analyse, covariance_from_jacobian, jacobi
 from .kinds import KINDS, REGISTRY
 
 __all__ = [
+    "ABANDONED_REASONS",
     "ABANDON_AFTER",
     "ABANDON_PACE",
     "ABANDON_WINDOW",

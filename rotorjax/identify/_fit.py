@@ -48,6 +48,8 @@ REASONS = {
     8: "abandoned: above the best loss of the search and, at its pace, far from reaching it",
 }
 CONVERGED_REASONS = (1, 2, 3, 4)
+#: the starts a global search gave up beside a better one
+ABANDONED_REASONS = (7, 8)
 #: in a global search (finite `FitOptions.acceptable_loss`), a start still running after this
 #: many iterations...
 ABANDON_AFTER = 15
@@ -545,6 +547,7 @@ def chi2_quantile(p: float, dof: int) -> float:
 
 
 __all__ = [
+    "ABANDONED_REASONS",
     "ABANDON_AFTER",
     "ABANDON_PACE",
     "ABANDON_WINDOW",

@@ -17,15 +17,6 @@ if TYPE_CHECKING:
 PLOT_FILES = ("campbell_before_after.png", "convergence.png", "posterior.png")
 
 
-def _abandoned(result) -> str:
-    """', N abandoned (...)' for the starts the global search gave up (reasons 7 and 8)."""
-    if result.start_reasons is None:
-        return ""
-    codes = np.asarray(result.start_reasons)
-    n = int(np.sum((codes == 7) | (codes == 8)))
-    return f", {n} abandoned above a better one" if n else ""
-
-
 def _num(x):
     """JSON number, or None for inf/NaN (JSON has neither)."""
     x = float(x)
@@ -124,9 +115,7 @@ def to_json(result: Identification) -> dict:
             "candidates": int(result.candidates),
             "starts": len(result.start_losses),
             "converged_starts": int(np.sum(result.start_converged)),
-            "abandoned_starts": 0
-            if result.start_reasons is None
-            else int(np.sum(np.isin(np.asarray(result.start_reasons), (7, 8)))),
+            "abandoned_starts": result.abandoned_starts,
         },
     }
     if result.band:  # only when a response peak names a band_hz
@@ -164,10 +153,12 @@ def text(result: Identification) -> str:
         f"Identification: {st.title or st.source} (model: {st.model}, solver: {prob.rotor_at(result.z).structure})"
     )
     L.append(f"{'CONVERGED' if result.converged else 'NOT CONVERGED'}: {result.message}")
+    n_abandoned = result.abandoned_starts
+    abandoned = f", {n_abandoned} abandoned above a better one" if n_abandoned else ""
     L.append(
         f"loss (chi-square) {result.loss:.6g} for {prob.n_data} measurements; {result.iterations} iterations "
         f"(best of {len(result.start_losses)} starts: start {result.best_start}; "
-        f"{int(np.sum(result.start_converged))} stopped on tolerance{_abandoned(result)}); {result.wall_s:.2f} s"
+        f"{int(np.sum(result.start_converged))} stopped on tolerance{abandoned}); {result.wall_s:.2f} s"
     )
     if result.candidates:
         L.append(

@@ -16,6 +16,7 @@ import numpy as np
 from ..model import Rotor, get_value, replace_values, value_paths
 from . import kinds
 from ._fit import (
+    ABANDONED_REASONS,
     CONVERGED_REASONS,
     PROGRESS,
     REASONS,
@@ -314,6 +315,13 @@ class Identification:
     search: str = ""  # how the starts were found (the report's global-search line)
     band: list = dataclasses.field(default_factory=list)  # `band_check` at the fit
     start_reasons: np.ndarray = None  # `REASONS` code of every start
+
+    @property
+    def abandoned_starts(self) -> int:
+        """Starts the global search gave up beside a better one (`ABANDONED_REASONS`)."""
+        if self.start_reasons is None:
+            return 0
+        return int(np.sum(np.isin(np.asarray(self.start_reasons), ABANDONED_REASONS)))
 
     @property
     def residual_hz(self):
