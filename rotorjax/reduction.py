@@ -30,6 +30,13 @@ speed (every point of a differentiated Campbell diagram), and differentiating th
 gives up what the reduction saves. The price is paid only under differentiation (the values
 run the same code): one full-size eigenvector tangent per differentiated value, of the order of
 the cost of the full model's own eigenvalue derivative.
+
+Fits are the exception (`rotorjax.identify`): they rebuild the basis at every iterate from the
+iterate's values but differentiate it as frozen (`FrozenBasis`, `frozen_basis`), because a
+Gauss-Newton step needs only an approximate Jacobian while the residuals, and so the optimum,
+stay the rebuilt basis's. The Jacobian of a fit iteration then costs a projection instead of a
+full-size eigenvector tangent, and its compiled program is about half the size. The covariance
+at the optimum is computed on the full model.
 """
 
 from __future__ import annotations
@@ -42,6 +49,7 @@ import jax.scipy.linalg as jsl
 import numpy as np
 
 from ._errors import AnalysisError
+from ._pytree import pytree_dataclass, static
 from .assembly import PlaneMatrices, System, assemble, isotropic_plane_system
 from .eigen import (
     critical_plane,
@@ -290,28 +298,94 @@ def model_matrices(rotor: Rotor, solver: str):
     return solver_path(solver).matrices(rotor.at_speed(reference_rpm(rotor)))
 
 
+def _basis_from_matrices(mats, solver: str, m, Phi, attach=None):
+    """The basis the reduced model of size m projects on (`factors_from_matrices`): K-orthonormal
+    on the isotropic and Hermitian paths, Euclidean-orthonormal on the general path."""
+    path = solver_path(solver)
+    if path.one_plane:
+        return k_orthonormal(mats.K, plane_basis(mats, m, Phi, attach))
+    if path.k_orthonormal_basis:
+        return k_orthonormal(mats.K, system_basis(mats, m, attach, Phi))
+    # Euclidean-orthonormal basis: reduced state vectors then have the full model's norms and
+    # MACs, so Campbell tracking makes the same choices (an M-orthonormal basis changes the
+    # metric and, near a veering of damped cross-coupled branches, the branch assignment)
+    W, _ = jnp.linalg.qr(system_basis(mats, m, attach, Phi))
+    return W
+
+
 def factors_from_matrices(mats, solver: str, m, Phi, n_nodes: int, attach=None, rotor=None):
     """Eigen-solver factors of the reduced model of basis size m (`basis_spec`) from the model's
     matrices (`model_matrices`) and rest modes Phi; `attach`: DOFs that get attachment modes
     (`attachment_dofs`). With a speed-dependent `rotor`, `SpeedDependentFactors` on the basis
     (the tabulated bearings projected at every speed)."""
-    tabulated = rotor is not None and rotor.speed_dependent
     path = solver_path(solver)
-    if path.one_plane:
-        W = k_orthonormal(mats.K, plane_basis(mats, m, Phi, attach))
-        project = _project_plane_k
-    elif path.k_orthonormal_basis:
-        W = k_orthonormal(mats.K, system_basis(mats, m, attach, Phi))
-        project = _project_system_k
-    else:
-        # Euclidean-orthonormal basis: reduced state vectors then have the full model's norms and
-        # MACs, so Campbell tracking makes the same choices (an M-orthonormal basis changes the
-        # metric and, near a veering of damped cross-coupled branches, the branch assignment)
-        W, _ = jnp.linalg.qr(system_basis(mats, m, attach, Phi))
-        project = project_system
-    if tabulated:
+    W = _basis_from_matrices(mats, solver, m, Phi, attach)
+    if rotor is not None and rotor.speed_dependent:
         return speed_dependent_factors(rotor, solver, W)
-    return path.prepare(project(mats, W), n_nodes, W)
+    if path.one_plane:
+        return path.prepare(_project_plane_k(mats, W), n_nodes, W)
+    if path.k_orthonormal_basis:
+        return path.prepare(_project_system_k(mats, W), n_nodes, W)
+    return path.prepare(project_system(mats, W), n_nodes, W)
+
+
+@pytree_dataclass
+class FrozenBasis:
+    """A reduction basis held fixed while the model changes (`frozen_basis`): the `reduction` of
+    `rotorjax.modes` that projects the model at hand on `vectors` (one-plane on the isotropic
+    path, full-system otherwise) instead of rebuilding a basis from it.
+
+    A fit can then iterate on projections that cost O(N^2 r) per model instead of a full-size
+    rest-mode solve and its derivative, and rebuild the basis at its optimum, where it is exact
+    to the basis error (`rotorjax.identify` checks that against the full model). Its derivative
+    is the frozen basis's: wrong to first order in the basis error, like its values, which is
+    why the basis is rebuilt at the optimum and the fit finished there.
+
+    Fields: `vectors` (n, r), the basis; `size`, the basis size m it was built with
+    (`basis_spec`; static), which analyses without a frozen-basis path (critical speeds)
+    rebuild; `solver`, the solver path it was built for (static).
+    """
+
+    vectors: jax.Array
+    size: object = static(default=None)
+    solver: str = static(default=None)
+
+
+def frozen_basis(rotor: Rotor, solver: str, m) -> FrozenBasis:
+    """The basis of size m (`basis_spec`) of `rotor` (`reduced_factors` projects on the same), to
+    hold fixed (`FrozenBasis`); jit-compatible."""
+    mats = model_matrices(rotor, solver)
+    return FrozenBasis(_basis_from_matrices(mats, solver, m, None, attachment_dofs(rotor, solver)), m, solver)
+
+
+def check_frozen_basis(basis: FrozenBasis, rotor: Rotor, solver: str, count: int) -> None:
+    """Raise `AnalysisError` unless `basis` fits `rotor` on `solver`'s path and gives `count` modes."""
+    path = solver_path(solver)
+    if basis.solver is not None and basis.solver != solver:
+        raise AnalysisError(
+            f"reduction: the frozen basis was built for the {basis.solver} path; this model takes the {solver} path"
+        )
+    rows = rotor.n_dof // 2 if path.one_plane else rotor.n_dof
+    shape = tuple(jnp.shape(basis.vectors))
+    if len(shape) != 2 or shape[0] != rows:
+        raise AnalysisError(
+            f"reduction: a frozen basis of shape {shape} does not fit this model ({rows} rows on the {solver} path)"
+        )
+    if path.modes_per_dof * shape[1] < count:
+        raise AnalysisError(
+            f"reduction: the frozen basis gives {path.modes_per_dof * shape[1]} modes on the {solver} path, "
+            f"fewer than count={count}"
+        )
+
+
+def frozen_basis_factors(rotor: Rotor, solver: str, basis: FrozenBasis):
+    """Eigen-solver factors of `rotor` (coefficients at the speed at hand) projected on a
+    `FrozenBasis` (`check_frozen_basis`; the projected stiffness is the model's, not the identity)."""
+    path = solver_path(solver)
+    mats = path.matrices(rotor)
+    V = basis.vectors
+    reduced = project_plane(mats, V) if path.one_plane else project_system(mats, V)
+    return path.prepare(reduced, rotor.n_nodes, V)
 
 
 def reduced_factors(rotor: Rotor, solver: str, m, Phi=None):

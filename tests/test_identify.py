@@ -26,6 +26,10 @@ TRUTH = {
     "disk.separator.Id": 19.95,
     "disk.separator.Ip": 24.83,
 }
+#: the x/y mirror of TRUTH: the same natural frequencies at every speed
+MIRROR = dict(
+    TRUTH, **{"bearing.lower.kxx": TRUTH["bearing.lower.kyy"], "bearing.lower.kyy": TRUTH["bearing.lower.kxx"]}
+)
 SPEEDS = (0.0, 3000.0)
 MODES_PER_SPEED = 4
 SIGMA_HZ = 0.01
@@ -150,11 +154,21 @@ def test_links_keep_isotropic_solver_and_unlinked_escalate(acww):
 
 def test_noiseless_recovery(truth_rotor, synthetic):
     """Anisotropic bearings kxx, kyy and separator Id, Ip from 8 frequencies at 0 and 3000 rpm,
-    started 3x off in stiffness and 20 % off in inertia: recovered to 1e-6 relative."""
+    started 3x off in stiffness and 20 % off in inertia: recovered to 1e-6 relative, as the
+    truth or its exact x/y mirror (kxx <-> kyy: every frequency is the same, so which of the
+    two ends first is a matter of rounding; this machine's BLAS has given each), and the other
+    twin is listed among the solutions."""
     res = rid.identify(study(truth_rotor, synthetic, parameters()), quiet=True)
     assert res.converged, res.message
-    for path, value in zip(res.problem.parameterisation.paths, res.values):
-        assert value == pytest.approx(TRUTH[path], rel=1e-6), path
+    mirror = MIRROR
+    paths = res.problem.parameterisation.paths
+    found = dict(zip(paths, res.values))
+    twin, other = (TRUTH, mirror) if found["bearing.lower.kxx"] < found["bearing.lower.kyy"] else (mirror, TRUTH)
+    for path in paths:
+        assert found[path] == pytest.approx(twin[path], rel=1e-6), path
+    assert any(
+        all(v == pytest.approx(other[p], rel=1e-6) for p, v in zip(paths, s["values"])) for s in res.solutions[1:]
+    ), [s["values"] for s in res.solutions]
     np.testing.assert_allclose(res.predicted, [m.hz for m in synthetic], rtol=1e-9)
     assert res.loss < 1e-10
     assert res.uncertainty.poorly_determined == []
@@ -208,7 +222,10 @@ def test_noiseless_recovery_through_cli_and_json(tmp_path, synthetic):
     assert doc["solutions"][0]["parameters"] == {p: v["value"] for p, v in doc["parameters"].items()}
     assert doc["converged"] is True
     assert doc["iterations"] >= 1
-    for path, want in TRUTH.items():
+    found = {p: v["value"] for p, v in doc["parameters"].items()}
+    twin, other = (TRUTH, MIRROR) if found["bearing.lower.kxx"] < found["bearing.lower.kyy"] else (MIRROR, TRUTH)
+    assert any(s["parameters"] == pytest.approx(other, rel=1e-6) for s in doc["solutions"][1:])
+    for path, want in twin.items():  # the truth or its x/y mirror (`test_noiseless_recovery`)
         entry = doc["parameters"][path]
         assert set(entry) == {"value", "std", "initial", "at_bound"}
         assert entry["value"] == pytest.approx(want, rel=1e-6)

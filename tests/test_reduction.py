@@ -251,6 +251,65 @@ def test_fixed_basis_size_under_jit():
     np.testing.assert_allclose(crit, full_critical(24, "isotropic").rpm[:6], rtol=1e-9)
 
 
+@pytest.mark.parametrize("support", ["isotropic", "hermitian", "general"])
+def test_frozen_basis(support):
+    """A `FrozenBasis` built from the model reproduces the rebuilt basis of the same size on
+    that model (measured 2-4e-12); on a changed model it is the projection on the old basis
+    (the lower bearing twice as stiff: 1e-3 to 2e-7 from the full model, worse without the
+    attachment modes of the Hermitian path), and its derivative is that of the frozen
+    projection: equal to a central difference of the same call (measured 8e-9), not to the
+    full model's."""
+    from rotorjax.reduction import FrozenBasis, frozen_basis
+
+    r = model(24, support)
+    W = frozen_basis(r, r.structure, 6)
+    assert isinstance(W, FrozenBasis) and W.size == 6 and W.solver == support
+    frozen = rj.modes(r, 3000.0, count=6, reduction=W)
+    assert frozen.method == "frozen" and np.isnan(float(frozen.error_estimate))
+    assert rel(frozen.frequency_hz, rj.modes(r, 3000.0, count=6, reduction=6).frequency_hz) < 1e-10
+    np.testing.assert_array_equal(frozen.whirl, full_modes(support).whirl)
+    k0 = float(rj.get_value(r, "bearing.lower.kxx"))
+    anisotropy = 1.0 if support == "isotropic" else 0.7
+
+    def f(k, reduction):
+        rot = rj.replace_values(r, {"bearing.lower.kxx": k, "bearing.lower.kyy": anisotropy * k})
+        return rj.modes(rot, 3000.0, count=6, reduction=reduction).frequency_hz
+
+    moved = rel(f(2 * k0, W), f(2 * k0, "full"))
+    assert 1e-9 < moved < 3e-3, moved  # really frozen, and still a good basis
+    # the same basis under vmap over speeds
+    per_speed = jax.vmap(lambda s: rj.modes(r, s, count=6, reduction=W).frequency_hz)(np.array([0.0, 3000.0]))
+    np.testing.assert_allclose(per_speed[1], frozen.frequency_hz, rtol=1e-12)
+    if support == "isotropic":
+        return  # a traced stiffness takes the Hermitian path: the basis does not fit (below)
+    J = jax.jacfwd(lambda k: f(k, W))(2 * k0)
+    h = 1e-4 * 2 * k0
+    fd = (f(2 * k0 + h, W) - f(2 * k0 - h, W)) / (2 * h)
+    assert float(np.max(np.abs(J - fd)) / np.max(np.abs(fd))) < 1e-6
+
+
+def test_frozen_basis_bad_input():
+    from rotorjax.reduction import FrozenBasis, frozen_basis
+
+    r = model(24, "isotropic")
+    W = frozen_basis(r, "isotropic", 3)
+    with pytest.raises(
+        rj.AnalysisError,
+        match=r"^reduction: the frozen basis gives 12 modes on the isotropic path, fewer than count=14$",
+    ):
+        rj.modes(r, 100.0, count=14, reduction=W)
+    with pytest.raises(
+        rj.AnalysisError, match=r"^reduction: a frozen basis of shape \(7, 6\) does not fit this model \(50 rows"
+    ):
+        rj.modes(r, 100.0, reduction=FrozenBasis(np.zeros((7, 6)), 3, "isotropic"))
+    aniso = model(24, "hermitian")
+    with pytest.raises(
+        rj.AnalysisError,
+        match=r"^reduction: the frozen basis was built for the isotropic path; this model takes the hermitian path$",
+    ):
+        rj.modes(aniso, 100.0, reduction=W)
+
+
 @pytest.mark.parametrize(
     "kwargs, match",
     [

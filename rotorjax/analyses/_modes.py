@@ -11,7 +11,7 @@ from .._pytree import pytree_dataclass, static
 from ..assembly import assemble
 from ..eigen import choose_solver, solve, solve_at_rest, solver_path
 from ..model import Rotor, warn_outside_tables
-from ..reduction import DEFAULT_TOLERANCE, basis_name
+from ..reduction import DEFAULT_TOLERANCE, FrozenBasis, basis_name, check_frozen_basis, frozen_basis_factors
 from ._common import ArrayLike, check_count, check_speeds, is_concrete, rpm_to_rad_s, whirl_labels
 from ._reduce import plan_reduction, reduced_or_full_factors
 
@@ -82,7 +82,7 @@ def modes(
     *,
     count: int = 6,
     solver: str | None = None,
-    reduction: str | int | tuple[int, int] = "auto",
+    reduction: str | int | tuple[int, int] | FrozenBasis = "auto",
     tolerance: float = DEFAULT_TOLERANCE,
 ) -> Modes:
     """Lowest `count` lateral modes of `rotor` spinning at `rpm`.
@@ -97,7 +97,9 @@ def modes(
         count: number of modes (static); an isotropic pair at rest counts as two.
         solver: None (from the model's supports) or a more general path to force.
         reduction, tolerance: as for `rotorjax.campbell`; "auto" reduces only large models
-            (>= 600 DOFs) and only when the estimated error meets `tolerance`.
+            (>= 600 DOFs) and only when the estimated error meets `tolerance`. A
+            `rotorjax.reduction.FrozenBasis` projects the model on that basis (no estimate:
+            `error_estimate` is NaN).
 
     Returns:
         A `Modes`.
@@ -114,12 +116,32 @@ def modes(
     solver = choose_solver(rotor, solver)
     warn_outside_tables(rotor, rpm)
     rotor = rotor.at_speed(rpm)  # speed-dependent bearings: their coefficients at this speed
+    if isinstance(reduction, FrozenBasis):
+        check_frozen_basis(reduction, rotor, solver, count)
+        return _modes_on_basis(rotor, rpm, count, solver, reduction)
     m, err, Phi = plan_reduction(
         rotor, solver, count, tolerance, jnp.atleast_1d(rpm), reduction, min_dof=MODES_AUTO_MIN_DOF
     )
     if m is None and solver_path(solver).rest_pencil and _at_rest(rpm):
         return _modes_at_rest(rotor, count)
     return _modes(rotor, rpm, count, solver, m, err, Phi)
+
+
+@partial(jax.jit, static_argnames=("count", "solver"))
+def _modes_on_basis(rotor, rpm, count, solver, basis):
+    sol = solve(frozen_basis_factors(rotor, solver, basis), rpm_to_rad_s(rpm))
+    take = lambda a: a[:count]
+    return Modes(
+        rpm=jnp.asarray(rpm, dtype=float),
+        frequency_hz=take(sol.omega_d) / (2 * jnp.pi),
+        whirl=take(sol.whirl),
+        damping_ratio=take(sol.damping_ratio),
+        eigenvalue=take(sol.eigenvalue),
+        shape=take(sol.shape),
+        error_estimate=jnp.asarray(jnp.nan),
+        solver=solver,
+        method="frozen",
+    )
 
 
 def _at_rest(rpm) -> bool:

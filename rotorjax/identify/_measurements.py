@@ -41,7 +41,9 @@ import numpy as np
 
 from .._errors import AnalysisError, RotorjaxError
 from ..analyses import WHIRL_LABELS, critical_speeds, modes, node_index
+from ..eigen import choose_solver
 from ..model import Rotor
+from ..reduction import FrozenBasis, frozen_basis
 from ._peaks import DEFAULT_WINDOW, OFS, QUANTITIES, PeakSpec, peak_speeds
 
 #: the amplitude of a response peak (made by `peak_amplitude`, or `amplitude` in a config)
@@ -381,10 +383,15 @@ def spectra(rotor: Rotor, lay: Layout, unbalance: Any = None, reduction: Any = "
     (`jax.vmap`); the response peaks (Hz of rotation, amplitude, position in the window,
     whirl), `peak_speeds` of the distinct peaks (one locating basis for all, one vmapped
     evaluation per curve); a peak driven by the study's unbalances uses `unbalance` =
-    (kg_m (U,), phase_deg (U,)) when given (traced welcome). `reduction`: "full", or a basis size for the modes and
+    (kg_m (U,), phase_deg (U,)) when given (traced welcome). `reduction`: "full", a basis size for the modes and
     critical speeds (the basis is built from the model at hand, so it follows the fit's
-    iterate)."""
+    iterate), or a `rotorjax.reduction.FrozenBasis` the modes are projected on (critical
+    speeds then rebuild a basis of its `size`)."""
     out = {}
+    if lay.speeds and reduction != "full" and not isinstance(reduction, FrozenBasis):
+        # one basis for every speed: it is built from the model at rest (or at its tables'
+        # reference speed), the same at each speed, so it is built once (`frozen_basis`)
+        reduction = frozen_basis(rotor, choose_solver(rotor, None), reduction)
     if lay.speeds:
         # a speed of 0 is passed as a number, so that `modes` can take its rest path (the real
         # pencil K q = w^2 M q on an undamped rotor); the others in one vmapped call
@@ -403,7 +410,9 @@ def spectra(rotor: Rotor, lay: Layout, unbalance: Any = None, reduction: Any = "
         order = np.argsort(where)
         out["freq"] = tuple(jnp.concatenate([p[i] for p in parts], axis=0)[order] for i in range(3))
     if lay.orders:
-        c = jax.vmap(lambda n: critical_speeds(rotor, order=n, reduction=reduction))(
+        # critical speeds have no frozen-basis path: they rebuild the basis of that size
+        crit_reduction = reduction.size if isinstance(reduction, FrozenBasis) else reduction
+        c = jax.vmap(lambda n: critical_speeds(rotor, order=n, reduction=crit_reduction))(
             jnp.asarray(lay.orders, dtype=float)
         )
         out["crit"] = (c.rpm / 60.0, c.whirl)

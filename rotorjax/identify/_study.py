@@ -13,7 +13,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..eigen import choose_solver
 from ..model import Rotor, get_value, replace_values, value_paths
+from ..reduction import frozen_basis
 from . import kinds
 from ._fit import (
     ABANDONED_REASONS,
@@ -86,8 +88,22 @@ class Problem:
         return p.unbalance_values(p.values_from_natural(z))
 
     def predict_z(self, z, pairing):
-        """(predicted rows, 0-based paired positions per measurement) at natural coordinates z."""
-        return kinds.predict(self.plan, self.rotor_at(z), self.unbalance_at(z), pairing, self.reduction)
+        """(predicted rows, 0-based paired positions per measurement) at natural coordinates z.
+
+        On a reduced problem the modes are projected on the basis of the model at z, rebuilt
+        from its values but differentiated as a frozen basis (`rotorjax.reduction.FrozenBasis`):
+        the values are the rebuilt basis's (accurate at every iterate), and a Jacobian no longer
+        carries the derivative of a full-size rest-mode solve, which made most of a fit
+        iteration's cost and of its compilation. The frozen derivative differs from the exact one
+        to first order in the basis error (~1e-5 relative where the frequencies agree to 1e-11),
+        which only slows the Gauss-Newton step by as much; the optimum is the reduced model's,
+        and the covariance is computed on the full model."""
+        rotor = self.rotor_at(z)
+        reduction = self.reduction
+        if reduction != "full":
+            frozen = jax.tree_util.tree_map(jax.lax.stop_gradient, rotor)
+            reduction = frozen_basis(frozen, choose_solver(rotor, None), reduction)
+        return kinds.predict(self.plan, rotor, self.unbalance_at(z), pairing, reduction)
 
     def residuals_z(self, z, data):
         rows, _ = self.predict_z(z, data["pairing"])
@@ -506,23 +522,24 @@ def _local_round(problem: Problem, study, u_starts, pairings, options, repaired,
         losses = np.asarray(res.loss)
         conv = np.isin(np.asarray(res.reason), CONVERGED_REASONS)
         best = int(np.argmin(np.where(np.isfinite(losses), losses, np.inf)))
-        if previous is not None and not losses[best] < previous[0]:
+        u_best = np.asarray(res.u[best])
+        z_best = param.natural_from_u(jnp.asarray(u_best))
+        # one compiled program for predictions, residuals and Jacobians (`evaluate_and_jacobian_z`),
+        # on the full model, as every check after a fit: each further program costs its own
+        # compilation, most of a cold run's time
+        ev = problem.full_model.evaluate_and_jacobian_z
+        hz_old, pos_old, r_old, J_best = (np.asarray(a) for a in ev(z_best, problem.data(pairings[best])))
+        loss_full = float(r_old @ r_old)
+        if previous is not None and not loss_full < previous[0]:
             # the refit found nothing better: keep the previous optimum
             _, res, losses, conv, best, u_best, pairing, pairings = previous
             repaired.append("the refit did not lower the loss; the previous optimum is kept")
             break
-        u_best = np.asarray(res.u[best])
         pairing = pairings[best]
-        previous = (losses[best], res, losses, conv, best, u_best, pairing, list(pairings))
+        previous = (loss_full, res, losses, conv, best, u_best, pairing, list(pairings))
         # would nearest pairing at the optimum choose other modes than the fit tracked?
-        z_best = param.natural_from_u(jnp.asarray(u_best))
         again, _ = problem.pair_at(u_best)
-        # one compiled program for predictions, residuals and Jacobians (`evaluate_and_jacobian_z`):
-        # each further one costs its own compilation, most of a cold run's time
-        hz_old, pos_old, r_old, J_best = (
-            np.asarray(a) for a in problem.evaluate_and_jacobian_z(z_best, problem.data(pairing))
-        )
-        hz_new, pos_new, _, _ = (np.asarray(a) for a in problem.evaluate_and_jacobian_z(z_best, problem.data(again)))
+        hz_new, pos_new, _, _ = (np.asarray(a) for a in ev(z_best, problem.data(again)))
         # a parameter saturated at a bound while the loss would fall moving back inside: the
         # bounded transform's derivative vanishes there, so the fit cannot return by itself
         g_best = 2.0 * J_best.T @ r_old
@@ -545,7 +562,6 @@ def _local_round(problem: Problem, study, u_starts, pairings, options, repaired,
             repaired.append(
                 "released from a bound and refitted: " + ", ".join(param.parameters[i].path for i in trapped)
             )
-            again = pairing if same else again
         for k, m in enumerate(study.measurements):
             a, b = pos_old[k], pos_new[k]
             s_ = problem.plan.slices[k]
@@ -754,8 +770,10 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
     z = np.asarray(param.natural_from_u(jnp.asarray(u_best)))
     hz, pos, r, J = (np.asarray(a) for a in full.evaluate_and_jacobian_z(jnp.asarray(z), data))
     if full is not problem:
-        hz_reduced = np.asarray(problem.evaluate_and_jacobian_z(jnp.asarray(z), data)[0])
-        off = float(np.max(np.abs(hz - hz_reduced) / problem.sigma))
+        # the fit's own residuals at its optimum are the reduced model's (no program of its own)
+        r_reduced = np.asarray(res.residuals)[best, : problem.n_data]
+        sig = jnp.asarray(problem.sigma)  # the residuals' difference in sigma, angle rows wrapped
+        off = float(jnp.max(jnp.abs(kinds.weighted(problem.plan, r[: problem.n_data] * sig, r_reduced * sig))))
         if not off <= FIT_BASIS_TOLERANCE_SIGMA:
             one = jax.tree_util.tree_map(lambda a: jnp.asarray(a)[None], data)
             if not options.quiet:
@@ -776,7 +794,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
                 "finished on the full model"
             )
     values = np.asarray(param.values_from_natural(jnp.asarray(z)))
-    hz0 = problem.evaluate_and_jacobian_z(param.natural_from_u(jnp.asarray(u_init)), problem.data(start_pairing))[0]
+    hz0 = full.evaluate_and_jacobian_z(param.natural_from_u(jnp.asarray(u_init)), problem.data(start_pairing))[0]
     unc = analyse(J, problem.n_data, param.column_scales)
     bounds = param.at_bound(z)
     loss = float(r @ r)
@@ -904,7 +922,8 @@ def _solutions(problem, study, res, pairings, best, z_best, J_best, loss_best, h
             Js.append(np.full_like(J_best, np.nan))
             preds.append(np.full(problem.n_data, np.nan))
             continue
-        hz_b, _, _, J_b = problem.evaluate_and_jacobian_z(jnp.asarray(zs[b]), d)
+        hz_b, _, r_b, J_b = problem.full_model.evaluate_and_jacobian_z(jnp.asarray(zs[b]), d)
+        losses[b] = float(np.asarray(r_b) @ np.asarray(r_b))  # on the full model, as the best's
         Js.append(np.asarray(J_b))
         preds.append(np.asarray(hz_b))
     order = np.argsort(np.where(np.isfinite(losses), losses, np.inf), kind="stable")
@@ -938,7 +957,8 @@ def _solutions(problem, study, res, pairings, best, z_best, J_best, loss_best, h
         um = np.asarray(param.u_from_natural(jnp.asarray(zm)))
         try:
             pm, _ = problem.pair_at(um)
-            hm, _, rm, _ = (np.asarray(a) for a in problem.evaluate_and_jacobian_z(jnp.asarray(zm), problem.data(pm)))
+            ev = problem.full_model.evaluate_and_jacobian_z
+            hm, _, rm, _ = (np.asarray(a) for a in ev(jnp.asarray(zm), problem.data(pm)))
             lm = float(rm @ rm)
         except PairingError:
             lm = np.inf
