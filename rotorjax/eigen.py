@@ -9,7 +9,8 @@
   whose N eigenvalues w are signed whirl frequencies: w > 0 forward, w < 0 backward.
 * ``hermitian``: no damping, symmetric K. With y = [q; q'], (-i A) y = w B y for
   A = [[0, K], [-K, -Omega G]] (skew) and B = diag(K, M): a Hermitian pencil, eigenvalues +-w.
-* ``general``: damping or cross-coupling: the state matrix [[0, I], [-M^-1 K, -M^-1 (C + Omega G)]].
+* ``general``: damping or cross-coupling: the inverse state matrix [[0, I], [-K^-1 M, -K^-1 (C + Omega G)]]
+  (eigenvalues mu = 1 / lambda: the lowest modes are the best-conditioned ones).
 
 Pencils are reduced to standard form with Cholesky factors L_K, L_M of K and M, once per model
 (`prepare`); every speed then costs one dense eigendecomposition.
@@ -146,9 +147,9 @@ def _eigh_pencil_jvp(top, primals, tangents):
 class Factors:
     """Speed-independent data of one solver path (built once per model by `prepare`)."""
 
-    F: jax.Array  # L_M^-1 L_K (isotropic, hermitian) or M^-1 K (general)
-    H: jax.Array  # L_M^-1 G L_M^-T (isotropic, hermitian) or M^-1 G (general)
-    D: jax.Array  # unused (zeros) or M^-1 C (general)
+    F: jax.Array  # L_M^-1 L_K (isotropic, hermitian) or K^-1 M (general, inverse form)
+    H: jax.Array  # L_M^-1 G L_M^-T (isotropic, hermitian) or K^-1 G (general)
+    D: jax.Array  # unused (zeros) or K^-1 C (general)
     LK: jax.Array  # Cholesky factor of K (isotropic: of Kp); general: unused
     V: jax.Array | None  # reduction basis (full DOFs x reduced DOFs) or None for the full model
     solver: str = static()
@@ -275,11 +276,13 @@ def _prepare_hermitian(sysm, n_nodes: int, V=None) -> Factors:
 
 
 def _prepare_general(sysm, n_nodes: int, V=None) -> Factors:
-    cM = jsl.cho_factor(sysm.M, lower=True)
+    # the inverse form (`_solve_general`): K^-1 M, K^-1 G, K^-1 C (K non-symmetric with
+    # cross-coupling: LU; a model holds stiffness at two nodes in both planes, so K is regular)
+    lu = jsl.lu_factor(sysm.K)
     return Factors(
-        F=jsl.cho_solve(cM, sysm.K),
-        H=jsl.cho_solve(cM, sysm.G),
-        D=jsl.cho_solve(cM, sysm.C),
+        F=jsl.lu_solve(lu, sysm.M),
+        H=jsl.lu_solve(lu, sysm.G),
+        D=jsl.lu_solve(lu, sysm.C),
         LK=jnp.zeros(()),
         V=V,
         solver="general",
@@ -394,10 +397,17 @@ def _solve_hermitian(f: Factors, omega) -> Eigensolution:
 
 
 def _solve_general(f: Factors, omega) -> Eigensolution:
+    """Inverse state form: mu = 1 / lambda solves (mu^2 K + mu (C + Omega G) + M) x = 0, the
+    state matrix [[0, I], [-K^-1 M, -K^-1 (C + Omega G)]] of [x, mu x]. The lowest modes are its
+    largest eigenvalues, so they carry rounding relative to themselves: in the direct form (M^-1
+    K, ...) their eigenvalues carry eps ||M^-1 K|| ~ eps w_max^2, which on the ACWW mesh made
+    ~1e-10 relative noise on light damping ratios; the highest modes, which no analysis reports,
+    take that loss instead (as in eq. (2.27) of the ACWW paper for the undamped case)."""
     N = f.F.shape[0]
     I, Z = jnp.eye(N), jnp.zeros((N, N))
     S = jnp.block([[Z, I], [-f.F, -(f.D + omega * f.H)]])
-    lam, V = eig_values_vectors(S)
+    mu, V = eig_values_vectors(S)
+    lam = 1.0 / mu
     order = jnp.argsort(-jnp.imag(lam))[:N]  # the N with largest imaginary part
     lam, V = lam[order], V[:, order]
     order = jnp.argsort(jnp.imag(lam))

@@ -66,7 +66,8 @@ def test_modes_json_at_rest_counts_pairs_as_two(capsys):
     doc = json.loads(out)
     assert code == 0 and doc["rpm"] == 0.0 and len(doc["modes"]) == 3
     f = [m["frequency_hz"] for m in doc["modes"]]
-    assert f[0] == pytest.approx(f[1], rel=1e-12) and f[2] > 4 * f[1]  # 9.81, 9.81, 41.6 Hz
+    # a degenerate pair: equal to rounding (1.2e-12 apart on some CPUs; an anisotropy splits by >= 1e-6)
+    assert f[0] == pytest.approx(f[1], rel=1e-10) and f[2] > 4 * f[1]  # 9.81, 9.81, 41.6 Hz
     assert [m["whirl"] for m in doc["modes"]] == ["none"] * 3
 
 

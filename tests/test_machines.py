@@ -101,9 +101,10 @@ def test_outside_the_table_warns_and_holds():
 # gradients against central finite differences
 def _check_grad(rotor, path, fn, rel_step=1e-2, rtol=1e-6):
     """Forward-mode derivative of fn(rotor with path = v) against central differences with one
-    Richardson step (error O(h^4)): at a relative step of 1e-2 that is far below the ~1e-10
-    relative noise of the general path's eigenvalues divided by the step, which limits plain
-    central differences there to ~1e-3 at a step of 1e-6."""
+    Richardson step (error O(h^4)): at a relative step of 1e-2 the eigenvalues' rounding
+    divided by the step stays small (the general path's inverse form keeps the lowest modes to
+    ~1e-13 relative; its direct form carried ~1e-11, which limited small derivatives such as
+    damping ratios' to 1e-5)."""
     x0 = float(rj.get_value(rotor, path))
     g = lambda v: np.asarray(fn(rj.replace_values(rotor, {path: v})))
     exact = np.asarray(jax.jacfwd(lambda v: fn(rj.replace_values(rotor, {path: v})))(jnp.asarray(x0)))
@@ -120,16 +121,16 @@ def _check_grad(rotor, path, fn, rel_step=1e-2, rtol=1e-6):
 def test_gradients_of_modes_with_respect_to_table_entries_and_housing_values():
     rotor = model("housing")  # general path: damped, cross-coupled table, housing
     fn = lambda r: rj.modes(r, 1100.0, count=6).frequency_hz
-    _check_grad(rotor, "bearing.upper.kxx.2", fn)  # measured: <= 2.7e-7
-    # the housing mass moves the modes it takes part in (the lowest two barely: there the
-    # differences are noise, df/dmx * h ~ 1e-5 Hz against ~1e-9 Hz of eigenvalue noise)
-    _check_grad(rotor, "housing.lower_housing.mx", lambda r: fn(r)[2:])  # measured: <= 3.2e-7
+    _check_grad(rotor, "bearing.upper.kxx.2", fn)  # measured: 4.7e-8
+    # the housing mass barely moves the lowest two modes (df/dmx * h ~ 1e-5 Hz): the general
+    # path's inverse form keeps their eigenvalues to ~1e-13, so the differences still resolve it
+    # (measured 2.7e-7; 4.3e-5 in the direct form M^-1 K, whose lowest eigenvalues carried 1e-11)
+    _check_grad(rotor, "housing.lower_housing.mx", fn)
     # cross-coupling and housing springs move the damping ratios; their derivatives are small
-    # (d zeta ~ 4e-5 over the step), so the general path's ~1e-10 eigenvalue noise limits the
-    # differences to ~1e-5 (measured 4e-6 and 8e-6)
+    # (d zeta ~ 4e-5 over the step): measured 2.0e-9 and 6.6e-9 (3.9e-6 and 2.2e-5 in the direct form)
     zeta = lambda r: rj.modes(r, 1100.0, count=6).damping_ratio[:4]
     for path in ("bearing.upper.kxy.2", "housing.lower_housing.kyy"):
-        _check_grad(rotor, path, zeta, rtol=5e-5)
+        _check_grad(rotor, path, zeta)
 
 
 def test_gradients_on_the_isotropic_path_with_a_table():
