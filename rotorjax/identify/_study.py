@@ -762,6 +762,8 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
     pairings = [p for d in done for p in d[1]]
     losses = np.asarray(res.loss)
     conv = np.isin(np.asarray(res.reason), CONVERGED_REASONS)
+    best = _best_in_band(problem, study, res, best, threshold)
+    u_best, pairing = np.asarray(res.u[best]), pairings[best]
 
     data = problem.data(pairing)
     reason_code = int(np.asarray(res.reason)[best])
@@ -892,6 +894,35 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
     )
 
 
+def _best_in_band(problem: Problem, study, res, best: int, threshold: float) -> int:
+    """The start reported as the best: `best` (the lowest loss), unless the study has response
+    peaks with a band condition (`band_check`) that `best` fails while another start that fits
+    acceptably (converged, chi-square <= threshold, every measurement within accept_sigma)
+    meets it: then the lowest-loss such start. Exact fits differ in loss by rounding (~1e-23),
+    so which of them is lowest must not decide whether the study succeeds."""
+    if not any(m.kind == "response_peak" and m.band_hz is not None for m in problem.measurements):
+        return best
+    losses = np.asarray(res.loss)
+    rows = np.asarray(res.residuals)[:, : problem.n_data]
+    acceptable = [
+        int(i)
+        for i in np.argsort(np.where(np.isfinite(losses), losses, np.inf), kind="stable")
+        if losses[i] <= threshold
+        and int(np.asarray(res.reason)[i]) in CONVERGED_REASONS
+        and np.all(kinds.within(problem.plan, rows[i], study.accept_sigma))
+    ]
+    if best not in acceptable:
+        return best
+    sigma, measured = np.asarray(problem.sigma), np.asarray(problem.measured)
+    param = problem.parameterisation
+    for i in [best] + [j for j in acceptable if j != best]:
+        # predicted rows from the fit's residuals (the band reads peak rows in Hz: no wrapping)
+        z = param.natural_from_u(jnp.asarray(res.u[i]))
+        if all(b["ok"] for b in band_check(problem, z, measured + sigma * rows[i])):
+            return i
+    return best
+
+
 MIRROR_NOTE = (
     "the x/y mirror of solution 1 (kxx <-> kyy, kxy <-> kyx, cxx <-> cyy on every bearing): it mirrors "
     "the rotor, so natural frequencies, critical speeds and orbit-major peaks are identical; to separate "
@@ -930,6 +961,10 @@ def _solutions(problem, study, res, pairings, best, z_best, J_best, loss_best, h
     order = np.array([best] + [int(i) for i in order if i != best], dtype=int)
     groups = cluster(zs[order], losses[order], [Js[i] for i in order], scales=scales)
     groups = [[int(order[i]) for i in g] for g in groups]
+    # the reported best (`_best_in_band` may pick another than the lowest loss) heads the first
+    mine = next(k for k, g in enumerate(groups) if best in g)
+    head = groups.pop(mine)
+    groups.insert(0, [best] + [i for i in head if i != best])
 
     def acceptable(loss, pred):
         return bool(
