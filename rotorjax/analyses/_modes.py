@@ -62,6 +62,11 @@ class Modes:
 @partial(jax.jit, static_argnames=("count", "solver", "m"))
 def _modes(rotor, rpm, count, solver, m, error_estimate, Phi):
     sol = solve(reduced_or_full_factors(rotor, solver, m, Phi), rpm_to_rad_s(rpm))
+    return _lowest(sol, rpm, count, error_estimate, solver, "full" if m is None else basis_name(m))
+
+
+def _lowest(sol, rpm, count, error_estimate, solver, method) -> Modes:
+    """The lowest `count` modes of an `Eigensolution` as `Modes`."""
     take = lambda a: a[:count]
     return Modes(
         rpm=jnp.asarray(rpm, dtype=float),
@@ -72,7 +77,7 @@ def _modes(rotor, rpm, count, solver, m, error_estimate, Phi):
         shape=take(sol.shape),
         error_estimate=jnp.asarray(error_estimate, dtype=float),
         solver=solver,
-        method="full" if m is None else basis_name(m),
+        method=method,
     )
 
 
@@ -130,18 +135,7 @@ def modes(
 @partial(jax.jit, static_argnames=("count", "solver"))
 def _modes_on_basis(rotor, rpm, count, solver, basis):
     sol = solve(frozen_basis_factors(rotor, solver, basis), rpm_to_rad_s(rpm))
-    take = lambda a: a[:count]
-    return Modes(
-        rpm=jnp.asarray(rpm, dtype=float),
-        frequency_hz=take(sol.omega_d) / (2 * jnp.pi),
-        whirl=take(sol.whirl),
-        damping_ratio=take(sol.damping_ratio),
-        eigenvalue=take(sol.eigenvalue),
-        shape=take(sol.shape),
-        error_estimate=jnp.asarray(jnp.nan),
-        solver=solver,
-        method="frozen",
-    )
+    return _lowest(sol, rpm, count, jnp.nan, solver, "frozen")
 
 
 def _at_rest(rpm) -> bool:
@@ -154,15 +148,4 @@ def _modes_at_rest(rotor, count):
     """Undamped anisotropic rotor at rest (Hermitian path, full model): the real pencil
     K q = w^2 M q (`rotorjax.eigen.solve_at_rest`), the same modes at a fraction of the cost."""
     sol = solve_at_rest(assemble(rotor), rotor.n_nodes, count)
-    take = lambda a: a[:count]
-    return Modes(
-        rpm=jnp.asarray(0.0),
-        frequency_hz=take(sol.omega_d) / (2 * jnp.pi),
-        whirl=take(sol.whirl),
-        damping_ratio=take(sol.damping_ratio),
-        eigenvalue=take(sol.eigenvalue),
-        shape=take(sol.shape),
-        error_estimate=jnp.asarray(0.0),
-        solver="hermitian",
-        method="full",
-    )
+    return _lowest(sol, 0.0, count, 0.0, "hermitian", "full")
