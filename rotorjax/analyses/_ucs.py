@@ -6,7 +6,9 @@ damping), so the rotor at rest whirls in degenerate x/y pairs and one bending pl
 DOFs. It is solved as the symmetric problem L^-1 Mp L^-T y = (1 / w^2) y with L the Cholesky
 factor of Kp + k P, whose largest eigenvalues (the lowest frequencies) are accurate to
 rounding relative to themselves. One value per pair, as ROSS's `run_ucs`; all stiffnesses in
-one vmapped call. Bearing housings are left out (each bearing becomes a spring to the ground).
+one vmapped call. Bearing housings are left out (each bearing becomes a spring to the ground), as
+in ROSS 3.1.0's `run_ucs`, which removes the bearings and point masses at link nodes
+(`Rotor._remove_housing_bearings`) and grounds the shaft bearings' links before it sets k.
 """
 
 from __future__ import annotations
