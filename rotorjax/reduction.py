@@ -335,11 +335,11 @@ class FrozenBasis:
     `rotorjax.modes` that projects the model at hand on `vectors` (one-plane on the isotropic
     path, full-system otherwise) instead of rebuilding a basis from it.
 
-    A fit can then iterate on projections that cost O(N^2 r) per model instead of a full-size
-    rest-mode solve and its derivative, and rebuild the basis at its optimum, where it is exact
-    to the basis error (`rotorjax.identify` checks that against the full model). Its derivative
-    is the frozen basis's: wrong to first order in the basis error, like its values, which is
-    why the basis is rebuilt at the optimum and the fit finished there.
+    Projecting costs O(N^2 r) per model instead of a full-size rest-mode solve and its
+    derivative. Its values and derivatives are the frozen basis's, so away from the model it was
+    built from they are off to first order in the basis error: `rotorjax.identify` rebuilds the
+    basis from every iterate's values (`jax.lax.stop_gradient`) and so uses the frozen basis only
+    for its derivative, then checks the optimum against the full model.
 
     Fields: `vectors` (n, r), the basis; `size`, the basis size m it was built with
     (`basis_spec`; static), which analyses without a frozen-basis path (critical speeds)
