@@ -13,13 +13,16 @@ from them in a linear model). What maps:
 * BearingElement / SealElement: a bearing with kxx ... cyx, constant or tabulated against
   speed (ROSS's `speed`, rad/s, becomes the table's `rpm`; same interpolation; outside the
   table rotorjax holds the end values where ROSS extrapolates the end slopes); ROSS's
-  mxx ... added masses must be zero; kzz and czz act on the axial DOF and are dropped.
+  mxx ... added masses must be zero; kzz and czz act on the axial DOF and are dropped;
+* a housing: a bearing linked (`n_link = L`) to a node L off the shaft that carries one
+  PointMass (its mx, my) and one support to the ground (its constant kxx ... cyx) becomes a
+  rotorjax `[[housing]]` (named after the point mass) with `housing = name` on the bearing.
 
 Anything else is one `ModelError` naming the element and what cannot be represented: frequency
-tables, bearings linked to another node (housings, `n_link`), bearing mass
-coefficients, point masses, magnetic bearings, layered or tapered shaft elements, axial
-force or torque, proportional damping, elements without rotary inertia or gyroscopic terms,
-mixed beam theories.
+tables, bearings linked to a shaft node (coaxial rotors) or in chains of links, bearing mass
+coefficients, point masses on the shaft or linked to no bearing, magnetic bearings, layered or
+tapered shaft elements, axial force or torque, proportional damping, elements without rotary
+inertia or gyroscopic terms, mixed beam theories.
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ _LATERAL = ("kxx", "kyy", "kxy", "kyx", "cxx", "cyy", "cxy", "cyx")
 #: ROSS bearing coefficients that must be zero (added masses)
 _MASSES = ("mxx", "myy", "mxy", "myx")
 #: keys of a ROSS bearing table that carry no physics rotorjax needs
-_BEARING_IGNORED = ("tag", "color", "scale_factor", "interpolation", "kzz", "czz", "mzz", "n")
+_BEARING_IGNORED = ("tag", "color", "scale_factor", "interpolation", "kzz", "czz", "mzz", "n", "n_link")
 #: element classes and how they are read
 _SUPPORT_CLASSES = ("BearingElement", "SealElement")
 
@@ -69,7 +72,7 @@ def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
         if float(params.get(key, 0.0) or 0.0) != 0.0:
             _fail(f"{source}.parameters.{key}", f"proportional damping is not representable, got {params[key]!r}")
 
-    shafts, disks, supports = [], [], []
+    shafts, disks, supports, masses = [], [], [], []
     for key, table in data.items():
         if key in ("ross_version", "parameters", "_note") or not isinstance(table, dict):
             continue
@@ -81,6 +84,8 @@ def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
             disks.append((key, table))
         elif cls in _SUPPORT_CLASSES:
             supports.append((key, table))
+        elif cls == "PointMass":
+            masses.append((key, table))
         else:
             _fail(
                 where,
@@ -154,11 +159,12 @@ def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
                 "Ip": _scalar(t, "Ip", where),
             }
         )
+    housings, housing_of = _housings(supports, masses, len(positions), source)
     bearing_tables = []
     for key, t in supports:
         where = f"{source}: element {key!r}"
-        if t.get("n_link") is not None:
-            _fail(where, f"linked to node {t['n_link']} (a housing or support structure): not representable")
+        if int(t["n"]) >= len(positions):
+            continue  # a housing's springs to the ground (`_housings`)
         if t.get("frequency") is not None:
             _fail(where, "coefficients tabulated against frequency: not representable")
         speed = t.get("speed")
@@ -193,11 +199,13 @@ def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
             _fail(where, f"unknown key(s) {', '.join(unknown)}: not representable")
         entry = {"name": _clean_name(t.get("tag", key)), "at": at(t["n"], where)}
         entry.update({k: _scalar(t, k, where) for k in _LATERAL})
+        if key in housing_of:
+            entry["housing"] = housing_of[key]
         bearing_tables.append(entry)
 
     _unique(disk_tables, "disk")
     _unique(bearing_tables, "bearing")
-    return {
+    out = {
         "name": f"{source} (from ROSS {version})",
         "beam": theories.pop(),
         "material": materials,
@@ -205,6 +213,81 @@ def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
         "disk": disk_tables,
         "bearing": bearing_tables,
     }
+    if housings:
+        out["housing"] = housings
+    return out
+
+
+def _housings(supports, masses, n_shaft_nodes: int, source: str) -> tuple[list, dict]:
+    """Bearing housings from ROSS's linked supports: a bearing at a shaft node with `n_link = L`
+    (L off the shaft), the point mass at L and the one support at L to the ground become a
+    rotorjax housing (mass mx, my; that support's coefficients) the bearing connects to.
+    Returns (housing tables, {bearing key: housing name}); raises ModelError for what is not
+    representable (a link to a shaft node: coaxial rotors; a chain of links; no mass or no
+    ground support at L; a point mass on the shaft)."""
+    on_shaft = lambda t: 0 <= int(t["n"]) < n_shaft_nodes
+    by_node_mass = {}
+    for key, t in masses:
+        where = f"{source}: element {key!r}"
+        if on_shaft(t):
+            _fail(where, f"a point mass on shaft node {int(t['n'])} is not representable (use a disk)")
+        by_node_mass.setdefault(int(t["n"]), []).append((key, t))
+    ground = {}
+    for key, t in supports:
+        if not on_shaft(t):
+            ground.setdefault(int(t["n"]), []).append((key, t))
+    tables, housing_of, made = [], {}, {}
+    for key, t in supports:
+        where = f"{source}: element {key!r}"
+        link = t.get("n_link")
+        if link is None:
+            continue
+        link = int(link)
+        if not on_shaft(t):
+            _fail(
+                where, f"linked from node {int(t['n'])} to node {link}: chains of linked supports are not representable"
+            )
+        if 0 <= link < n_shaft_nodes:
+            _fail(where, f"linked to shaft node {link} (coaxial rotors): not representable")
+        if link not in made:
+            pm = by_node_mass.get(link, [])
+            springs = [(k, g) for k, g in ground.get(link, []) if g.get("n_link") is None]
+            if len(pm) != 1:
+                _fail(where, f"linked to node {link}, which has {len(pm)} point masses (a housing needs one)")
+            if len(springs) != 1:
+                _fail(
+                    where,
+                    f"linked to node {link}, which has {len(springs)} supports to the ground (a housing needs one)",
+                )
+            (pkey, p), (skey, g) = pm[0], springs[0]
+            gwhere = f"{source}: element {skey!r}"
+            if (g.get("speed") is not None and len(g["speed"]) > 1) or g.get("frequency") is not None:
+                _fail(gwhere, "a housing's springs with coefficients tabulated over speed: not representable")
+            for k in _MASSES:
+                if _scalar(g, k, gwhere) != 0.0:
+                    _fail(gwhere, f"bearing mass coefficient {k} = {_scalar(g, k, gwhere)} is not representable")
+            name = _clean_name(p.get("tag", pkey))
+            mx = float(p.get("mx", p.get("m", 0.0)) or 0.0)
+            my = float(p.get("my", p.get("m", 0.0)) or 0.0)
+            housing = {"name": name, "mx": mx, "my": my}
+            housing.update({k: _scalar(g, k, gwhere) for k in _LATERAL})
+            tables.append(housing)
+            made[link] = name
+        housing_of[key] = made[link]
+    for node, items in by_node_mass.items():
+        if node not in made:
+            _fail(
+                f"{source}: element {items[0][0]!r}",
+                f"a point mass at node {node} that no bearing links to: not representable",
+            )
+    for node, items in ground.items():
+        if node not in made:
+            _fail(
+                f"{source}: element {items[0][0]!r}",
+                f"a support at node {node}, off the shaft, that no bearing links to",
+            )
+    _unique(tables, "housing")
+    return tables, housing_of
 
 
 def _clean_name(tag) -> str:
@@ -257,8 +340,8 @@ def model_toml(model: dict) -> str:
         lines.append(f"[material.{key}]")
         lines += [f"{k} = {_toml_value(v)}" for k, v in mat.items()]
         lines.append("")
-    for group in ("shaft", "disk", "bearing"):
-        for t in model[group]:
+    for group in ("shaft", "disk", "housing", "bearing"):
+        for t in model.get(group, ()):
             lines.append(f"[[{group}]]")
             lines += [f"{k} = {_toml_value(v)}" for k, v in t.items()]
             lines.append("")

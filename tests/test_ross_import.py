@@ -1,5 +1,6 @@
 """ROSS 3.x model files read in (`rotorjax.from_ross`, `rotorjax convert`): parity with ROSS's
-own modal results on its `rotor_example()` (lateral modes of its 6-DOF model), one clear error
+own modal results on its `rotor_example()` (lateral modes of its 6-DOF model) and on that rotor with
+a bearing in a housing (point mass at a link node on its own springs and dampers), one clear error
 for what cannot be represented (`compressor_example()` has layered shaft elements and
 speed-dependent bearings and seals), no overwrite without --force."""
 
@@ -18,6 +19,7 @@ DATA_DIR = Path(__file__).parent / "data"
 REF = json.loads((DATA_DIR / "ross_import.json").read_text())
 EXAMPLE = DATA_DIR / "ross_rotor_example.toml"
 COMPRESSOR = DATA_DIR / "ross_compressor_example.toml"
+HOUSING = DATA_DIR / "ross_housing_example.toml"
 
 
 def test_rotor_example_matches_ross():
@@ -30,6 +32,68 @@ def test_rotor_example_matches_ross():
         np.testing.assert_allclose(m.frequency_hz, ref["frequency_hz"], rtol=1e-6)
         np.testing.assert_allclose(m.damping_ratio, ref["damping_ratio"], atol=1e-6)
         np.testing.assert_allclose(m.log_decrement, ref["log_dec"], atol=1e-5)
+
+
+def test_housing_example_matches_ross():
+    """ROSS's rotor_example with the bearing at node 0 linked (n_link) to a point mass (mx 12, my
+    15 kg) on springs and dampers to the ground, both bearings damped: the housing is read in
+    and ROSS's lateral modes are reproduced (measured: frequencies 1.7e-12 relative, damping
+    ratios 1.8e-13, log decrements 1.2e-12)."""
+    r = rj.from_ross(HOUSING)
+    assert r.structure == "general" and len(r.bearings) == 2 and len(r.housings) == 1
+    h = r.housings[0]
+    assert (h.name, h.mx, h.my, h.kxx, h.kyy, h.cxx, h.cyy) == ("housing", 12.0, 15.0, 5e6, 7e6, 400.0, 300.0)
+    assert [b.housing for b in r.bearings] == ["housing", ""]
+    for ref in REF["models"]["housing_example"]["modes"]:
+        n = len(ref["frequency_hz"])
+        m = rj.modes(r, ref["rpm"], count=n)
+        np.testing.assert_allclose(m.frequency_hz, ref["frequency_hz"], rtol=1e-6)
+        np.testing.assert_allclose(m.damping_ratio, ref["damping_ratio"], atol=1e-6)
+        np.testing.assert_allclose(m.log_decrement, ref["log_dec"], atol=1e-5)
+
+
+@pytest.mark.parametrize(
+    "change, element, match",
+    [
+        (
+            lambda d: d["BearingElement_upper"].update(n_link=3),
+            "BearingElement_upper",
+            "linked to shaft node 3 \\(coaxial",
+        ),
+        (lambda d: d.pop("PointMass_housing"), "BearingElement_upper", "linked to node 7, which has 0 point masses"),
+        (
+            lambda d: d.pop("BearingElement_housing springs"),
+            "BearingElement_upper",
+            "which has 0 supports to the ground",
+        ),
+        (lambda d: d["PointMass_housing"].update(n=2), "PointMass_housing", "a point mass on shaft node 2"),
+        (
+            lambda d: d["BearingElement_housing springs"].update(speed=[10.0, 20.0], kxx=[1e6, 2e6]),
+            "BearingElement_housing springs",
+            "tabulated over speed",
+        ),
+        (
+            lambda d: d["BearingElement_upper"].pop("n_link"),
+            "PointMass_housing",
+            "a point mass at node 7 that no bearing",
+        ),
+    ],
+)
+def test_unrepresentable_housings_name_the_element(change, element, match):
+    data = tomllib.loads(HOUSING.read_text())
+    change(data)
+    with pytest.raises(rj.ModelError, match=match) as exc:
+        ross_model_dict(data, source="h.toml")
+    assert "\n" not in str(exc.value) and f"'{element}'" in str(exc.value), str(exc.value)
+
+
+def test_housing_converts_to_a_model_file(tmp_path):
+    out = tmp_path / "h.toml"
+    assert rj.ross_import.convert(HOUSING, out)["housing"][0]["name"] == "housing"
+    text = out.read_text()
+    assert text.index("[[housing]]") < text.index("[[bearing]]") and 'housing = "housing"' in text
+    a, b = rj.load_model(str(out)), rj.from_ross(HOUSING)
+    np.testing.assert_array_equal(rj.modes(a, 3000.0, count=8).frequency_hz, rj.modes(b, 3000.0, count=8).frequency_hz)
 
 
 def test_damped_variant_keeps_damping_ratios():

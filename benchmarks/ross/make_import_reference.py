@@ -1,10 +1,11 @@
 """Generate the ROSS-import parity data: ROSS's own example rotors saved by `Rotor.save` into
-tests/data/ (ross_rotor_example.toml, ross_compressor_example.toml) and their modal results
+tests/data/ (ross_rotor_example.toml, ross_compressor_example.toml, and ross_housing_example.toml:
+the first with a bearing housing, a point mass at a link node) and their modal results
 into tests/data/ross_import.json.
 
 Runs inside the separate ROSS environment, not rotorjax's:
 
-    /work/ross-venv/bin/python benchmarks/ross/make_import_reference.py
+    $(bash benchmarks/ross/setup_ross_env.sh | tail -n 1) benchmarks/ross/make_import_reference.py
 
 Modal results: Rotor.run_modal(speed, sparse=False), the modes whose shape is "Lateral"
 (ROSS's axial and torsional DOFs are decoupled from the lateral ones): damped natural
@@ -42,6 +43,22 @@ def lateral(rotor, rpm, n):
     )
 
 
+def housing_example():
+    """ROSS's rotor_example with its bearing at node 0 in a housing: a point mass (mx 12, my 15 kg)
+    at a link node on springs and dampers to the ground, both bearings damped (general path)."""
+    ex = rs.rotor_example()
+    b0, b1 = ex.bearing_elements
+    link = max(ex.nodes) + 1
+    coefficients = dict(kxx=1e6, kyy=0.8e6, cxx=200.0, cyy=150.0)
+    bearings = [
+        rs.BearingElement(n=b0.n, n_link=link, tag="upper", **coefficients),
+        rs.BearingElement(n=b1.n, tag="lower", **coefficients),
+        rs.BearingElement(n=link, kxx=5e6, kyy=7e6, cxx=400.0, cyy=300.0, tag="housing springs"),
+    ]
+    mass = rs.PointMass(n=link, mx=12.0, my=15.0, mz=12.0, tag="housing")  # mz: ROSS 6-DOF axial
+    return rs.Rotor(ex.shaft_elements, ex.disk_elements, bearings, point_mass_elements=[mass])
+
+
 def main():
     root = Path(__file__).resolve().parents[2] / "tests" / "data"
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -51,6 +68,7 @@ def main():
     cases = {
         "rotor_example": (rs.rotor_example(), (0.0, 3000.0, 6000.0, 9000.0), 8),
         "compressor_example": (rs.compressor_example(), (4000.0, 7000.0, 10000.0), 6),
+        "housing_example": (housing_example(), (0.0, 3000.0, 6000.0), 8),
     }
     data = dict(
         generator="benchmarks/ross/make_import_reference.py",
