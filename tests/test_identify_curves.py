@@ -106,6 +106,34 @@ def test_block_tridiagonal_solve_matches_dense():
         np.testing.assert_allclose(Q[k], ref, rtol=0, atol=1e-9 * np.max(np.abs(ref)))  # reached 2e-10
 
 
+def test_bordered_solve_with_a_housing_matches_dense():
+    """A bearing in a housing (its own mass and springs, damped, cross-coupled table elsewhere):
+    the node-by-node solve with the housing DOFs as a border (`is_bordered`) against numpy's
+    dense solve of the same dynamic stiffness (reached 1.2e-10 of the largest entry; the solve
+    itself is ~60x faster than the dense path at 200 frequencies on this 102-DOF model)."""
+    from test_machines import model as machines_model
+
+    tabulated = machines_model("housing")
+    rotor = tabulated.replace(bearings=(tabulated.bearings[0].at_speed(1000.0), *tabulated.bearings[1:]))
+    assert rotor.n_housings == 1 and _solve.is_bordered(rotor) and not _solve.is_block_tridiagonal(rotor)
+    assert _solve.is_bordered(tabulated)  # its speed table sits on a grounded bearing
+    w = np.linspace(5.0, 600.0, 7)
+    spin = 0.7 * w
+    rng = np.random.default_rng(2)
+    F = rng.standard_normal((7, rotor.n_dof, 2)) + 1j * rng.standard_normal((7, rotor.n_dof, 2))
+    Q = np.asarray(_solve.solve(rotor, jnp.asarray(w), jnp.asarray(spin), jnp.asarray(F)))
+    s = rj.assemble(rotor)
+    K, M, C, G = (np.asarray(x) for x in (s.K, s.M, s.C, s.G))
+    for k in range(7):
+        D = K - w[k] ** 2 * M + 1j * w[k] * C + 1j * spin[k] * w[k] * G
+        ref = np.linalg.solve(D, F[k])
+        np.testing.assert_allclose(Q[k], ref, rtol=0, atol=1e-9 * np.max(np.abs(ref)))
+    # with the speed table: the bordered path against the dense path (tables at each spin speed)
+    args = (tabulated, jnp.asarray(w), jnp.asarray(spin), jnp.asarray(F))
+    Qb, Qd = (np.asarray(_solve.solve(*args, banded=b)) for b in (True, False))
+    np.testing.assert_allclose(Qb, Qd, rtol=0, atol=1e-9 * np.max(np.abs(Qd)))
+
+
 # ---------------------------------------------------------------------------------------
 # the small model: cheap studies
 SMALL_TRUTH = TRUTH

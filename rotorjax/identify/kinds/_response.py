@@ -19,7 +19,7 @@ import numpy as np
 
 from ...analyses import complex_magnitude as _abs
 from ...analyses import complex_phase as _angle
-from ._solve import is_block_tridiagonal, solve
+from ._solve import is_bordered, solve
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -33,7 +33,7 @@ class ResponsePlan:
         index: per curve, its points' positions in `omega`.
         probe_node: per curve, the probed node.
         unbalance_node: per study unbalance, its node, (U,).
-        banded: the block-tridiagonal solve applies (`_solve.is_block_tridiagonal`).
+        banded: the node-by-node solve applies (`_solve.is_bordered`).
     """
 
     curves: tuple
@@ -69,7 +69,7 @@ def plan(measurements, rotor, unbalances) -> ResponsePlan:
         index=tuple(index),
         probe_node=tuple(int(np.argmin(np.abs(pos - c.probe))) for c in curves),
         unbalance_node=np.array([int(np.argmin(np.abs(pos - u[1]))) for u in unbalances], dtype=int),
-        banded=is_block_tridiagonal(rotor),
+        banded=is_bordered(rotor),
         plane_size=rotor.plane_size,
         frf_dofs=tuple((lateral_dof(rotor, *f.input), lateral_dof(rotor, *f.output)) for f in frfs),
     )

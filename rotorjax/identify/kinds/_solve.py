@@ -6,9 +6,10 @@ global ordering of `rotorjax.assembly` that belong to one node) the dynamic stif
 D(w) = K - w^2 M + i w C + i Omega w G is block tridiagonal with 4 x 4 blocks. `solve` runs
 the block Thomas algorithm over the nodes (a `lax.scan`, each step one small batched solve for
 all frequencies at once): O(nodes) instead of the O(N^3) dense LU per frequency, and exact
-(no modal truncation). A model whose matrices are not block tridiagonal in that ordering (a
-support element with its own DOFs, a coupling between distant nodes) is solved densely;
-`is_block_tridiagonal` decides, once, on the concrete starting model.
+(no modal truncation). Housing DOFs border that system: the shaft part is solved for the loads
+and for the housing couplings at once, then a Schur complement of the housing DOFs' size
+(`is_bordered`). A model with couplings between distant nodes is solved densely; `is_bordered`
+decides, once, on the concrete starting model.
 
 Bearings with coefficient tables over speed enter with their coefficients at the spin speed
 of each solve (the rotor speed of a run-up point, the test speed of an FRF), as in
@@ -25,12 +26,18 @@ import numpy as np
 from ...assembly import assemble
 
 
-def node_order(n_nodes: int) -> np.ndarray:
-    """Permutation of the global DOFs into node-by-node order (4 per node; a model without
-    housing DOFs, where `plane_size` is 2 n_nodes)."""
-    n1 = 2 * n_nodes
+def node_order(n_nodes: int, plane_size: int | None = None) -> np.ndarray:
+    """The global indices of the shaft DOFs in node-by-node order (4 per node); `plane_size`
+    (default 2 n_nodes, a model without housings) is the rotor's DOFs per plane."""
+    n1 = 2 * n_nodes if plane_size is None else plane_size
     i = np.arange(n_nodes)
     return np.stack([2 * i, 2 * i + 1, n1 + 2 * i, n1 + 2 * i + 1], axis=1).reshape(-1)
+
+
+def housing_order(rotor) -> np.ndarray:
+    """The global indices of the housing DOFs (x of every housing, then y)."""
+    n1, shaft = rotor.plane_size, 2 * rotor.n_nodes
+    return np.concatenate([np.arange(shaft, n1), n1 + np.arange(shaft, n1)])
 
 
 def is_block_tridiagonal(rotor) -> bool:
@@ -42,6 +49,22 @@ def is_block_tridiagonal(rotor) -> bool:
     if n1 != 2 * rotor.n_nodes:
         return False
     return all(len({(d % n1) // 2 for d in s.dofs(rotor)}) == 1 for s in rotor.supports)
+
+
+def is_bordered(rotor) -> bool:
+    """True when `solve` can take the node-by-node path with the housing DOFs as a border: the
+    shaft part is block tridiagonal and every support element touches at most one shaft node
+    (a bearing to the ground or to a housing; a housing to the ground), and the bearings with
+    speed tables are grounded. A model without housings is bordered when it is block
+    tridiagonal."""
+    n1, shaft = rotor.plane_size, 2 * rotor.n_nodes
+    for sup in rotor.supports:
+        dofs = sup.dofs(rotor)
+        if len({(d % n1) // 2 for d in dofs if d % n1 < shaft}) > 1:
+            return False
+        if sup.is_speed_dependent and any(d % n1 >= shaft for d in dofs):
+            return False
+    return True
 
 
 def _blocks(A, n):
@@ -96,7 +119,7 @@ def solve(rotor, omega, spin, F, *, banded: bool = True):
         omega: excitation frequencies (rad/s), (S,).
         spin: rotor speeds (rad/s), (S,) (omega for a synchronous unbalance response).
         F: right-hand sides (S, N, R) complex, global DOF ordering.
-        banded: use the block-tridiagonal solve (see `is_block_tridiagonal`).
+        banded: use the node-by-node solve (see `is_bordered`).
     """
     rest, tables = _split_tables(rotor)
     s = assemble(rest)
@@ -114,11 +137,16 @@ def solve(rotor, omega, spin, F, *, banded: bool = True):
             D = D.at[:, d[:, None], d[None, :]].add(k + 1j * omega[:, None, None] * c)
         return jnp.linalg.solve(D, F)
     n = rotor.n_nodes
-    p = node_order(n)
+    p = node_order(n, rotor.plane_size)
     mats = [_blocks(A[jnp.ix_(p, p)].astype(complex), n) for A in (s.K, s.M, s.C, s.G)]
     w2 = (omega**2)[None, :, None, None]
     w1 = omega[None, :, None, None]
     ws = (spin * omega)[None, :, None, None]
+    h = housing_order(rotor)
+
+    def dynamic(rows, cols):  # (S, len(rows), len(cols)) of D(w) from the assembled matrices
+        K, M, C, G = (A[jnp.ix_(rows, cols)].astype(complex)[None] for A in (s.K, s.M, s.C, s.G))
+        return K - w2[0] * M + 1j * w1[0] * C + 1j * ws[0] * G
 
     def combine(k):  # k = 0 diagonal, 1 lower, 2 upper: (n or n-1, S, 4, 4)
         K, M, C, G = (m[k][:, None] for m in mats)
@@ -129,11 +157,22 @@ def solve(rotor, omega, spin, F, *, banded: bool = True):
         # a bearing to the ground acts on its node's ux and uy: entries (0, 2) of the node's block
         block = jnp.zeros((omega.shape[0], 4, 4), complex).at[:, 0::2, 0::2].set(k + 1j * omega[:, None, None] * c)
         diag = diag.at[b.node].add(block)
-    Fp = F[:, p, :].reshape(F.shape[0], n, 4, F.shape[-1]).transpose(1, 0, 2, 3)
-    X = _thomas(diag, combine(1), combine(2), Fp)  # (n, S, 4, R)
-    X = X.transpose(1, 0, 2, 3).reshape(F.shape[0], 4 * n, F.shape[-1])
-    inv = np.argsort(p)
-    return X[:, inv, :]
+    S, R = F.shape[0], F.shape[-1]
+    rhs = F[:, p, :]
+    if len(h):
+        # the housing DOFs border the block-tridiagonal shaft part T: [[T, B], [C, E]]; T is
+        # solved for the loads and for B's columns at once, then the small Schur complement
+        B, Cb, E = dynamic(p, h), dynamic(h, p), dynamic(h, h)
+        rhs = jnp.concatenate([rhs, B], axis=-1)
+    cols = rhs.shape[-1]
+    X = _thomas(diag, combine(1), combine(2), rhs.reshape(S, n, 4, cols).transpose(1, 0, 2, 3))
+    X = X.transpose(1, 0, 2, 3).reshape(S, 4 * n, cols)
+    Q = jnp.zeros((S, rotor.n_dof, R), X.dtype)
+    if len(h):
+        XF, XB = X[..., :R], X[..., R:]
+        y = jnp.linalg.solve(E - Cb @ XB, F[:, h, :] - Cb @ XF)
+        return Q.at[:, p, :].set(XF - XB @ y).at[:, h, :].set(y)
+    return Q.at[:, p, :].set(X)
 
 
-__all__ = ["is_block_tridiagonal", "node_order", "solve"]
+__all__ = ["housing_order", "is_block_tridiagonal", "is_bordered", "node_order", "solve"]
