@@ -94,16 +94,22 @@ def test_block_tridiagonal_solve_matches_dense():
     )
     assert _solve.is_block_tridiagonal(rotor)
     w = np.linspace(5.0, 300.0, 7)
-    spin = 0.5 * w
-    rng = np.random.default_rng(1)
-    F = rng.standard_normal((7, rotor.n_dof, 2)) + 1j * rng.standard_normal((7, rotor.n_dof, 2))
+    _check_against_numpy(rotor, w, 0.5 * w, seed=1)  # reached 2e-10
+
+
+def _check_against_numpy(rotor, w, spin, seed):
+    """`_solve.solve` (node-by-node path) against numpy's dense solve of K - w^2 M + i w C +
+    i spin w G at every frequency, for random loads (2 right-hand sides); returns the loads."""
+    rng = np.random.default_rng(seed)
+    F = rng.standard_normal((len(w), rotor.n_dof, 2)) + 1j * rng.standard_normal((len(w), rotor.n_dof, 2))
     Q = np.asarray(_solve.solve(rotor, jnp.asarray(w), jnp.asarray(spin), jnp.asarray(F)))
     s = rj.assemble(rotor)
     K, M, C, G = (np.asarray(x) for x in (s.K, s.M, s.C, s.G))
-    for k in range(7):
+    for k in range(len(w)):
         D = K - w[k] ** 2 * M + 1j * w[k] * C + 1j * spin[k] * w[k] * G
         ref = np.linalg.solve(D, F[k])
-        np.testing.assert_allclose(Q[k], ref, rtol=0, atol=1e-9 * np.max(np.abs(ref)))  # reached 2e-10
+        np.testing.assert_allclose(Q[k], ref, rtol=0, atol=1e-9 * np.max(np.abs(ref)))
+    return F
 
 
 def test_bordered_solve_with_a_housing_matches_dense():
@@ -119,15 +125,7 @@ def test_bordered_solve_with_a_housing_matches_dense():
     assert _solve.is_bordered(tabulated)  # its speed table sits on a grounded bearing
     w = np.linspace(5.0, 600.0, 7)
     spin = 0.7 * w
-    rng = np.random.default_rng(2)
-    F = rng.standard_normal((7, rotor.n_dof, 2)) + 1j * rng.standard_normal((7, rotor.n_dof, 2))
-    Q = np.asarray(_solve.solve(rotor, jnp.asarray(w), jnp.asarray(spin), jnp.asarray(F)))
-    s = rj.assemble(rotor)
-    K, M, C, G = (np.asarray(x) for x in (s.K, s.M, s.C, s.G))
-    for k in range(7):
-        D = K - w[k] ** 2 * M + 1j * w[k] * C + 1j * spin[k] * w[k] * G
-        ref = np.linalg.solve(D, F[k])
-        np.testing.assert_allclose(Q[k], ref, rtol=0, atol=1e-9 * np.max(np.abs(ref)))
+    F = _check_against_numpy(rotor, w, spin, seed=2)
     # with the speed table: the bordered path against the dense path (tables at each spin speed)
     args = (tabulated, jnp.asarray(w), jnp.asarray(spin), jnp.asarray(F))
     Qb, Qd = (np.asarray(_solve.solve(*args, banded=b)) for b in (True, False))
@@ -469,10 +467,11 @@ def test_curve_kinds_on_machines_with_tables_and_housings(tmp_path, case):
     bearing, 1500 rpm) and a y mode shape at 1500 rpm of machines whose upper bearing has
     stiffness tables over speed (damping tables too in "table_cross_coupled", which is solved
     node by node) and, in "housing", a lower bearing on a housing (two more DOFs per plane: the
-    dense solve): the predicted rows against the library's own per-speed analyses
-    (`rotorjax.unbalance_response`, `rotorjax.frf`, `rotorjax.modes`). Agreement reached: 2e-12
-    (housing, dense), 1.6e-11 (node by node); with the coefficients at rest and y read at
-    2 n_nodes the housing machine's curves were off by a factor 21."""
+    node-by-node solve with the housing DOFs as a border, dense before): the predicted rows
+    against the library's own per-speed analyses (`rotorjax.unbalance_response`, `rotorjax.frf`,
+    `rotorjax.modes`). Agreement reached: 5.5e-12 (housing, bordered; 2e-12 dense), 6.4e-12 (node by node); with
+    the coefficients at rest and y read at 2 n_nodes the housing machine's curves were off by a
+    factor 21."""
     m = json.loads(json.dumps(MACHINES[case]["model"]))
     m["shaft"][0]["elements"] = 8  # nodes every 0.15 m: the bearings at 0.15 and 0.45 stay on nodes
     (tmp_path / "rotor.toml").write_text(machine_toml(m), encoding="utf-8")
@@ -505,7 +504,7 @@ def test_curve_kinds_on_machines_with_tables_and_housings(tmp_path, case):
     )
     study = rid.load_study(tmp_path / "s.toml")
     param, prob, pairing = problem_of(study)
-    assert prob.plan.response.banded == (case != "housing")
+    assert prob.plan.response.banded  # node by node, the housing's DOFs as a border (`_solve.is_bordered`)
     rows, _, _ = prob.evaluate_z(jnp.asarray(param.natural_from_values([0.01])), prob.data(pairing))
     rows = np.asarray(rows)
     got = {mm.name: rows[s] for mm, s in zip(prob.plan.measurements, prob.plan.slices)}

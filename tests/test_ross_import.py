@@ -26,9 +26,14 @@ def test_rotor_example_matches_ross():
     r = rj.from_ross(EXAMPLE)
     assert r.beam == "timoshenko" and r.n_elements == 6 and len(r.disks) == 2 and len(r.bearings) == 2
     assert r.structure == "hermitian"  # kxx 1e6, kyy 0.8e6, undamped
-    for ref in REF["models"]["rotor_example"]["modes"]:
+    _check_against_ross(r, "rotor_example")
+
+
+def _check_against_ross(rotor, name):
+    """rotorjax's modes of `rotor` against ROSS's lateral modes of model `name` at each speed."""
+    for ref in REF["models"][name]["modes"]:
         n = len(ref["frequency_hz"])
-        m = rj.modes(r, ref["rpm"], count=n)
+        m = rj.modes(rotor, ref["rpm"], count=n)
         np.testing.assert_allclose(m.frequency_hz, ref["frequency_hz"], rtol=1e-6)
         np.testing.assert_allclose(m.damping_ratio, ref["damping_ratio"], atol=1e-6)
         np.testing.assert_allclose(m.log_decrement, ref["log_dec"], atol=1e-5)
@@ -44,12 +49,7 @@ def test_housing_example_matches_ross():
     h = r.housings[0]
     assert (h.name, h.mx, h.my, h.kxx, h.kyy, h.cxx, h.cyy) == ("housing", 12.0, 15.0, 5e6, 7e6, 400.0, 300.0)
     assert [b.housing for b in r.bearings] == ["housing", ""]
-    for ref in REF["models"]["housing_example"]["modes"]:
-        n = len(ref["frequency_hz"])
-        m = rj.modes(r, ref["rpm"], count=n)
-        np.testing.assert_allclose(m.frequency_hz, ref["frequency_hz"], rtol=1e-6)
-        np.testing.assert_allclose(m.damping_ratio, ref["damping_ratio"], atol=1e-6)
-        np.testing.assert_allclose(m.log_decrement, ref["log_dec"], atol=1e-5)
+    _check_against_ross(r, "housing_example")
 
 
 @pytest.mark.parametrize(
