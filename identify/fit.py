@@ -11,11 +11,9 @@ import os
 import sys
 from pathlib import Path
 
-# like the `rotorjax` command (see rotorjax/__init__.py): the persistent compilation cache makes
-# XLA log a spurious error per cached program (jax-ml/jax#38445); set before jax is imported
-os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
-# single-threaded LAPACK for the small matrices of these models (see rotorjax/__init__.py)
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# the `rotorjax` command's process defaults (quiet XLA log, single-threaded LAPACK, the
+# compile-bound XLA level: rotorjax/__init__.py, `_command_environment`); before jax is imported
+os.environ["ROTORJAX_COMMAND"] = "1"
 
 try:
     from rotorjax.cli import main
