@@ -43,7 +43,7 @@ def test_latin_hypercube_strata_and_bounds():
     assert np.all((q >= rid.EDGE - 1e-12) & (q <= 1 - rid.EDGE + 1e-12))
 
 
-@pytest.mark.parametrize("dof", [1, 2, 6, 30])
+@pytest.mark.parametrize("dof", [1, 2, 6, 30, 500, 2000])
 @pytest.mark.parametrize("p", [0.5, 0.95, 0.99])
 def test_chi2_quantile_matches_scipy(p, dof):
     assert rid.chi2_quantile(p, dof) == pytest.approx(scipy.stats.chi2.ppf(p, dof), rel=1e-9)

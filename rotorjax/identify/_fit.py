@@ -64,11 +64,14 @@ ABANDON_PACE = 100.0
 
 # ---------------------------------------------------------------------------------------
 class LevenbergMarquardtState(NamedTuple):
-    """State of `levenberg_marquardt`: damping, and what the last step found."""
+    """State of `levenberg_marquardt`: damping, the linearisation at the current parameters, and
+    what the last step found."""
 
     damping: jax.Array
     residuals: jax.Array  # at the current parameters (after the update)
+    jacobian: jax.Array  # d residuals / d params there
     loss: jax.Array
+    evaluated: jax.Array  # residuals / jacobian hold the current parameters' (False after init)
     accepted: jax.Array
     gradient_norm: jax.Array  # |J^T r|_inf at the parameters before the update
     proposed: jax.Array  # |proposed step|_inf (accepted or not)
@@ -80,10 +83,16 @@ def levenberg_marquardt(
 ) -> optax.GradientTransformationExtraArgs:
     """Levenberg-Marquardt steps as an optax transformation.
 
-    `update(grads, state, params, *, residual_fn)` ignores `grads`: it linearises
-    `residual_fn` at `params` (`jax.jacfwd`), solves (J^T J + lambda diag(J^T J)) d = -J^T r
-    (Marquardt's scaling), and returns `d` if the loss sum(r^2) decreases, else zeros; lambda
-    follows Nielsen's rule (shrinks with a good gain ratio, grows fourfold on a rejected step).
+    `update(grads, state, params, *, residual_fn)` ignores `grads`: from the residuals r and
+    Jacobian J at `params` (carried in the state), it solves (J^T J + lambda diag(J^T J)) d =
+    -J^T r (Marquardt's scaling), evaluates r and J at params + d in one forward-mode pass
+    (`jax.jacfwd`), and returns `d` if the loss sum(r^2) decreases (the state then carries the
+    new point's r and J), else zeros; lambda follows Nielsen's rule (shrinks with a good gain
+    ratio, grows fourfold on a rejected step). The first update after `init` only evaluates r
+    and J at `params` (returns zeros, `state.evaluated` becomes True). So each update
+    evaluates the residual function once, as value and Jacobian together: in a compiled loop
+    it is traced and compiled once (not three times: at the start, for the Jacobian and at
+    the trial point), and a rejected step costs no second Jacobian at the same point.
     `params` is a 1-D array.
     """
 
@@ -92,7 +101,9 @@ def levenberg_marquardt(
         return LevenbergMarquardtState(
             damping=jnp.asarray(initial_damping, dtype=float),
             residuals=jnp.zeros((0,)),
+            jacobian=jnp.zeros((0, jnp.shape(params)[0])),
             loss=jnp.inf + n,
+            evaluated=jnp.asarray(False),
             accepted=jnp.asarray(False),
             gradient_norm=jnp.inf + n,
             proposed=jnp.inf + n,
@@ -101,31 +112,35 @@ def levenberg_marquardt(
 
     def update_fn(updates, state, params=None, *, residual_fn, **extra):
         del updates, extra
-        r, J = _value_and_jacobian(residual_fn, params)
-        loss = r @ r
+        r, J, loss, ready = state.residuals, state.jacobian, state.loss, state.evaluated
         g = J.T @ r
         A = J.T @ J
         d = jnp.diagonal(A)
-        d = jnp.maximum(d, 1e-12 * jnp.maximum(jnp.max(d), 1e-300))
+        d = jnp.maximum(d, 1e-12 * jnp.maximum(jnp.max(d, initial=0.0), 1e-300))
         lam = state.damping
         step = -jnp.linalg.solve(A + lam * jnp.diag(d), g)
-        r_new = residual_fn(params + step)
+        step = jnp.where(ready, step, 0.0)
+        r_new, J_new = _value_and_jacobian(residual_fn, params + step)
         loss_new = r_new @ r_new
         predicted = -(2.0 * g @ step + step @ (A @ step))
         gain = (loss - loss_new) / jnp.where(predicted > 0, predicted, jnp.inf)
         ok = jnp.isfinite(loss_new) & (loss_new < loss) & (gain > 1e-4) & jnp.all(jnp.isfinite(step))
         lam_new = jnp.where(ok, lam * jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3), lam * 4.0)
-        lam_new = jnp.clip(lam_new, 1e-12, 2 * max_damping)
+        lam_new = jnp.where(ready, jnp.clip(lam_new, 1e-12, 2 * max_damping), lam)
+        take = ok | ~ready  # the first update takes the evaluation at params itself
+        inf = jnp.inf + jnp.zeros(())
         new_state = LevenbergMarquardtState(
             damping=lam_new,
-            residuals=jnp.where(ok, r_new, r),
-            loss=jnp.where(ok, loss_new, loss),
-            accepted=ok,
-            gradient_norm=jnp.max(jnp.abs(2.0 * g)),
-            proposed=jnp.max(jnp.abs(step)),
-            predicted=predicted / jnp.maximum(loss, 1e-300),
+            residuals=jnp.where(take, r_new, r) if r.shape == r_new.shape else r_new,
+            jacobian=jnp.where(take, J_new, J) if J.shape == J_new.shape else J_new,
+            loss=jnp.where(take, loss_new, loss),
+            evaluated=jnp.asarray(True),
+            accepted=ok & ready,
+            gradient_norm=jnp.where(ready, jnp.max(jnp.abs(2.0 * g), initial=0.0), inf),
+            proposed=jnp.where(ready, jnp.max(jnp.abs(step), initial=0.0), inf),
+            predicted=jnp.where(ready, predicted / jnp.maximum(loss, 1e-300), inf),
         )
-        return jnp.where(ok, step, jnp.zeros_like(step)), new_state
+        return jnp.where(ok & ready, step, jnp.zeros_like(step)), new_state
 
     return optax.GradientTransformationExtraArgs(init_fn, update_fn)
 
@@ -290,10 +305,14 @@ def fit(
     opt = levenberg_marquardt() if lm else optax.lbfgs()
 
     def one_init(u, dat):
-        r = residual_fn(u, dat)
         state = opt.init(u)
         if lm:
-            state = state._replace(residuals=r, loss=r @ r)
+            # the residuals' size without compiling them: the first loop iteration evaluates
+            # them with their Jacobian (`levenberg_marquardt`), the only place they are traced
+            R = jax.eval_shape(residual_fn, u, dat).shape[0]
+            state = state._replace(residuals=jnp.zeros(R), jacobian=jnp.zeros((R, u.shape[0])))
+            return state, state.residuals
+        r = residual_fn(u, dat)
         return state, r
 
     def one_step(u, state, dat):
@@ -310,10 +329,11 @@ def fit(
         return u_new, state, r, r @ r < value, jnp.max(jnp.abs(grad))
 
     states, r0 = jax.vmap(one_init)(u0, data)
-    loss0 = jnp.sum(r0**2, axis=1)
+    # Levenberg-Marquardt: iteration -1 evaluates the starts (loss inf until then)
+    loss0 = jnp.full(B, jnp.inf) if lm else jnp.sum(r0**2, axis=1)
     history = jnp.full((options.max_iterations + 1, B), jnp.nan).at[0].set(loss0)
     carry0 = (
-        0,
+        -1 if lm else 0,
         u0,
         states,
         r0,
@@ -329,6 +349,7 @@ def fit(
 
     def body(c):
         it, u, st, r, loss, reason, iters, hist = c
+        first = it < 0  # Levenberg-Marquardt's evaluation of the starts: no step, no stop
         u_new, st_new, r_new, accepted, gnorm = jax.vmap(one_step)(u, st, data)
         loss_new = jnp.sum(r_new**2, axis=1)
         running = reason == 0
@@ -381,13 +402,15 @@ def fit(
             new_reason = jnp.where(
                 good & (new_reason == 0) & (loss_new > 10.0 * options.acceptable_loss), 7, new_reason
             )
+        if lm:
+            new_reason = jnp.where(first & jnp.isfinite(loss_new), 0, new_reason)
         keep = lambda new, old: jnp.where(running.reshape(running.shape + (1,) * (new.ndim - 1)), new, old)
         u = keep(u_new, u)
         r = keep(r_new, r)
         st = jax.tree_util.tree_map(keep, st_new, st)
         loss = jnp.where(running, loss_new, loss)
         reason = jnp.where(running, new_reason, reason)
-        iters = iters + running.astype(jnp.int32)
+        iters = iters + (running & ~first).astype(jnp.int32)
         hist = hist.at[it + 1].set(jnp.where(running, loss, jnp.nan))
         if not options.quiet:
             best = jnp.argmin(loss)
@@ -528,18 +551,54 @@ def cluster(
     return groups
 
 
+def _regularised_gamma_p(a: float, x: float) -> float:
+    """P(a, x), the regularised lower incomplete gamma function, in plain floats (series for
+    x < a + 1, Lentz's continued fraction of Q = 1 - P beyond; Numerical Recipes 6.2): a host
+    number, so no compiled program of its own (`jax.scipy.special.gammainc` cost a compilation
+    in every cold run)."""
+    if x <= 0.0:
+        return 0.0
+    log_front = a * math.log(x) - x - math.lgamma(a)
+    if x < a + 1.0:
+        term = total = 1.0 / a
+        n = a
+        for _ in range(1000):
+            n += 1.0
+            term *= x / n
+            total += term
+            if abs(term) < abs(total) * 1e-16:
+                break
+        return min(1.0, total * math.exp(log_front))
+    tiny = 1e-300
+    b = x + 1.0 - a
+    c = 1.0 / tiny
+    d = 1.0 / b
+    h = d
+    for i in range(1, 1000):
+        an = -i * (i - a)
+        b += 2.0
+        d = an * d + b
+        d = tiny if abs(d) < tiny else d
+        c = b + an / c
+        c = tiny if abs(c) < tiny else c
+        d = 1.0 / d
+        step = d * c
+        h *= step
+        if abs(step - 1.0) < 1e-16:
+            break
+    return max(0.0, 1.0 - math.exp(log_front) * h)
+
+
 def chi2_quantile(p: float, dof: int) -> float:
     """The p-quantile of the chi-square distribution with `dof` degrees of freedom
     (bisection on the regularised incomplete gamma function)."""
-    from jax.scipy.special import gammainc
-
     a = 0.5 * dof
     lo, hi = 0.0, max(10.0, 10.0 * dof)
-    while float(gammainc(a, 0.5 * hi)) < p:
+    while _regularised_gamma_p(a, 0.5 * hi) < p:
         hi *= 2.0
     for _ in range(100):
         mid = 0.5 * (lo + hi)
-        if float(gammainc(a, 0.5 * mid)) < p:
+        if _regularised_gamma_p(a, 0.5 * mid) < p:
             lo = mid
         else:
             hi = mid
