@@ -428,7 +428,15 @@ def _mac(reference, shapes):
     return num / den
 
 
-def predict(rotor: Rotor, lay: Layout, pairing: dict, unbalance: Any = None, reduction: Any = "full") -> jax.Array:
+def predict(
+    rotor: Rotor,
+    lay: Layout,
+    pairing: dict,
+    unbalance: Any = None,
+    reduction: Any = "full",
+    *,
+    with_whirl: bool = False,
+) -> tuple:
     """Predicted values (Hz) of the paired modes, and their 0-based positions.
 
     Arguments:
@@ -447,12 +455,15 @@ def predict(rotor: Rotor, lay: Layout, pairing: dict, unbalance: Any = None, red
     No Python loop over speeds or modes; jit, vmap and jacfwd work.
 
     Returns:
-        (hz, position), arrays of shape (number of measurements,).
+        (hz, position), arrays of shape (number of measurements,); with `with_whirl` also the
+        whirl code (+1 forward, -1 backward, 0 none) of each paired mode, critical speed or
+        peak: (hz, position, whirl).
     """
     M = len(lay.freq_index) + len(lay.crit_index) + len(lay.peak_index)
     sp = spectra(rotor, lay, unbalance, reduction)
     hz = jnp.zeros(M)
     pos = jnp.zeros(M, jnp.int32)
+    whirl = jnp.zeros(M, jnp.int32)
     if lay.freq_index:
         f, w, shp = sp["freq"]  # (S, K), (S, K), (S, K, N)
         g = np.asarray(lay.freq_group)
@@ -468,6 +479,7 @@ def predict(rotor: Rotor, lay: Layout, pairing: dict, unbalance: Any = None, red
         ii = np.asarray(lay.freq_index)
         hz = hz.at[ii].set(sel)
         pos = pos.at[ii].set(idx.astype(jnp.int32))
+        whirl = whirl.at[ii].set(jnp.take_along_axis(w[g], idx[:, None], axis=1)[:, 0].astype(jnp.int32))
     if lay.crit_index:
         c, cw = sp["crit"]  # (O, C)
         g = np.asarray(lay.crit_group)
@@ -480,13 +492,16 @@ def predict(rotor: Rotor, lay: Layout, pairing: dict, unbalance: Any = None, red
         ii = np.asarray(lay.crit_index)
         hz = hz.at[ii].set(sel)
         pos = pos.at[ii].set(position.astype(jnp.int32))
+        at = jnp.argmin(jnp.where(allowed & jnp.isfinite(c[g]), jnp.abs(c[g] - sel[:, None]), jnp.inf), axis=1)
+        whirl = whirl.at[ii].set(jnp.take_along_axis(cw[g], at[:, None], axis=1)[:, 0].astype(jnp.int32))
     if lay.peak_index:
-        ph, pa, ppos, _ = sp["peak"]
+        ph, pa, ppos, pw = sp["peak"]
         g = np.asarray(lay.peak_group)
         ii = np.asarray(lay.peak_index)
         hz = hz.at[ii].set(jnp.where(jnp.asarray(lay.peak_amplitude), pa[g], ph[g]))
         pos = pos.at[ii].set(ppos[g])
-    return hz, pos
+        whirl = whirl.at[ii].set(pw[g].astype(jnp.int32))
+    return (hz, pos, whirl) if with_whirl else (hz, pos)
 
 
 def _greedy(cost, groups=None):
@@ -515,6 +530,15 @@ def _degenerate_groups(f):
         same = abs(f[k] - f[k - 1]) <= DEGENERATE * max(abs(f[k]), abs(f[k - 1]), 1e-12 * scale)
         labels[k] = labels[k - 1] if same else labels[k - 1] + 1
     return labels
+
+
+def no_peak_error(m: Measurement) -> PairingError:
+    """The `PairingError` of a response peak the starting model lacks in its search window."""
+    lo, hi = m.window_hz
+    return PairingError(
+        f"measurement {m.name!r}: the starting model has no peak of the unbalance response "
+        f"({m.of} at z = {m.probe:g} m) in the search window {lo:.6g}..{hi:.6g} Hz (window_hz)"
+    )
 
 
 def pair(sp: dict, measurements: Sequence[Measurement], lay: Layout) -> tuple:
@@ -612,18 +636,24 @@ def pair(sp: dict, measurements: Sequence[Measurement], lay: Layout) -> tuple:
             m = ms[i]
             g = lay.peak_group[j]
             if not np.isfinite(ph[g]):
-                lo, hi = m.window_hz
-                raise PairingError(
-                    f"measurement {m.name!r}: the starting model has no peak of the unbalance response "
-                    f"({m.of} at z = {m.probe:g} m) in the search window {lo:.6g}..{hi:.6g} Hz (window_hz)"
-                )
+                raise no_peak_error(m)
             start[i] = int(ppos[g])
-    pairing = {
-        "reference": np.array(reference) if reference else np.zeros((0, 1), complex),
-        "freq_mode": np.array(freq_mode, dtype=np.int32),
-        "crit_rank": np.array(crit_rank, dtype=np.int32),
-    }
+    pairing = empty_pairing()
+    if reference:
+        pairing["reference"] = np.array(reference)
+    pairing["freq_mode"] = np.array(freq_mode, dtype=np.int32)
+    pairing["crit_rank"] = np.array(crit_rank, dtype=np.int32)
     return pairing, tuple(start)
+
+
+def empty_pairing() -> dict:
+    """The pairing arrays (`pair`) of a layout without natural frequencies and critical speeds
+    (response peaks alone are searched in their windows at every iterate: nothing to pair)."""
+    return {
+        "reference": np.zeros((0, 1), complex),
+        "freq_mode": np.zeros(0, dtype=np.int32),
+        "crit_rank": np.zeros(0, dtype=np.int32),
+    }
 
 
 def describe_pairing(measurement: Measurement, position: int, whirl_code: int | None = None) -> str:
@@ -641,8 +671,10 @@ __all__ = [
     "check_measurements",
     "critical_speed",
     "describe_pairing",
+    "empty_pairing",
     "layout",
     "natural_frequency",
+    "no_peak_error",
     "pair",
     "peak_amplitude",
     "predict",

@@ -7,7 +7,7 @@ import dataclasses
 import functools
 import time
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -33,13 +33,33 @@ from ._fit import (
     screen,
     starting_points,
 )
-from ._measurements import Layout, PairingError, check_measurements, describe_pairing, pair, peak_spec, spectra
+from ._measurements import (
+    Layout,
+    PairingError,
+    check_measurements,
+    describe_pairing,
+    empty_pairing,
+    no_peak_error,
+    pair,
+    peak_spec,
+    spectra,
+)
 from ._parameters import Parameterisation, parameterise
 from ._peaks import QUANTITIES, band_peaks
 from ._uncertainty import Uncertainty, analyse
 
 #: |d chi-square / d z| (z: the fitted coordinate) above which a bound at the fit counts as binding
 BINDING_GRADIENT = 1e-6
+
+
+class Evaluation(NamedTuple):
+    """One evaluation of a problem at natural coordinates z (`Problem.evaluate_and_jacobian_z`)."""
+
+    predicted: jax.Array  # predicted rows
+    position: jax.Array  # 0-based position of each measurement's paired mode (0: none)
+    whirl: jax.Array  # whirl code of each paired mode, critical speed or peak (+1 / -1, 0: none)
+    residuals: jax.Array  # weighted residuals, measurement rows then priors
+    jacobian: jax.Array  # d residuals / dz
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -87,7 +107,7 @@ class Problem:
         p = self.parameterisation
         return p.unbalance_values(p.values_from_natural(z))
 
-    def predict_z(self, z, pairing):
+    def predict_z(self, z, pairing, *, with_whirl: bool = False):
         """(predicted rows, 0-based paired positions per measurement) at natural coordinates z.
 
         On a reduced problem the modes are projected on the basis of the model at z, rebuilt
@@ -103,7 +123,7 @@ class Problem:
         if reduction != "full":
             frozen = jax.tree_util.tree_map(jax.lax.stop_gradient, rotor)
             reduction = frozen_basis(frozen, choose_solver(rotor, None), reduction)
-        return kinds.predict(self.plan, rotor, self.unbalance_at(z), pairing, reduction)
+        return kinds.predict(self.plan, rotor, self.unbalance_at(z), pairing, reduction, with_whirl=with_whirl)
 
     def residuals_z(self, z, data):
         rows, _ = self.predict_z(z, data["pairing"])
@@ -186,18 +206,19 @@ class Problem:
 
     @functools.cached_property
     def evaluate_and_jacobian_z(self):
-        """jit: (z, data) -> (predicted, positions, residuals, d residuals / dz), one pass."""
+        """jit: (z, data) -> `Evaluation` (predicted, positions, whirl codes, residuals,
+        d residuals / dz), one pass."""
 
         def ev(z, data):
             def res(zz):
-                hz, pos = self.predict_z(zz, data["pairing"])
+                hz, pos, whirl = self.predict_z(zz, data["pairing"], with_whirl=True)
                 r = jnp.concatenate(
                     [kinds.weighted(self.plan, hz, data["hz"]), self.parameterisation.prior_residuals(zz)]
                 )
-                return r, (hz, pos, r)
+                return r, (hz, pos, whirl, r)
 
-            J, (hz, pos, r) = jax.jacfwd(res, has_aux=True)(z)
-            return hz, pos, r, J
+            J, (hz, pos, whirl, r) = jax.jacfwd(res, has_aux=True)(z)
+            return Evaluation(hz, pos, whirl, r, J)
 
         return jax.jit(ev)
 
@@ -216,8 +237,10 @@ class Problem:
         """jit: (z, data) -> d residuals / dz (forward mode)."""
         return jax.jit(jax.jacfwd(self.residuals_z))
 
-    def pair_at(self, u):
+    def pair_at(self, u, *, check: bool = True):
         """Pairing arrays and start positions (per measurement) on the model at unconstrained u.
+        A study of response peaks alone has nothing to pair: with `check`, the model at u must
+        have each peak in its window (PairingError), else nothing is evaluated (positions 0).
 
         Raises PairingError also for a response peak or curve on a model without damping
         (every bearing c = 0 there): its run-up peaks are infinite (use critical speeds)."""
@@ -233,7 +256,23 @@ class Problem:
                     "so its unbalance response peaks are infinite; give "
                     'the bearings damping or use kind = "critical_speed"'
                 )
-        pairing, start = pair(self.spectra_u(jnp.asarray(u, dtype=float)), self.plan.spectral, self.layout)
+        lay = self.layout
+        if not (lay.freq_index or lay.crit_index):
+            # response peaks only: nothing to pair (each peak is searched in its window at every
+            # iterate), so no program of its own; that the model at u has every peak is read off
+            # the full-model evaluation that every check after a fit runs (`evaluate_and_jacobian_z`)
+            pairing = empty_pairing()
+            if not (check and lay.peak_index):
+                return pairing, (0,) * len(self.measurements)
+            z = self.parameterisation.natural_from_u(jnp.asarray(u, dtype=float))
+            e = self.full_model.evaluate_and_jacobian_z(z, self.data(pairing))
+            hz, pos = np.asarray(e.predicted), np.asarray(e.position)
+            for j in lay.peak_index:
+                i = self.plan.spectral_index[j]
+                if not np.all(np.isfinite(hz[self.plan.slices[i]])):
+                    raise no_peak_error(self.plan.spectral[j])
+            return pairing, tuple(int(k) for k in pos)
+        pairing, start = pair(self.spectra_u(jnp.asarray(u, dtype=float)), self.plan.spectral, lay)
         full = [0] * len(self.measurements)
         for j, i in enumerate(self.plan.spectral_index):
             full[i] = start[j]
@@ -350,26 +389,6 @@ class Identification:
         for p, x, s in zip(self.problem.parameterisation.parameters, self.values, self.uncertainty.std):
             out.append(float(x * s) if p.scale == "log" else float(s))
         return np.array(out)
-
-
-def _whirl_of(problem: Problem, z, position):
-    """Whirl code (+1/-1/0) of each paired mode at z (0 for kinds that pair no mode)."""
-    u = problem.parameterisation.u_from_natural(jnp.asarray(z))
-    sp = jax.tree_util.tree_map(np.asarray, problem.spectra_u(u))
-    lay = problem.layout
-    sub = problem.plan.spectral_index
-    out = [0] * len(problem.measurements)
-    for j, i in enumerate(lay.freq_index):
-        out[sub[i]] = int(sp["freq"][1][lay.freq_group[j], position[sub[i]]])
-    for j, i in enumerate(lay.crit_index):
-        c, w = sp["crit"]
-        g = lay.crit_group[j]
-        finite = np.isfinite(c[g])
-        wf = w[g][finite][np.argsort(c[g][finite])]
-        out[sub[i]] = int(wf[position[sub[i]]]) if position[sub[i]] < len(wf) else 0
-    for j, i in enumerate(lay.peak_index):
-        out[sub[i]] = int(sp["peak"][3][lay.peak_group[j]])
-    return out
 
 
 def sensitivity_to_others(problem: Problem, z: jax.Array, data: Any, r: jax.Array) -> list:
@@ -528,7 +547,7 @@ def _local_round(problem: Problem, study, u_starts, pairings, options, repaired,
         # on the full model, as every check after a fit: each further program costs its own
         # compilation, most of a cold run's time
         ev = problem.full_model.evaluate_and_jacobian_z
-        hz_old, pos_old, r_old, J_best = (np.asarray(a) for a in ev(z_best, problem.data(pairings[best])))
+        hz_old, pos_old, _, r_old, J_best = (np.asarray(a) for a in ev(z_best, problem.data(pairings[best])))
         loss_full = float(r_old @ r_old)
         if previous is not None and not loss_full < previous[0]:
             # the refit found nothing better: keep the previous optimum
@@ -538,8 +557,8 @@ def _local_round(problem: Problem, study, u_starts, pairings, options, repaired,
         pairing = pairings[best]
         previous = (loss_full, res, losses, conv, best, u_best, pairing, list(pairings))
         # would nearest pairing at the optimum choose other modes than the fit tracked?
-        again, _ = problem.pair_at(u_best)
-        hz_new, pos_new, _, _ = (np.asarray(a) for a in ev(z_best, problem.data(again)))
+        again, _ = problem.pair_at(u_best, check=False)
+        hz_new, pos_new, _, _, _ = (np.asarray(a) for a in ev(z_best, problem.data(again)))
         # a parameter saturated at a bound while the loss would fall moving back inside: the
         # bounded transform's derivative vanishes there, so the fit cannot return by itself
         g_best = 2.0 * J_best.T @ r_old
@@ -739,7 +758,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
         pairings = []
         for u in u_starts:
             try:
-                pairings.append(problem.pair_at(u)[0])
+                pairings.append(problem.pair_at(u, check=False)[0])
             except PairingError:
                 pairings.append(start_pairing)
         if k == 0:
@@ -770,7 +789,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
     # the optimum on the full model: predictions, residuals and the Jacobian of the covariance
     full = problem.full_model
     z = np.asarray(param.natural_from_u(jnp.asarray(u_best)))
-    hz, pos, r, J = (np.asarray(a) for a in full.evaluate_and_jacobian_z(jnp.asarray(z), data))
+    hz, pos, whirl, r, J = (np.asarray(a) for a in full.evaluate_and_jacobian_z(jnp.asarray(z), data))
     if full is not problem:
         # the fit's own residuals at its optimum are the reduced model's (no program of its own)
         r_reduced = np.asarray(res.residuals)[best, : problem.n_data]
@@ -790,7 +809,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
                 u_best = np.asarray(rf.u[0])
                 reason_code = int(rf.reason[0])
                 z = np.asarray(param.natural_from_u(jnp.asarray(u_best)))
-                hz, pos, r, J = (np.asarray(a) for a in full.evaluate_and_jacobian_z(jnp.asarray(z), data))
+                hz, pos, whirl, r, J = (np.asarray(a) for a in full.evaluate_and_jacobian_z(jnp.asarray(z), data))
             repaired.append(
                 f"the reduced model (basis {problem.reduction}) was {off:.2g} sigma off at the optimum; "
                 "finished on the full model"
@@ -806,7 +825,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
     band = band_check(problem, z, hz)
     band_ok = all(b["ok"] for b in band)
     reached = bool(np.all(within))
-    whirl = _whirl_of(problem, z, pos)
+    whirl = [int(w) for w in whirl]
     solutions = _solutions(problem, study, res, pairings, best, z, J, loss, hz, optimiser_ok, threshold, within)
     if band:  # the other acceptable solutions must meet the band condition too
         kept, dropped = [solutions[0]], 0
@@ -953,7 +972,7 @@ def _solutions(problem, study, res, pairings, best, z_best, J_best, loss_best, h
             Js.append(np.full_like(J_best, np.nan))
             preds.append(np.full(problem.n_data, np.nan))
             continue
-        hz_b, _, r_b, J_b = problem.full_model.evaluate_and_jacobian_z(jnp.asarray(zs[b]), d)
+        hz_b, _, _, r_b, J_b = problem.full_model.evaluate_and_jacobian_z(jnp.asarray(zs[b]), d)
         losses[b] = float(np.asarray(r_b) @ np.asarray(r_b))  # on the full model, as the best's
         Js.append(np.asarray(J_b))
         preds.append(np.asarray(hz_b))
@@ -991,9 +1010,9 @@ def _solutions(problem, study, res, pairings, best, z_best, J_best, loss_best, h
         zm = np.asarray(z_best)[perm]
         um = np.asarray(param.u_from_natural(jnp.asarray(zm)))
         try:
-            pm, _ = problem.pair_at(um)
+            pm, _ = problem.pair_at(um, check=False)
             ev = problem.full_model.evaluate_and_jacobian_z
-            hm, _, rm, _ = (np.asarray(a) for a in ev(jnp.asarray(zm), problem.data(pm)))
+            hm, _, _, rm, _ = (np.asarray(a) for a in ev(jnp.asarray(zm), problem.data(pm)))
             lm = float(rm @ rm)
         except PairingError:
             lm = np.inf

@@ -142,8 +142,9 @@ def make_plan(measurements, rotor, unbalances=()) -> Plan:
     )
 
 
-def predict(plan: Plan, rotor, unbalance, pairing, reduction="full", *, spectral=True, bases=None):
-    """Predicted rows (R,) and paired positions (M,: 0 where a kind pairs nothing).
+def predict(plan: Plan, rotor, unbalance, pairing, reduction="full", *, spectral=True, bases=None, with_whirl=False):
+    """Predicted rows (R,) and paired positions (M,: 0 where a kind pairs nothing); with
+    `with_whirl` also the whirl code of each paired mode (M,: +1 / -1, 0 where none).
 
     Arguments:
         plan: from `make_plan`.
@@ -159,15 +160,19 @@ def predict(plan: Plan, rotor, unbalance, pairing, reduction="full", *, spectral
     R = plan.measured.shape[0]
     rows = jnp.zeros(R)
     pos = jnp.zeros(len(plan.measurements), jnp.int32)
+    whirl = jnp.zeros(len(plan.measurements), jnp.int32)
     if plan.spectral_index and spectral:
-        hz, p = _spectral.predict(rotor, plan.layout, pairing, unbalance=unbalance, reduction=reduction)
+        hz, p, w = _spectral.predict(
+            rotor, plan.layout, pairing, unbalance=unbalance, reduction=reduction, with_whirl=True
+        )
         rows = rows.at[plan.spectral_rows].set(hz)
         pos = pos.at[np.asarray(plan.spectral_index)].set(p)
+        whirl = whirl.at[np.asarray(plan.spectral_index)].set(w)
     if plan.response is not None:
         rows = _response.predict_rows(plan.response, rotor, unbalance, rows, plan.response_slices, bs=bases)
     for i in plan.direct_index:
         rows = rows.at[plan.slices[i]].set(plan.measurements[i].predict_rows(rotor))
-    return rows, pos
+    return (rows, pos, whirl) if with_whirl else (rows, pos)
 
 
 def weighted(plan: Plan, predicted_rows, measured_rows):
