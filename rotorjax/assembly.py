@@ -76,6 +76,17 @@ def plane_matrices(rotor: Rotor) -> PlaneMatrices:
     K = zeros.at[rows, cols].add(Ke)
     G = zeros.at[rows, cols].add(Ge)
     f = jnp.zeros(n1).at[idx].add(rho_A[:, None] * fe)
+    if rotor.is_layered:
+        # concentric layers: beams of their own between the same nodes, their matrices added
+        q = rotor.layer_properties()
+        at = q["element"]
+        Ml, Kl, Gl, fl = jax.vmap(
+            lambda L, od, i, E, rho, nu: beam_element(L, od, i, E, rho, nu, timoshenko=rotor.beam == "timoshenko")
+        )(q["length"], q["od"], q["id"], q["E"], q["rho"], q["nu"])
+        M = M.at[rows[at], cols[at]].add(Ml)
+        K = K.at[rows[at], cols[at]].add(Kl)
+        G = G.at[rows[at], cols[at]].add(Gl)
+        f = f.at[idx[at]].add((q["rho"] * jnp.pi * (q["od"] ** 2 - q["id"] ** 2) / 4.0)[:, None] * fl)
 
     if rotor.disks:
         nodes = jnp.array([d.node for d in rotor.disks])

@@ -8,7 +8,10 @@ from them in a linear model). What maps:
 * ShaftElement: one uniform beam element per ROSS element (a section with `elements = 1`),
   Rayleigh (`shear_effects = false`) or Timoshenko with Cowper's coefficient
   (`shear_effects = true`, `shear_method_calc = "cowper"`), rotary inertia and gyroscopic
-  terms on; the material from E, rho and G_s;
+  terms on; the material from E, rho and G_s; layered elements (several between the same two
+  nodes, as ROSS's compressor_example has: a shaft with sleeves and impeller bores over it, which
+  ROSS assembles by summing) become one section with concentric `layers` (the innermost element
+  is the section; all must have the same length);
 * DiskElement: mass, Id, Ip at node n;
 * BearingElement / SealElement: a bearing with kxx ... cyx, constant or tabulated against
   speed (ROSS's `speed`, rad/s, becomes the table's `rpm`; same interpolation; outside the
@@ -20,8 +23,8 @@ from them in a linear model). What maps:
 
 Anything else is one `ModelError` naming the element and what cannot be represented: frequency
 tables, bearings linked to a shaft node (coaxial rotors) or in chains of links, bearing mass
-coefficients, point masses on the shaft or linked to no bearing, magnetic bearings, layered or
-tapered shaft elements, axial force or torque, proportional damping, elements without rotary
+coefficients, point masses on the shaft or linked to no bearing, magnetic bearings, tapered shaft
+elements, axial force or torque, proportional damping, elements without rotary
 inertia or gyroscopic terms, mixed beam theories.
 """
 
@@ -94,35 +97,18 @@ def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
 
     if not shafts:
         _fail(source, "no ShaftElement tables")
-    shafts.sort(key=lambda kt: int(kt[1]["n"]))
-    ns = [int(t["n"]) for _, t in shafts]
-    for (k1, _), (k2, _), n1, n2 in zip(shafts, shafts[1:], ns, ns[1:]):
-        if n1 == n2:
-            _fail(
-                f"{source}: element {k2!r}",
-                f"a second shaft element at node {n1} (with {k1!r}): layered shaft elements are not representable",
-            )
-    if ns != list(range(ns[0], ns[0] + len(ns))) or ns[0] != 0:
+    shafts.sort(key=lambda kt: (int(kt[1]["n"]), float(kt[1].get("idl", 0.0))))
+    by_node = {}
+    for key, t in shafts:
+        by_node.setdefault(int(t["n"]), []).append((key, t))
+    ns = list(by_node)
+    if ns != list(range(len(ns))):
         _fail(source, f"shaft elements must run over nodes 0, 1, 2, ... without gaps, got nodes {ns}")
 
     materials, sections, theories = {}, [], set()
-    for key, t in shafts:
+
+    def material(key, t):
         where = f"{source}: element {key!r}"
-        for flag in ("rotary_inertia", "gyroscopic"):
-            if not t.get(flag, True):
-                _fail(where, f"{flag} = false is not representable (rotorjax always includes it)")
-        shear = bool(t.get("shear_effects", True))
-        if shear and t.get("shear_method_calc", "cowper") != "cowper":
-            _fail(
-                where, f"shear_method_calc {t.get('shear_method_calc')!r}: only Cowper's coefficient is representable"
-            )
-        theories.add("timoshenko" if shear else "rayleigh")
-        for k in ("axial_force", "torque", "alpha", "beta"):
-            if float(t.get(k, 0.0) or 0.0) != 0.0:
-                _fail(where, f"{k} = {t[k]!r} is not representable")
-        if t["odl"] != t["odr"] or t["idl"] != t["idr"]:
-            dims = f"odl {t['odl']}, odr {t['odr']}, idl {t['idl']}, idr {t['idr']}"
-            _fail(where, f"tapered element ({dims}) is not representable")
         m = t.get("material")
         if not isinstance(m, dict):
             _fail(where, "no material table")
@@ -131,9 +117,44 @@ def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
         if name in materials and materials[name] != mat:
             _fail(where, f"material {name!r} differs from another element's material of the same name")
         materials[name] = mat
-        sections.append(
-            {"length": float(t["L"]), "od": float(t["odl"]), "id": float(t["idl"]), "material": name, "elements": 1}
-        )
+        return name
+
+    for n in ns:
+        group = by_node[n]
+        for key, t in group:
+            where = f"{source}: element {key!r}"
+            for flag in ("rotary_inertia", "gyroscopic"):
+                if not t.get(flag, True):
+                    _fail(where, f"{flag} = false is not representable (rotorjax always includes it)")
+            shear = bool(t.get("shear_effects", True))
+            if shear and t.get("shear_method_calc", "cowper") != "cowper":
+                _fail(
+                    where,
+                    f"shear_method_calc {t.get('shear_method_calc')!r}: only Cowper's coefficient is representable",
+                )
+            theories.add("timoshenko" if shear else "rayleigh")
+            for k in ("axial_force", "torque", "alpha", "beta"):
+                if float(t.get(k, 0.0) or 0.0) != 0.0:
+                    _fail(where, f"{k} = {t[k]!r} is not representable")
+            if t["odl"] != t["odr"] or t["idl"] != t["idr"]:
+                dims = f"odl {t['odl']}, odr {t['odr']}, idl {t['idl']}, idr {t['idr']}"
+                _fail(where, f"tapered element ({dims}) is not representable")
+        (key0, t0), rest = group[0], group[1:]
+        for key, t in rest:
+            # layered elements (several between the same nodes, ROSS sums them): the innermost
+            # is the section, the others its concentric layers
+            if float(t["L"]) != float(t0["L"]):
+                _fail(
+                    f"{source}: element {key!r}",
+                    f"layered with {key0!r} at node {n} but of another length ({t['L']} m, not {t0['L']} m)",
+                )
+        section = {"length": float(t0["L"]), "od": float(t0["odl"]), "id": float(t0["idl"])}
+        section.update(material=material(key0, t0), elements=1)
+        if rest:
+            section["layers"] = [
+                {"od": float(t["odl"]), "id": float(t["idl"]), "material": material(key, t)} for key, t in rest
+            ]
+        sections.append(section)
     if len(theories) > 1:
         _fail(source, "shaft elements mix shear_effects true and false: one beam theory per rotor is representable")
 
@@ -324,6 +345,10 @@ def from_ross(path: str | Path) -> Rotor:
 
 
 def _toml_value(v) -> str:
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, str):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, bool):

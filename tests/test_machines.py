@@ -17,7 +17,7 @@ import pytest
 from scipy.interpolate import PchipInterpolator
 
 import rotorjax as rj
-from rotorjax.assembly import assemble
+from rotorjax.assembly import assemble, plane_matrices
 from rotorjax.elements import beam_element
 from rotorjax.model import interpolate
 
@@ -255,6 +255,59 @@ def test_tapered_path_and_gradient():
     rotor = model("tapered")
     assert "shaft.0.od_end" in rj.value_paths(rotor) and "shaft.1.od_end" not in rj.value_paths(rotor)
     _check_grad(rotor, "shaft.0.od_end", lambda r: rj.modes(r, 3000.0, count=4).frequency_hz)
+
+
+# ---------------------------------------------------------------------------------------
+# layered sections: concentric layers add their own beams (ROSS's layered shaft elements)
+def _acww(**section0):
+    import tomllib
+
+    data = tomllib.loads(Path(rj.examples.EXAMPLES["acww1000"]).read_text())
+    data["shaft"][0].update(section0)
+    return data
+
+
+def test_a_layer_over_a_tube_equals_the_solid_section():
+    """Rayleigh beams are linear in the area and the second moment, so a 70 mm shaft with a
+    100/70 mm layer is the 100 mm solid shaft: matrices to rounding, frequencies to 1e-11."""
+    solid = rj.rotor_from_dict(_acww(od=0.1))
+    layered = rj.rotor_from_dict(_acww(layers=[{"od": 0.1, "id": 0.07}]))
+    assert layered.sections[0].layers == (rj.Layer(od=0.1, id=0.07, material="steel"),)
+    a, b = assemble(solid), assemble(layered)
+    for k in ("M", "K", "G"):
+        x, y = np.asarray(getattr(a, k)), np.asarray(getattr(b, k))
+        assert np.max(np.abs(x - y)) <= 1e-14 * np.max(np.abs(x))
+    fa = rj.modes(solid, 1500.0, count=8, reduction="full").frequency_hz
+    fb = rj.modes(layered, 1500.0, count=8, reduction="full").frequency_hz
+    np.testing.assert_allclose(fb, fa, rtol=1e-11)
+    # a layer of another material on a Timoshenko shaft: two beams of their own (each with its
+    # own Cowper coefficient); node 0's rows of the shaft stiffness come from element 0 alone
+    data = _acww(layers=[{"od": 0.1, "id": 0.07, "material": "alloy"}])
+    data["material"]["alloy"] = {"E": 7e10, "rho": 2700.0, "nu": 0.33}
+    data["beam"] = "timoshenko"
+    Kp = np.asarray(plane_matrices(rj.rotor_from_dict(data)).K)
+    L = jnp.asarray(1.2 / 24)
+    main = beam_element(L, 0.07, 0.0, 2.1e11, 7850.0, 0.3, timoshenko=True)[1]
+    layer = beam_element(L, 0.1, 0.07, 7e10, 2700.0, 0.33, timoshenko=True)[1]
+    np.testing.assert_allclose(Kp[:2, :4], np.asarray(main + layer)[:2, :4], rtol=1e-13)
+
+
+BAD_LAYERS = [
+    ({"layers": [{"od": 0.05, "id": 0.07}]}, "shaft[0].layers[0].id: inner diameter 0.07 must be smaller than od 0.05"),
+    ({"layers": [{"od": 0.1, "id": 0.07, "material": "brass"}]}, "shaft[0].layers[0].material: unknown material"),
+    ({"layers": [{"od": 0.1, "idd": 0.07}]}, "shaft[0].layers[0]"),
+    ({"layers": [{"od": -0.1}]}, "shaft[0].layers[0].od: must be > 0"),
+    ({"layers": {"od": 0.1}}, "shaft[0].layers: expected an array of tables"),
+    ({"od_end": 0.06, "layers": [{"od": 0.1, "id": 0.07}]}, "shaft[0].layers: layers over a tapered section"),
+]
+
+
+@pytest.mark.parametrize("change, expected", BAD_LAYERS)
+def test_bad_layers_one_line(change, expected):
+    with pytest.raises(rj.ModelError) as info:
+        rj.rotor_from_dict(_acww(**change), source="model")
+    msg = str(info.value)
+    assert "\n" not in msg and expected in msg, msg
 
 
 # ---------------------------------------------------------------------------------------

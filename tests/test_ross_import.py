@@ -1,8 +1,8 @@
 """ROSS 3.x model files read in (`rotorjax.from_ross`, `rotorjax convert`): parity with ROSS's
 own modal results on its `rotor_example()` (lateral modes of its 6-DOF model) and on that rotor with
-a bearing in a housing (point mass at a link node on its own springs and dampers), one clear error
-for what cannot be represented (`compressor_example()` has layered shaft elements and
-speed-dependent bearings and seals), no overwrite without --force."""
+a bearing in a housing (point mass at a link node on its own springs and dampers) and on its
+`compressor_example()` (layered shaft elements, bearings and seals with speed tables), one
+clear error for what cannot be represented, no overwrite without --force."""
 
 import json
 import tomllib
@@ -118,11 +118,28 @@ def test_speed_table_becomes_a_bearing_table():
     assert rj.rotor_from_dict(model).speed_dependent
 
 
-def test_compressor_example_is_one_clear_error():
-    with pytest.raises(rj.ModelError) as exc:
-        rj.from_ross(COMPRESSOR)
-    msg = str(exc.value)
-    assert "\n" not in msg and "element 'ShaftElement_ShaftElement" in msg and "layered" in msg
+# the seals' tables start at 418.8790204788 rad/s, 2e-11 above 4000 rpm: held end values, warned
+@pytest.mark.filterwarnings("ignore:bearing 'Seal_.*end values held")
+def test_compressor_example_matches_ross():
+    """ROSS's compressor_example: 91 Timoshenko elements over 55 node pairs (36 of them layered:
+    sleeves and impeller bores over the shaft, up to three elements between the same nodes), 7
+    disks, 2 bearings and 12 seals with speed tables (pchip), damped and cross-coupled. Layers
+    become `Section.layers`; ROSS's lateral modes at 4000, 7000 and 10000 rpm are reproduced
+    (measured: frequencies 2.3e-12 relative, damping ratios 1.2e-12, log decrements 1.6e-11).
+    ROSS lists under-damped modes only: the overdamped ones rotorjax reports at 0 Hz (4 at
+    4000 rpm, damping ratio 1) are left out of the comparison."""
+    r = rj.from_ross(COMPRESSOR)
+    assert r.beam == "timoshenko" and r.n_elements == 55 and r.structure == "general" and r.speed_dependent
+    assert len(r.disks) == 7 and len(r.bearings) == 14
+    assert sum(len(s.layers) for s in r.sections) == 91 - 55
+    for ref in REF["models"]["compressor_example"]["modes"]:
+        n = len(ref["frequency_hz"])
+        m = rj.modes(r, ref["rpm"], count=n + 8)
+        under = np.asarray(m.frequency_hz) > 0
+        assert np.all(np.asarray(m.damping_ratio)[~under] == 1.0)
+        np.testing.assert_allclose(np.asarray(m.frequency_hz)[under][:n], ref["frequency_hz"], rtol=1e-6)
+        np.testing.assert_allclose(np.asarray(m.damping_ratio)[under][:n], ref["damping_ratio"], atol=1e-6)
+        np.testing.assert_allclose(np.asarray(m.log_decrement)[under][:n], ref["log_dec"], atol=1e-5)
 
 
 @pytest.mark.parametrize(
@@ -153,6 +170,10 @@ def test_other_elements_and_shafts_name_the_element():
         ross_model_dict(data, source="x.toml")
     with pytest.raises(rj.ModelError, match="not a ROSS rotor file"):
         ross_model_dict({"name": "rotorjax model"}, source="x.toml")
+    data = tomllib.loads(COMPRESSOR.read_text())
+    data["ShaftElement_ShaftElement 9"]["L"] *= 1.5  # layered with element 8 at node 8
+    with pytest.raises(rj.ModelError, match=r"'ShaftElement_ShaftElement 9': layered with .* another length"):
+        ross_model_dict(data, source="x.toml")
 
 
 def test_cli_convert(capsys, tmp_path):
@@ -167,6 +188,10 @@ def test_cli_convert(capsys, tmp_path):
     assert out_file.read_text() == before
     code, _, err = run(capsys, "convert", str(EXAMPLE), str(out_file), "--force")
     assert code == 0, err
-    one_line_error(*run(capsys, "convert", str(COMPRESSOR), str(tmp_path / "c.toml")), "layered")
-    assert not (tmp_path / "c.toml").exists()
+    # layered elements and speed tables survive the round trip through the TOML file
+    code, _, err = run(capsys, "convert", str(COMPRESSOR), str(tmp_path / "c.toml"))
+    assert code == 0, err
+    c, ref = rj.load_model(str(tmp_path / "c.toml")), rj.from_ross(COMPRESSOR)
+    assert [s.layers for s in c.sections] == [s.layers for s in ref.sections]
+    np.testing.assert_allclose(rj.modes(c, 7000.0).frequency_hz, rj.modes(ref, 7000.0).frequency_hz, rtol=1e-14)
     one_line_error(*run(capsys, "convert", str(tmp_path / "missing.toml"), str(tmp_path / "d.toml")), "no such file")

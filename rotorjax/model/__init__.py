@@ -4,7 +4,7 @@ the field table; TOML loading; value paths."""
 from ._build import load_model, rotor_from_dict
 from ._fields import FIELDS, Field, field, field_of_path
 from ._paths import check_path, get_value, replace_values, value_paths
-from ._rotor import BEARING_FIELDS, STRUCTURES, Disk, Material, Rotor, Section
+from ._rotor import BEARING_FIELDS, STRUCTURES, Disk, Layer, Material, Rotor, Section
 from ._supports import Bearing, Housing, interpolate, table_range, warn_outside_tables
 
 __all__ = [
@@ -15,6 +15,7 @@ __all__ = [
     "Disk",
     "Field",
     "Housing",
+    "Layer",
     "Material",
     "Rotor",
     "Section",

@@ -14,6 +14,7 @@ from ._rotor import (
     BEAM_THEORIES,
     BEARING_FIELDS,
     Disk,
+    Layer,
     Material,
     Rotor,
     Section,
@@ -23,7 +24,8 @@ from ._supports import INTERPOLATIONS, Bearing, Housing
 
 _TOP_KEYS = ("name", "beam", "material", "shaft", "disk", "housing", "bearing")
 _MATERIAL_KEYS = ("E", "rho", "nu", "G")
-_SHAFT_KEYS = ("length", "od", "id", "od_end", "id_end", "material", "elements")
+_SHAFT_KEYS = ("length", "od", "id", "od_end", "id_end", "material", "elements", "layers")
+_LAYER_KEYS = ("od", "id", "material")
 _DISK_KEYS = ("name", "at", "mass", "Id", "Ip")
 _BEARING_KEYS = ("name", "at", "housing", "rpm", "interpolation", *BEARING_FIELDS)
 _HOUSING_KEYS = ("name", *(f.name for f in HOUSING_FIELD_TABLE))
@@ -107,6 +109,36 @@ def _node_at(table, where, positions):
     return node_on_shaft(positions, _number(table, "at", where), f"{where}.at", ModelError)
 
 
+def _material_key(table: dict, materials: dict, where: str) -> str:
+    mat = table.get("material")
+    if mat is None:
+        if len(materials) == 1:
+            return next(iter(materials))
+        raise ModelError(f"{where}.material: missing required key (several materials defined)")
+    if mat not in materials:
+        raise ModelError(f"{where}.material: unknown material {mat!r}; defined: {', '.join(materials)}")
+    return mat
+
+
+def _layers(table: dict, sf: dict, materials: dict, where: str, *, tapered: bool) -> tuple:
+    """The `Layer`s of a [[shaft]] table's `layers` array (inline tables of od, id, material)."""
+    given = table.get("layers", [])
+    if not isinstance(given, list) or not all(isinstance(t, dict) for t in given):
+        raise ModelError(f"{where}.layers: expected an array of tables {{od, id, material}}, got {given!r}")
+    if given and tapered:
+        raise ModelError(f"{where}.layers: layers over a tapered section are not supported")
+    out = []
+    for j, t in enumerate(given):
+        w = f"{where}.layers[{j}]"
+        _check_keys(t, _LAYER_KEYS, w)
+        od = _field(t, sf["od"], w)
+        idia = _field(t, sf["id"], w, required=False, default=0.0)
+        if idia >= od:
+            raise ModelError(f"{w}.id: inner diameter {idia} must be smaller than od {od}")
+        out.append(Layer(od=od, id=idia, material=_material_key(t, materials, w)))
+    return tuple(out)
+
+
 def rotor_from_dict(data: dict, *, source: str = "model") -> Rotor:
     """Build and validate a rotor from the TOML model format as a dict.
 
@@ -175,18 +207,16 @@ def rotor_from_dict(data: dict, *, source: str = "model") -> Rotor:
             i2 = idia if id_end is None else id_end
             if i2 >= o2:
                 raise ModelError(f"{where}.id_end: inner diameter {i2} at the end must be smaller than od_end {o2}")
-        mat = table.get("material")
-        if mat is None:
-            if len(materials) == 1:
-                mat = next(iter(materials))
-            else:
-                raise ModelError(f"{where}.material: missing required key (several materials defined)")
-        if mat not in materials:
-            raise ModelError(f"{where}.material: unknown material {mat!r}; defined: {', '.join(materials)}")
+        mat = _material_key(table, materials, where)
         n = table.get("elements", 1)
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise ModelError(f"{where}.elements: must be an integer >= 1, got {n!r}")
-        sections.append(Section(length=length, od=od, id=idia, material=mat, elements=n, od_end=od_end, id_end=id_end))
+        layers = _layers(table, sf, materials, where, tapered=od_end is not None or id_end is not None)
+        sections.append(
+            Section(
+                length=length, od=od, id=idia, material=mat, elements=n, od_end=od_end, id_end=id_end, layers=layers
+            )
+        )
 
     skeleton = Rotor(materials=materials, sections=tuple(sections), disks=(), bearings=())
     positions = np.asarray(skeleton.node_positions())

@@ -48,10 +48,27 @@ class Material:
 
 
 @pytree_dataclass
+class Layer:
+    """A concentric tube over a shaft section (a sleeve, a shrunk-on hub or impeller bore): a beam
+    of its own over each of the section's elements, its matrices added to the section's, as ROSS
+    assembles several shaft elements between the same two nodes (its "layered" elements).
+
+    Arguments:
+        od: outer diameter (m).
+        id: inner diameter (m).
+        material: key into `Rotor.materials` (static).
+    """
+
+    od: float
+    id: float
+    material: str = static()
+
+
+@pytree_dataclass
 class Section:
     """A shaft section split into `elements` equal beam elements: uniform, or tapered with
     diameters varying linearly from `od`, `id` at its start to `od_end`, `id_end` at its end
-    (ROSS's conical shaft elements).
+    (ROSS's conical shaft elements); a uniform section may carry concentric `layers`.
 
     Arguments:
         length: axial length (m).
@@ -60,6 +77,7 @@ class Section:
         material: key into `Rotor.materials` (static).
         elements: number of equal elements (static).
         od_end, id_end: diameters at the section's end (m); None for a uniform section.
+        layers: `Layer`s over the section (uniform sections only), each its own beam.
     """
 
     length: float
@@ -69,6 +87,7 @@ class Section:
     elements: int = static(default=1)
     od_end: float | None = None
     id_end: float | None = None
+    layers: tuple = ()
 
     @property
     def is_tapered(self) -> bool:
@@ -202,6 +221,28 @@ class Rotor:
     @property
     def is_tapered(self) -> bool:
         return any(s.is_tapered for s in self.sections)
+
+    @property
+    def is_layered(self) -> bool:
+        return any(s.layers for s in self.sections)
+
+    def layer_properties(self):
+        """Per layer and element it covers (`Layer`): element index (numpy int, static), length,
+        od, id, E, rho, nu (each shape (n_layer_elements,))."""
+        import numpy as np
+
+        index, rows = [], []
+        first = 0
+        for s in self.sections:
+            for layer in s.layers:
+                m = self.materials[layer.material]
+                index.append(np.arange(first, first + s.elements))
+                rows.append((s.length / s.elements, layer.od, layer.id, m.E, m.rho, m.nu, s.elements))
+            first += s.elements
+        out = {"element": np.concatenate(index) if index else np.zeros(0, dtype=int)}
+        for k, name in enumerate(("length", "od", "id", "E", "rho", "nu")):
+            out[name] = jnp.concatenate([jnp.full((r[6],), 1.0) * r[k] for r in rows]) if rows else jnp.zeros(0)
+        return out
 
     def disk_names(self):
         return [d.name or str(i) for i, d in enumerate(self.disks)]
