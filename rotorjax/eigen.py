@@ -34,6 +34,7 @@ from functools import partial
 import jax
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
+import numpy as np
 
 from ._errors import AnalysisError
 from ._pytree import pytree_dataclass, static
@@ -322,8 +323,16 @@ def whirl_of_shapes(shapes, n_nodes: int, omega):
     Im(conj(ux) uy) < 0; forward means turning with the spin (sign of omega).
     """
     n, n1 = 2 * n_nodes, shapes.shape[-1] // 2  # shaft DOFs per plane; plane size (housings last)
-    ux = shapes[..., :n:2]
-    uy = shapes[..., n1 : n1 + n : 2]
+    return _whirl_of_translations(shapes[..., :n:2], shapes[..., n1 : n1 + n : 2], omega)
+
+
+def _translation_rows(n_nodes: int, n_dof: int):
+    """The DOFs (static) of the nodes' ux, then their uy (`whirl_of_shapes`'s reading)."""
+    n, n1 = 2 * n_nodes, n_dof // 2
+    return np.concatenate([np.arange(0, n, 2), n1 + np.arange(0, n, 2)])
+
+
+def _whirl_of_translations(ux, uy, omega):
     size = jnp.abs(ux) ** 2 + jnp.abs(uy) ** 2
     k = jnp.argmax(size, axis=-1)
     pick = lambda a: jnp.take_along_axis(a, k[..., None], axis=-1)[..., 0]
@@ -351,6 +360,21 @@ def solve(f: Factors, omega) -> Eigensolution:
     if isinstance(f, SpeedDependentFactors):
         f = f.at(omega)
     return SOLVER_PATHS[f.solver].solve(f, omega)
+
+
+def frequencies(f: Factors, omega) -> jax.Array:
+    """The damped natural frequencies (rad/s, ascending) of `solve(f, omega)` alone, where the
+    path can skip the eigenvectors (`SolverPath.frequencies`): for estimates, not derivatives."""
+    omega = jnp.asarray(omega, dtype=float)
+    if isinstance(f, SpeedDependentFactors):
+        f = f.at(omega)
+    return SOLVER_PATHS[f.solver].frequencies(f, omega)
+
+
+def _state_matrix_general(f: Factors, omega):
+    N = f.F.shape[0]
+    I, Z = jnp.eye(N), jnp.zeros((N, N))
+    return jnp.block([[Z, I], [-f.F, -(f.D + omega * f.H)]])
 
 
 def _solve_isotropic(f: Factors, omega) -> Eigensolution:
@@ -404,9 +428,7 @@ def _solve_general(f: Factors, omega) -> Eigensolution:
     ~1e-10 relative noise on light damping ratios; the highest modes, which no analysis reports,
     take that loss instead (as in eq. (2.27) of the ACWW paper for the undamped case)."""
     N = f.F.shape[0]
-    I, Z = jnp.eye(N), jnp.zeros((N, N))
-    S = jnp.block([[Z, I], [-f.F, -(f.D + omega * f.H)]])
-    mu, V = eig_values_vectors(S)
+    mu, V = eig_values_vectors(_state_matrix_general(f, omega))
     lam = 1.0 / mu
     order = jnp.argsort(-jnp.imag(lam))[:N]  # the N with largest imaginary part
     lam, V = lam[order], V[:, order]
@@ -415,10 +437,17 @@ def _solve_general(f: Factors, omega) -> Eigensolution:
     wd = jnp.maximum(jnp.imag(lam), 0.0)
     q = V[:N, :].T
     if f.V is not None:
+        # the whirl reads the nodes' translations only: project those rows alone (a Campbell
+        # sweep, which reports no shapes, then skips most of the full-size product)
+        rows = _translation_rows(f.n_nodes, f.V.shape[0])
+        t = q @ f.V[rows].T
+        whirl = _whirl_of_translations(t[:, : f.n_nodes], t[:, f.n_nodes :], omega)
         q = q @ f.V.T
+    else:
+        whirl = whirl_of_shapes(q, f.n_nodes, omega)
     return Eigensolution(
         omega_d=wd,
-        whirl=jnp.where(wd > 0, whirl_of_shapes(q, f.n_nodes, omega), 0),
+        whirl=jnp.where(wd > 0, whirl, 0),
         damping_ratio=-jnp.real(lam) / jnp.abs(lam),
         eigenvalue=lam,
         shape=_normalise(q),
@@ -620,6 +649,10 @@ class SolverPath:
     def solve(self, f: Factors, omega) -> Eigensolution:
         raise NotImplementedError
 
+    def frequencies(self, f: Factors, omega) -> jax.Array:
+        """`solve(f, omega).omega_d` (ascending), without the eigenvectors where the path can."""
+        return self.solve(f, omega).omega_d
+
     def critical(self, mats, order, n_nodes: int, V=None) -> CriticalSolution:
         """Undamped critical speeds of order `order` from (full or reduced) `matrices`."""
         return critical_system(mats, order, n_nodes, V)
@@ -684,6 +717,13 @@ class GeneralPath(SolverPath):
 
     def solve(self, f: Factors, omega) -> Eigensolution:
         return _solve_general(f, omega)
+
+    def frequencies(self, f: Factors, omega) -> jax.Array:
+        # the eigenvalues of `_solve_general`'s state matrix without its eigenvectors (~70 % of
+        # the cost of both on a 40 x 40 state matrix)
+        N = f.F.shape[0]
+        lam = 1.0 / jnp.linalg.eigvals(jax.lax.stop_gradient(_state_matrix_general(f, omega)))
+        return jnp.maximum(jnp.sort(-jnp.sort(-jnp.imag(lam))[:N]), 0.0)
 
 
 #: the solver paths by name, fastest first (`SOLVERS` order)

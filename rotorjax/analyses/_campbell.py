@@ -11,7 +11,7 @@ import numpy as np
 
 from .._errors import AnalysisError
 from .._pytree import pytree_dataclass, static
-from ..eigen import choose_solver, prepare, solve
+from ..eigen import choose_solver, frequencies, prepare, solve
 from ..model import Rotor, warn_outside_tables
 from ..reduction import DEFAULT_TOLERANCE, basis_name, reduced_pair
 from ._common import ArrayLike, check_count, check_speeds, rpm_to_rad_s, whirl_labels
@@ -127,7 +127,7 @@ def _branch_error(freq_hz, rpm, f2, idx):
     (factors `f2`). Branches, not the lowest frequencies at the check speeds: a forward branch
     that climbs above other modes is still a reported branch."""
     fc = freq_hz[idx]  # (C, B)
-    ref = jax.vmap(lambda w: solve(f2, w).omega_d)(rpm_to_rad_s(rpm[idx])) / (2 * jnp.pi)  # (C, N2)
+    ref = jax.vmap(lambda w: frequencies(f2, w))(rpm_to_rad_s(rpm[idx])) / (2 * jnp.pi)  # (C, N2)
     gap = jnp.min(jnp.abs(fc[:, :, None] - ref[:, None, :]), axis=2)
     scale = jnp.abs(fc)
     ok = jnp.isfinite(fc) & (scale > 0)
