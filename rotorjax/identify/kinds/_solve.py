@@ -110,6 +110,14 @@ def _split_tables(rotor):
     return rotor.replace(bearings=tuple(b for b in rotor.bearings if not b.is_speed_dependent)), tables
 
 
+def _dynamic_stiffness(matrices, omega, spin):
+    """D = K - w^2 M + i w (C + Omega G) of `matrices` (K, M, C, G), the one formula of every
+    solve here (dense, bordered, node blocks); `omega` (excitation, rad/s) and `spin` (rad/s)
+    broadcast against the matrices."""
+    K, M, C, G = matrices
+    return K - omega**2 * M + 1j * omega * (C + spin * G)
+
+
 def solve(rotor, omega, spin, F, *, banded: bool = True):
     """Q (S, N, R) with (K - w^2 M + i w C + i spin w G) Q = F at each (w, spin); K and C with
     the tabulated bearings' coefficients at the speed `spin`.
@@ -127,30 +135,22 @@ def solve(rotor, omega, spin, F, *, banded: bool = True):
     # per tabulated bearing: its global DOFs and (S, d, d) stiffness and damping at the spin speeds
     extra = [(np.asarray(b.dofs(rotor)), b.stiffness(rpm), b.damping(rpm)) for b in tables]
     if not banded:
-        D = (
-            s.K[None]
-            - (omega**2)[:, None, None] * s.M[None]
-            + 1j * omega[:, None, None] * s.C[None]
-            + 1j * (spin * omega)[:, None, None] * s.G[None]
-        )
+        D = _dynamic_stiffness((s.K[None], s.M[None], s.C[None], s.G[None]), omega[:, None, None], spin[:, None, None])
         for d, k, c in extra:
             D = D.at[:, d[:, None], d[None, :]].add(k + 1j * omega[:, None, None] * c)
         return jnp.linalg.solve(D, F)
     n = rotor.n_nodes
     p = node_order(n, rotor.plane_size)
     mats = [_blocks(A[jnp.ix_(p, p)].astype(complex), n) for A in (s.K, s.M, s.C, s.G)]
-    w2 = (omega**2)[None, :, None, None]
-    w1 = omega[None, :, None, None]
-    ws = (spin * omega)[None, :, None, None]
     h = housing_order(rotor)
 
     def dynamic(rows, cols):  # (S, len(rows), len(cols)) of D(w) from the assembled matrices
-        K, M, C, G = (A[jnp.ix_(rows, cols)].astype(complex)[None] for A in (s.K, s.M, s.C, s.G))
-        return K - w2[0] * M + 1j * w1[0] * C + 1j * ws[0] * G
+        parts = tuple(A[jnp.ix_(rows, cols)].astype(complex)[None] for A in (s.K, s.M, s.C, s.G))
+        return _dynamic_stiffness(parts, omega[:, None, None], spin[:, None, None])
 
     def combine(k):  # k = 0 diagonal, 1 lower, 2 upper: (n or n-1, S, 4, 4)
-        K, M, C, G = (m[k][:, None] for m in mats)
-        return K - w2 * M + 1j * w1 * C + 1j * ws * G
+        parts = tuple(m[k][:, None] for m in mats)
+        return _dynamic_stiffness(parts, omega[None, :, None, None], spin[None, :, None, None])
 
     diag = combine(0)
     for b, (_, k, c) in zip(tables, extra):
