@@ -5,7 +5,8 @@ BearingElement, ...), shaft elements numbered by their left node `n`, with the m
 sub-table. rotorjax keeps the lateral DOFs (ROSS's axial and torsional ones are decoupled
 from them in a linear model). What maps:
 
-* ShaftElement: one uniform beam element per ROSS element (a section with `elements = 1`),
+* ShaftElement: one beam element per ROSS element (a section with `elements = 1`; a conical
+  one, odl != odr or idl != idr, a tapered section with od_end, id_end),
   Rayleigh (`shear_effects = false`) or Timoshenko with Cowper's coefficient
   (`shear_effects = true`, `shear_method_calc = "cowper"`), rotary inertia and gyroscopic
   terms on; the material from E, rho and G_s; layered elements (several between the same two
@@ -23,7 +24,7 @@ from them in a linear model). What maps:
 
 Anything else is one `ModelError` naming the element and what cannot be represented: frequency
 tables, bearings linked to a shaft node (coaxial rotors) or in chains of links, bearing mass
-coefficients, point masses on the shaft or linked to no bearing, magnetic bearings, tapered shaft
+coefficients, point masses on the shaft or linked to no bearing, magnetic bearings, tapered layered
 elements, axial force or torque, proportional damping, elements without rotary
 inertia or gyroscopic terms, mixed beam theories.
 """
@@ -136,9 +137,9 @@ def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
             for k in ("axial_force", "torque", "alpha", "beta"):
                 if float(t.get(k, 0.0) or 0.0) != 0.0:
                     _fail(where, f"{k} = {t[k]!r} is not representable")
-            if t["odl"] != t["odr"] or t["idl"] != t["idr"]:
+            if len(group) > 1 and (t["odl"] != t["odr"] or t["idl"] != t["idr"]):
                 dims = f"odl {t['odl']}, odr {t['odr']}, idl {t['idl']}, idr {t['idr']}"
-                _fail(where, f"tapered element ({dims}) is not representable")
+                _fail(where, f"tapered layered element ({dims}) is not representable")
         (key0, t0), rest = group[0], group[1:]
         for key, t in rest:
             # layered elements (several between the same nodes, ROSS sums them): the innermost
@@ -149,6 +150,8 @@ def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
                     f"layered with {key0!r} at node {n} but of another length ({t['L']} m, not {t0['L']} m)",
                 )
         section = {"length": float(t0["L"]), "od": float(t0["odl"]), "id": float(t0["idl"])}
+        if t0["odl"] != t0["odr"] or t0["idl"] != t0["idr"]:  # a conical element: a tapered section
+            section.update(od_end=float(t0["odr"]), id_end=float(t0["idr"]))
         section.update(material=material(key0, t0), elements=1)
         if rest:
             section["layers"] = [

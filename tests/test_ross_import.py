@@ -1,8 +1,8 @@
 """ROSS 3.x model files read in (`rotorjax.from_ross`, `rotorjax convert`): parity with ROSS's
-own modal results on its `rotor_example()` (lateral modes of its 6-DOF model) and on that rotor with
-a bearing in a housing (point mass at a link node on its own springs and dampers) and on its
-`compressor_example()` (layered shaft elements, bearings and seals with speed tables), one
-clear error for what cannot be represented, no overwrite without --force."""
+own modal results on its `rotor_example()` (lateral modes of its 6-DOF model), on that rotor with a
+bearing in a housing (point mass at a link node on its own springs and dampers) and with a conical
+shaft, and on its `compressor_example()` (layered shaft elements, bearings and seals with speed
+tables); one clear error for what cannot be represented, no overwrite without --force."""
 
 import json
 import tomllib
@@ -20,6 +20,7 @@ REF = json.loads((DATA_DIR / "ross_import.json").read_text())
 EXAMPLE = DATA_DIR / "ross_rotor_example.toml"
 COMPRESSOR = DATA_DIR / "ross_compressor_example.toml"
 HOUSING = DATA_DIR / "ross_housing_example.toml"
+TAPERED = DATA_DIR / "ross_tapered_example.toml"
 
 
 def test_rotor_example_matches_ross():
@@ -118,6 +119,18 @@ def test_speed_table_becomes_a_bearing_table():
     assert rj.rotor_from_dict(model).speed_dependent
 
 
+def test_tapered_example_matches_ross():
+    """ROSS's rotor_example with every element conical (od 0.05 -> 0.035 m, bore 0 -> 0.012 m along
+    the shaft; Timoshenko): each becomes a tapered section of one element (`od_end`, `id_end`) and
+    ROSS's lateral modes are reproduced (measured: frequencies 1.0e-12 relative, damping ratios
+    5.6e-14; the model is undamped, so these are round-off about 0)."""
+    r = rj.from_ross(TAPERED)
+    assert r.beam == "timoshenko" and r.is_tapered and r.n_elements == 6
+    s = r.sections[0]
+    assert (s.od, s.id, s.od_end, s.id_end) == (0.05, 0.0, 0.0475, 0.002)
+    _check_against_ross(r, "tapered_example")
+
+
 # the seals' tables start at 418.8790204788 rad/s, 2e-11 above 4000 rpm: held end values, warned
 @pytest.mark.filterwarnings("ignore:bearing 'Seal_.*end values held")
 def test_compressor_example_matches_ross():
@@ -164,9 +177,9 @@ def test_other_elements_and_shafts_name_the_element():
     data["MagneticBearingElement_AMB 0"] = {"n": 3}
     with pytest.raises(rj.ModelError, match="MagneticBearingElement is not representable"):
         ross_model_dict(data, source="x.toml")
-    data = tomllib.loads(EXAMPLE.read_text())
-    data["ShaftElement_Shaft Element 2"]["odr"] = 0.06
-    with pytest.raises(rj.ModelError, match="'ShaftElement_Shaft Element 2': tapered"):
+    data = tomllib.loads(COMPRESSOR.read_text())
+    data["ShaftElement_ShaftElement 9"]["odr"] = 0.15  # a conical layer at node 8
+    with pytest.raises(rj.ModelError, match="'ShaftElement_ShaftElement 9': tapered layered element"):
         ross_model_dict(data, source="x.toml")
     with pytest.raises(rj.ModelError, match="not a ROSS rotor file"):
         ross_model_dict({"name": "rotorjax model"}, source="x.toml")

@@ -1,6 +1,7 @@
 """Generate the ROSS-import parity data: ROSS's own example rotors saved by `Rotor.save` into
-tests/data/ (ross_rotor_example.toml, ross_compressor_example.toml, and ross_housing_example.toml:
-the first with a bearing housing, a point mass at a link node) and their modal results
+tests/data/ (ross_rotor_example.toml, ross_compressor_example.toml, ross_housing_example.toml:
+the first with a bearing housing, a point mass at a link node, and ross_tapered_example.toml: the
+first with a conical shaft) and their modal results
 into tests/data/ross_import.json.
 
 Runs inside the separate ROSS environment, not rotorjax's:
@@ -59,6 +60,32 @@ def housing_example():
     return rs.Rotor(ex.shaft_elements, ex.disk_elements, bearings, point_mass_elements=[mass])
 
 
+def tapered_example():
+    """ROSS's rotor_example with a conical shaft: every element tapered (odl != odr), the outer
+    diameter falling linearly from 0.05 m at node 0 to 0.035 m at the last node and a bore
+    growing from 0 to 0.012 m (Timoshenko, as rotor_example)."""
+    ex = rs.rotor_example()
+    els = ex.shaft_elements
+    z = np.concatenate([[0.0], np.cumsum([e.L for e in els])])
+    od = lambda x: 0.05 - 0.015 * x / z[-1]
+    bore = lambda x: 0.012 * x / z[-1]
+    shaft = [
+        rs.ShaftElement(
+            L=e.L,
+            idl=bore(z[i]),
+            odl=od(z[i]),
+            idr=bore(z[i + 1]),
+            odr=od(z[i + 1]),
+            material=e.material,
+            shear_effects=True,
+            rotary_inertia=True,
+            gyroscopic=True,
+        )
+        for i, e in enumerate(els)
+    ]
+    return rs.Rotor(shaft, ex.disk_elements, ex.bearing_elements)
+
+
 def main():
     root = Path(__file__).resolve().parents[2] / "tests" / "data"
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -69,6 +96,7 @@ def main():
         "rotor_example": (rs.rotor_example(), (0.0, 3000.0, 6000.0, 9000.0), 8),
         "compressor_example": (rs.compressor_example(), (4000.0, 7000.0, 10000.0), 6),
         "housing_example": (housing_example(), (0.0, 3000.0, 6000.0), 8),
+        "tapered_example": (tapered_example(), (0.0, 3000.0, 6000.0), 8),
     }
     data = dict(
         generator="benchmarks/ross/make_import_reference.py",
