@@ -292,6 +292,32 @@ def test_a_layer_over_a_tube_equals_the_solid_section():
     np.testing.assert_allclose(Kp[:2, :4], np.asarray(main + layer)[:2, :4], rtol=1e-13)
 
 
+def test_layer_paths_and_gradient():
+    """A layer's diameters are value paths (shaft.<section>.layer.<j>.od / .id), read, replaced and
+    differentiated like any other value (Richardson central differences, 1e-6)."""
+    data = _acww(layers=[{"od": 0.1, "id": 0.07}])
+    data["beam"] = "timoshenko"
+    rotor = rj.rotor_from_dict(data)
+    paths = [p for p in rj.value_paths(rotor) if ".layer." in p]
+    assert paths == ["shaft.0.layer.0.od", "shaft.0.layer.0.id"]
+    assert rj.get_value(rotor, "shaft.0.layer.0.od") == 0.1
+    thicker = rj.replace_values(rotor, {"shaft.0.layer.0.od": 0.12})
+    assert thicker.sections[0].layers[0].od == 0.12 and rotor.sections[0].layers[0].od == 0.1
+    assert rj.model.field_of_path("shaft.0.layer.0.id").unit == "m"
+    fn = lambda r: rj.modes(r, 3000.0, count=4).frequency_hz
+    for path in paths:
+        _check_grad(rotor, path, fn)
+    for bad, expected in [
+        ("shaft.0.layer.1.od", "layer index must be 0 to 0"),
+        ("shaft.0.layer.0.material", "unknown layer field 'material'"),
+        ("shaft.3.layer.0.od", "no shaft section '3'"),
+    ]:
+        with pytest.raises(rj.ModelError, match=expected):
+            rj.get_value(rotor, bad)
+    with pytest.raises(rj.ModelError, match="has no layers"):
+        rj.get_value(rj.examples.acww1000(), "shaft.0.layer.0.od")
+
+
 BAD_LAYERS = [
     ({"layers": [{"od": 0.05, "id": 0.07}]}, "shaft[0].layers[0].id: inner diameter 0.07 must be smaller than od 0.05"),
     ({"layers": [{"od": 0.1, "id": 0.07, "material": "brass"}]}, "shaft[0].layers[0].material: unknown material"),

@@ -129,6 +129,8 @@ def field_of_path(path: str) -> Field | None:
     parts = path.split(".") if isinstance(path, str) else []
     if len(parts) < 3 or parts[0] not in FIELDS:
         return None
+    if len(parts) == 5 and parts[0] == "shaft" and parts[2] == "layer":  # shaft.<i>.layer.<j>.<od|id>
+        parts = parts[:2] + parts[4:]
     try:
         return field(parts[0], parts[2])
     except KeyError:

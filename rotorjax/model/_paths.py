@@ -1,6 +1,7 @@
 """Numeric model values addressed by path: `bearing.lower.kxx`, `disk.separator.Id`,
-`shaft.0.od`, `material.steel.E`, `housing.pedestal.mass`, and one entry of a bearing's speed
-table, `bearing.upper.kxx.2` (the coefficient at the table's third speed). Used by
+`shaft.0.od`, `material.steel.E`, `housing.pedestal.mass`, one entry of a bearing's speed
+table, `bearing.upper.kxx.2` (the coefficient at the table's third speed), and a layer's
+diameters, `shaft.0.layer.1.od` (the second layer over section 0). Used by
 identification, sensitivities and Monte Carlo.
 
 A coefficient given as a table has no 3-part path (it is not one number); each entry has its
@@ -26,6 +27,7 @@ _GROUPS = tuple(FIELDS)
 _MATERIAL = ("E", "rho", "nu")
 _SECTION = ("length", "od", "id")
 _TAPER = ("od_end", "id_end")
+_LAYER = ("od", "id")
 
 
 def _names(group):
@@ -36,13 +38,32 @@ def _items(rotor, group):
     return {"shaft": rotor.sections, "disk": rotor.disks, "bearing": rotor.bearings, "housing": rotor.housings}[group]
 
 
+def _locate_layer(rotor: Rotor, path: str, parts: list):
+    """`_locate` of a layer's value, shaft.<section>.layer.<j>.<od|id>: ("shaft", i, "layer.od", j)."""
+    _, key, _, j, field = parts
+    if field not in _LAYER:
+        raise ModelError(f"path: {path!r}: unknown layer field {field!r}; layer fields: {', '.join(_LAYER)}")
+    n = len(rotor.sections)
+    if not (key.isdigit() and int(key) < n):
+        raise ModelError(f"path: {path!r}: no shaft section {key!r}; sections: 0 to {n - 1}")
+    layers = rotor.sections[int(key)].layers
+    if not layers:
+        raise ModelError(f"path: {path!r}: shaft section {key} has no layers")
+    if not (j.isdigit() and int(j) < len(layers)):
+        raise ModelError(f"path: {path!r}: layer index must be 0 to {len(layers) - 1}, got {j!r}")
+    return "shaft", int(key), f"layer.{field}", int(j)
+
+
 def _locate(rotor: Rotor, path: str):
-    """Return (group, index-or-key, field, table index or None) for a path, or raise ModelError."""
+    """Return (group, index-or-key, field, table index or None) for a path, or raise ModelError
+    (a layer's value: field "layer.od" / "layer.id" and the layer's index, `_locate_layer`)."""
     parts = path.split(".") if isinstance(path, str) else []
+    if len(parts) == 5 and parts[0] == "shaft" and parts[2] == "layer":
+        return _locate_layer(rotor, path, parts)
     if len(parts) not in (3, 4) or parts[0] not in _GROUPS:
         raise ModelError(
             f"path: {path!r} is not of the form <{'|'.join(_GROUPS)}>.<name or index>.<field>"
-            " (or bearing.<name>.<coefficient>.<table index>)"
+            " (or bearing.<name>.<coefficient>.<table index>, shaft.<section>.layer.<index>.<od|id>)"
         )
     group, key, field = parts[:3]
     allowed = _MATERIAL if group == "material" else _names(group)
@@ -107,6 +128,8 @@ def get_value(rotor: Rotor, path: str) -> Any:
     item = _items(rotor, group)[key]
     if group == "housing" and field == "mass":
         return item.mx
+    if field.startswith("layer."):
+        return getattr(item.layers[entry], field[len("layer.") :])
     value = getattr(item, field)
     return value if entry is None else jnp.asarray(value)[entry]
 
@@ -117,6 +140,7 @@ def value_paths(rotor: Rotor) -> list[str]:
     for i, s in enumerate(rotor.sections):
         out += [f"shaft.{i}.{f}" for f in _SECTION]
         out += [f"shaft.{i}.{f}" for f in _TAPER if getattr(s, f) is not None]
+        out += [f"shaft.{i}.layer.{j}.{f}" for j in range(len(s.layers)) for f in _LAYER]
     out += [f"disk.{n}.{f}" for n in rotor.disk_names() for f in _names("disk")]
     for n, h in zip(rotor.housing_names(), rotor.housings):
         masses = ("mass",) if _equal(h.mx, h.my) else ("mx", "my")
@@ -141,6 +165,13 @@ def _replaced(item, changes: dict):
     and receive the very same values at the same entries, they stay one object, so an isotropic
     support given linked values stays isotropic under tracing."""
     new = {}
+    layered = {(f, e): v for (f, e), v in changes.items() if f.startswith("layer.")}
+    if layered:
+        layers = list(item.layers)
+        for (field, j), value in layered.items():
+            layers[j] = dataclasses.replace(layers[j], **{field[len("layer.") :]: value})
+        new["layers"] = tuple(layers)
+        changes = {k: v for k, v in changes.items() if k not in layered}
     for (field, entry), value in changes.items():
         fields = ("mx", "my") if field == "mass" and isinstance(item, Housing) else (field,)
         for f in fields:
