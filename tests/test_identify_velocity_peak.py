@@ -156,8 +156,8 @@ def test_python_api_errors():
 
 
 # ---------------------------------------------------------------------------------------
-# the main job: identify/acww1000.toml at the values `python3 identify/fit.py` calibrated
-# (its first solution, copied from the report)
+# the main job: identify/acww1000.toml at values `python3 identify/fit.py` calibrated (one of its
+# exact solutions, copied from a report; which one is listed first depends on rounding)
 CALIBRATED = {
     "bearing.upper.kxx": 326213.0,
     "bearing.upper.kyy": 100000.0,
@@ -195,3 +195,52 @@ def test_main_job_calibrated_values_reach_the_peaks():
     (band,) = rid.band_check(prob, z, pred)
     assert band["ok"], band["text"]
     assert [round(h, 1) for h, _ in band["peaks"][:2]] in ([19.0, 29.0], [29.0, 19.0])
+
+
+# an exact fit of both peak speeds whose "maxima" stand a few per cent above a nearly flat curve
+# (19.00 Hz 3.51 mm/s, 29.00 Hz 3.57 mm/s: the largest in the band, but no resonance peaks)
+FLAT = {
+    "bearing.upper.kxx": 980457.0,
+    "bearing.upper.kyy": 835315.0,
+    "bearing.lower.kxx": 1.25635e7,
+    "bearing.lower.kyy": 476655.0,
+    "disk.separator.Id": 21.8965,
+    "disk.separator.Ip": 20.124,
+}
+
+
+def test_prominence_ratio_closed_form():
+    """Peaks on a baseline of 1: a Gaussian of height 3 (ratio 4) and one of 0.04 (ratio 1.04);
+    a shoulder's base is the valley before the higher peak beside it."""
+    from rotorjax.identify._peaks import prominence_ratio
+
+    x = np.linspace(0.0, 10.0, 10001)
+    y = 1.0 + 3.0 * np.exp(-((x - 3.0) ** 2) / 0.1) + 0.04 * np.exp(-((x - 7.0) ** 2) / 0.5)
+    ratio = prominence_ratio(x, y, [3.0, 7.0], [y[3000], y[7000]])
+    np.testing.assert_allclose(ratio, [4.0, 1.04], rtol=1e-6)
+
+
+def test_a_peak_on_a_flat_curve_is_not_clearly_marked():
+    """At FLAT both peaks are reached and are the band's two largest, but they rise only a few
+    per cent above their valleys (under the half-power level sqrt(2)): the band check fails and
+    says why; the calibrated solution's peaks stand far above theirs."""
+    from rotorjax.identify._measurements import peak_spec
+    from rotorjax.identify._peaks import band_peaks
+
+    s = rid.load_study(ROOT / "identify" / "acww1000.toml")
+    param = rid.parameterise(s.parameters, s.rotor, s.unbalances)
+    prob = rid.make_problem(s.rotor, param, s.measurements)
+    data = prob.data(prob.pair_at(param.init())[0])
+    for values, ok in ((FLAT, False), (CALIBRATED, True)):
+        x = np.array([values[p.path] for p in s.parameters])
+        z = np.where([p.scale == "log" for p in s.parameters], np.log(x), x)
+        pred, _, r = (np.asarray(a) for a in prob.evaluate_z(jnp.asarray(z), data))
+        assert np.all(np.abs(r[:2]) <= 0.05), (pred, r)
+        (band,) = rid.band_check(prob, z, pred)
+        assert band["ok"] is ok, band["text"]
+        sp = peak_spec(s.measurements[0])
+        _, _, prom = band_peaks(prob.rotor_at(jnp.asarray(z)), sp, (10.0, 30.0), prominence=True)
+        if ok:
+            assert np.min(prom[:2]) > 5.0, prom
+        else:
+            assert "half-power" in band["text"] and np.min(prom[:2]) < 1.1, (band["text"], prom)

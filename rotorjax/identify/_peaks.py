@@ -406,11 +406,12 @@ def _peak(rotor, spec, lo, hi, measured_hz, unbalance, basis, system):
     return hz, jnp.where(good, amplitude, jnp.nan), position.astype(jnp.int32), whirl
 
 
-def band_peaks(rotor: Rotor, spec: PeakSpec, band_hz: tuple, unbalance: Any = None) -> tuple:
+def band_peaks(rotor: Rotor, spec: PeakSpec, band_hz: tuple, unbalance: Any = None, *, prominence: bool = False):
     """Every peak of the run-up curve of `spec` (its probe, `of`, quantity and unbalance)
     in `band_hz` (Hz of rotation), located on `BAND_POINTS_PER_HZ` speeds per Hz and
     refined by parabolic interpolation: (hz (K,), amplitude (K,)) as numpy arrays, largest
-    first (the quantity's SI unit). For reports and checks (not differentiated)."""
+    first (the quantity's SI unit); with `prominence` also each peak's `prominence_ratio`
+    on the band's curve. For reports and checks (not differentiated)."""
     lo, hi = (float(v) for v in band_hz)
     n = max(GRID_POINTS, math.ceil(BAND_POINTS_PER_HZ * (hi - lo)) + 1)
     rpm, curve = _band_curve(rotor, spec, lo, hi, n, unbalance)
@@ -419,7 +420,31 @@ def band_peaks(rotor: Rotor, spec: PeakSpec, band_hz: tuple, unbalance: Any = No
     hz = np.asarray(pk.rpm)[ok] / 60.0
     amp = np.asarray(pk.amplitude)[ok]
     order = np.argsort(-amp, kind="stable")
-    return hz[order], amp[order]
+    if not prominence:
+        return hz[order], amp[order]
+    grid_hz = np.asarray(rpm) / 60.0
+    ratio = prominence_ratio(grid_hz, np.asarray(curve), hz[order], amp[order])
+    return hz[order], amp[order], ratio
+
+
+def prominence_ratio(grid_hz, curve, peak_hz, peak_amplitude) -> np.ndarray:
+    """Each peak's height over its base on the sampled curve: amplitude / the higher of the two
+    lowest points between the peak and the nearest higher sample on either side (or the end
+    of the curve), the topographic prominence as a ratio. A resonance whose half-power points
+    lie inside its valleys has a ratio of at least sqrt(2); a shoulder on a rising flank, a
+    maximum of a nearly flat curve, has a ratio near 1."""
+    curve = np.asarray(curve, dtype=float)
+    out = []
+    for f, a in zip(np.asarray(peak_hz), np.asarray(peak_amplitude)):
+        k = int(np.argmin(np.abs(grid_hz - f)))
+        higher = np.flatnonzero(curve > a)
+        left = higher[higher < k]
+        right = higher[higher > k]
+        lo = curve[(left[-1] + 1 if left.size else 0) : k + 1].min()
+        hi = curve[k : (right[0] if right.size else curve.size)].min()
+        base = max(lo, hi)
+        out.append(a / base if base > 0 else np.inf)
+    return np.asarray(out, dtype=float)
 
 
 def curve_on_grid(rotor: Rotor, spec: PeakSpec, band_hz: tuple, n: int, unbalance: Any = None) -> tuple:
@@ -453,4 +478,5 @@ __all__ = [
     "locating_basis",
     "peak_speed",
     "peak_speeds",
+    "prominence_ratio",
 ]

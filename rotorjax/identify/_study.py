@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 import time
 from collections.abc import Sequence
 from typing import Any, NamedTuple
@@ -615,8 +616,13 @@ def _concat_results(results):
 #: a fitted response peak is one of a band's peaks when they agree to this fraction of its sigma
 BAND_MATCH_SIGMA = 0.1
 #: and it is "clearly marked" only when it reaches this fraction of the band's largest peak (on
-#: a linear resonance curve a maximum below a tenth of the largest is hardly seen)
+#: a linear resonance curve a maximum below a tenth of the largest is hardly seen)...
 BAND_MIN_RELATIVE = 0.1
+#: ...and stands out of its own valleys by this ratio (`prominence_ratio`): sqrt(2), the
+#: half-power level, so that the peak is a resolved resonance and not the top of a nearly flat
+#: stretch of the curve (exact fits of two peak speeds can otherwise put a "maximum" of a few
+#: per cent on a flat curve, which no one reading a resonance curve would call a peak)
+BAND_MIN_PROMINENCE = math.sqrt(2.0)
 
 
 def band_check(problem: Problem, z: Any, predicted: Any) -> list:
@@ -627,8 +633,9 @@ def band_check(problem: Problem, z: Any, predicted: Any) -> list:
     Returns one dict per (curve, band): "band" (low, high) Hz, "curve" (a description),
     "measurements" (their names), "peaks" [(Hz, amplitude), ...] largest first (the
     quantity's unit), "unit", "ok" (each fitted peak is one of the n largest, n the number
-    of measurements, and at least `BAND_MIN_RELATIVE` of the largest; a fitted peak matches
-    a band peak within `BAND_MATCH_SIGMA` x its sigma), "text" (one line)."""
+    of measurements, at least `BAND_MIN_RELATIVE` of the largest and `BAND_MIN_PROMINENCE`
+    above its valleys; a fitted peak matches a band peak within `BAND_MATCH_SIGMA` x its
+    sigma), "text" (one line)."""
     groups = {}
     for i, m in enumerate(problem.measurements):
         if m.kind != "response_peak" or m.band_hz is None:
@@ -643,7 +650,7 @@ def band_check(problem: Problem, z: Any, predicted: Any) -> list:
     pred = np.asarray(predicted)
     out = []
     for (sp, band), idx in groups.items():
-        hz, amp = band_peaks(rotor, sp, band, unbalance if sp.study_unbalance else None)
+        hz, amp, prom = band_peaks(rotor, sp, band, unbalance if sp.study_unbalance else None, prominence=True)
         n = len(idx)
         top = hz[:n]
         ok = len(top) == n
@@ -652,7 +659,8 @@ def band_check(problem: Problem, z: Any, predicted: Any) -> list:
             tol = BAND_MATCH_SIGMA * problem.measurements[i].sigma_hz
             ok = ok and bool(np.isfinite(p) and np.any(np.abs(top - p) <= tol))
         weak = ok and bool(amp[n - 1] < BAND_MIN_RELATIVE * amp[0])
-        ok = ok and not weak
+        flat = ok and not weak and bool(np.min(prom[:n]) < BAND_MIN_PROMINENCE)
+        ok = ok and not weak and not flat
         ms = [problem.measurements[i] for i in idx]
         unit = QUANTITIES[sp.quantity][0]
         scale, shown = (1e3, "mm/s") if unit == "m/s" else (1e6, "um") if unit == "m" else (1.0, unit)
@@ -664,6 +672,11 @@ def band_check(problem: Problem, z: Any, predicted: Any) -> list:
             verdict = (
                 f"its {n} largest, but the smallest of them is under {BAND_MIN_RELATIVE:g} of the largest "
                 "(not clearly marked)"
+            )
+        elif flat:
+            verdict = (
+                f"its {n} largest, but one rises only {np.min(prom[:n]):.3g} x above its valleys, under "
+                f"{BAND_MIN_PROMINENCE:.3g} (the half-power level: not clearly marked)"
             )
         else:
             verdict = f"NOT its {n} largest (the measured peaks must be the largest in the band)"
