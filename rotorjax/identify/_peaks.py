@@ -406,7 +406,9 @@ def _peak(rotor, spec, lo, hi, measured_hz, unbalance, basis, system):
     return hz, jnp.where(good, amplitude, jnp.nan), position.astype(jnp.int32), whirl
 
 
-def band_peaks(rotor: Rotor, spec: PeakSpec, band_hz: tuple, unbalance: Any = None, *, prominence: bool = False):
+def band_peaks(
+    rotor: Rotor, spec: PeakSpec, band_hz: tuple, unbalance: Any = None, *, prominence: bool = False
+) -> tuple:
     """Every peak of the run-up curve of `spec` (its probe, `of`, quantity and unbalance)
     in `band_hz` (Hz of rotation), located on `BAND_POINTS_PER_HZ` speeds per Hz and
     refined by parabolic interpolation: (hz (K,), amplitude (K,)) as numpy arrays, largest
