@@ -37,44 +37,19 @@ def _command_environment(environ) -> None:
       (~100 unknowns), where threads buy nothing, and on a shared, loaded machine OpenBLAS's
       spinning threads made one 100 x 100 complex solve take 140 ms instead of 0.25 ms (2
       cores, load 8).
-    * XLA:CPU compiled for compile-bound work (`COMMAND_XLA_FLAGS`): a command compiles every
-      program once and runs it for seconds, so compilation is most of its time.
+    * XLA:CPU compiled for compile-bound work (`rotorjax._compile.COMPILE_BOUND`): a command
+      compiles every program once and runs it for seconds, so compilation is most of its time.
     """
+    from ._compile import command_xla_flags
+
     environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
     environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     flags = environ.get("XLA_FLAGS", "")
-    for flag in _command_xla_flags():
+    for flag in command_xla_flags():
         if flag.split("=")[0] not in flags:  # the user's own setting wins
             flags = f"{flags} {flag}".strip()
     if flags:
         environ["XLA_FLAGS"] = flags
-
-
-#: XLA:CPU flags of the `rotorjax` command, with the oldest jaxlib (major, minor) that knows
-#: each (an unknown flag in XLA_FLAGS is fatal). Measured on the main job (identify/fit.py,
-#: empty compilation cache, jaxlib 0.8.3, 2 cores): XLA compilation 18.0 s with the defaults,
-#: 10.7 s with both (19.5 s -> 16.6 s for the whole process at a quiet moment, where the level
-#: alone gave 19.5 s); the fit loop's own time did not grow (`benchmarks/identify_fit.py
-#: --elements 24 96`: 29.6 / 27.1 ms per iteration at 24 elements, 403 / 386 ms at 96, the
-#: defaults 31.7 / 375 ms). LLVM optimisation level 1 instead of 3: the level-3 passes buy these
-#: small-matrix programs nothing, and level 0 rounds differently. The classic elemental
-#: emitters instead of XLA:CPU's newer MLIR fusion emitters, which compile the many small
-#: fusions of these programs more slowly. Results agree to rounding (an exact fit of the main
-#: job may end on another of its equally exact solutions).
-COMMAND_XLA_FLAGS = (
-    ("--xla_backend_optimization_level=1", (0, 4)),
-    ("--xla_cpu_use_fusion_emitters=false", (0, 8)),
-)
-
-
-def _command_xla_flags() -> list:
-    try:
-        from importlib.metadata import version
-
-        have = tuple(int(x) for x in version("jaxlib").split(".")[:2])
-    except Exception:  # no metadata: leave XLA alone
-        return []
-    return [flag for flag, since in COMMAND_XLA_FLAGS if have >= since]
 
 
 if _is_cli_process():

@@ -222,3 +222,48 @@ def test_compilation_cache_runs_are_quiet(tmp_path):
         assert p.stderr == "", p.stderr[:300]
         assert json.loads(p.stdout)["method"] == "full"
     assert any((tmp_path / "cache").iterdir())  # the cache was written
+
+
+def test_command_process_defaults_keep_the_users_settings(monkeypatch):
+    """The command's process defaults (`rotorjax._command_environment`): quiet XLA log,
+    single-threaded OpenBLAS and the compile-bound XLA options (`rotorjax._compile`), each only
+    where the user set nothing; options the installed jaxlib does not know are left out."""
+    import rotorjax._compile as cb
+
+    env = {}
+    rj._command_environment(env)
+    assert env["TF_CPP_MIN_LOG_LEVEL"] == "3" and env["OPENBLAS_NUM_THREADS"] == "1"
+    assert env["XLA_FLAGS"].split() == ["--xla_backend_optimization_level=1", "--xla_cpu_use_fusion_emitters=false"]
+    env = {"XLA_FLAGS": "--xla_backend_optimization_level=3 --foo=1", "OPENBLAS_NUM_THREADS": "4"}
+    rj._command_environment(env)
+    assert env["OPENBLAS_NUM_THREADS"] == "4"
+    assert env["XLA_FLAGS"].split() == [
+        "--xla_backend_optimization_level=3",
+        "--foo=1",
+        "--xla_cpu_use_fusion_emitters=false",
+    ]
+    monkeypatch.setattr(cb, "_jaxlib_version", lambda: (0, 7))
+    assert cb.compile_bound_options() == {"xla_backend_optimization_level": 1}
+    monkeypatch.setattr(cb, "_jaxlib_version", lambda: None)
+    assert cb.command_xla_flags() == []
+
+
+def test_compile_bound_programs_nest_under_a_users_transformations():
+    """A compile-bound program (`rotorjax._compile.compile_bound_jit`, compiler options on the
+    CPU) still works under a user's jit, vmap and grad, where JAX allows options only on
+    top-level programs: inside a trace it is the plain jit, also when it is passed constants."""
+    import jax
+    import jax.numpy as jnp
+
+    from rotorjax._compile import compile_bound_jit
+
+    f = compile_bound_jit(lambda x: jnp.sin(x) * x)
+    x = jnp.linspace(0.1, 1.0, 5)
+    ref = np.sin(np.asarray(x)) * np.asarray(x)
+    np.testing.assert_allclose(f(x), ref, rtol=1e-15)
+    np.testing.assert_allclose(jax.jit(f)(x), ref, rtol=1e-15)
+    np.testing.assert_allclose(jax.vmap(f)(x), ref, rtol=1e-15)
+    np.testing.assert_allclose(jax.jit(lambda: f(x))(), ref, rtol=1e-15)  # constants inside a trace
+    g = jax.grad(lambda v: f(v).sum())(x)
+    np.testing.assert_allclose(g, np.cos(np.asarray(x)) * np.asarray(x) + np.sin(np.asarray(x)), rtol=1e-14)
+    assert f.lower(x).compile()(x).shape == (5,)

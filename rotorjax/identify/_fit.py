@@ -32,6 +32,8 @@ import numpy as np
 import optax
 from jax.typing import ArrayLike
 
+from .._compile import compile_bound_jit
+
 OPTIMIZERS = ("levenberg-marquardt", "lbfgs")
 
 
@@ -271,7 +273,7 @@ def _loss_fn(residual_fn):
     return loss
 
 
-@partial(jax.jit, static_argnames=("residual_fn", "n_data", "options"))
+@compile_bound_jit(static_argnames=("residual_fn", "n_data", "options"))
 def fit(
     residual_fn: Callable,
     u0: jax.Array,
@@ -485,7 +487,7 @@ def design_u(n: int, dim: int, seed: int = 0) -> np.ndarray:
     return np.log(q) - np.log1p(-q)
 
 
-@partial(jax.jit, static_argnames=("loss_fn", "batch_size"))
+@compile_bound_jit(static_argnames=("loss_fn", "batch_size"))
 def screen(loss_fn, u, batch_size: int = 128):
     """loss_fn(u) for every row of u (N, P) in one compiled call, vmapped in chunks of
     `batch_size` (memory). Non-finite losses become inf."""

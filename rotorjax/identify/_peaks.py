@@ -45,7 +45,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
-from functools import partial
 from typing import Any, NamedTuple
 
 import jax
@@ -53,6 +52,7 @@ import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 import numpy as np
 
+from .._compile import compile_bound_jit
 from ..analyses import CIRCLE_TOLERANCE, find_peaks, node_index, orbit_of, unbalance_force
 from ..assembly import assemble
 from ..eigen import speed_dependent_factors
@@ -456,7 +456,7 @@ def curve_on_grid(rotor: Rotor, spec: PeakSpec, band_hz: tuple, n: int, unbalanc
     return np.asarray(rpm) / 60.0, np.asarray(curve)
 
 
-@partial(jax.jit, static_argnames=("spec", "n"))
+@compile_bound_jit(static_argnames=("spec", "n"))
 def _band_curve(rotor, spec, lo, hi, n, unbalance):
     system = None if rotor.speed_dependent else assemble(rotor)
     V = locating_basis(rotor, (spec,), unbalance, system=system)

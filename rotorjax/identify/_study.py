@@ -14,6 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._compile import compile_bound_jit
 from ..eigen import choose_solver
 from ..model import Rotor, get_value, replace_values, value_paths
 from ..reduction import frozen_basis
@@ -198,7 +199,7 @@ class Problem:
     # compiled helpers (one compilation per problem)
     @functools.cached_property
     def spectra_u(self):
-        return jax.jit(self.spectral_at_u)
+        return compile_bound_jit(self.spectral_at_u)
 
     @functools.cached_property
     def full_model(self):
@@ -221,7 +222,7 @@ class Problem:
             J, (hz, pos, whirl, r) = jax.jacfwd(res, has_aux=True)(z)
             return Evaluation(hz, pos, whirl, r, J)
 
-        return jax.jit(ev)
+        return compile_bound_jit(ev)
 
     @functools.cached_property
     def evaluate_z(self):
@@ -231,12 +232,12 @@ class Problem:
             hz, pos = self.predict_z(z, data["pairing"])
             return hz, pos, self.residuals_z(z, data)
 
-        return jax.jit(ev)
+        return compile_bound_jit(ev)
 
     @functools.cached_property
     def jacobian_z(self):
         """jit: (z, data) -> d residuals / dz (forward mode)."""
-        return jax.jit(jax.jacfwd(self.residuals_z))
+        return compile_bound_jit(jax.jacfwd(self.residuals_z))
 
     def pair_at(self, u, *, check: bool = True):
         """Pairing arrays and start positions (per measurement) on the model at unconstrained u.
@@ -419,7 +420,7 @@ def sensitivity_to_others(problem: Problem, z: jax.Array, data: Any, r: jax.Arra
         hz, _ = kinds.predict(problem.plan, rr, problem.unbalance_at(zz), data["pairing"], problem.reduction)
         return kinds.weighted(problem.plan, hz, data["hz"])
 
-    J = np.asarray(jax.jit(jax.jacfwd(res))(jnp.zeros(len(paths)), jnp.asarray(z)))
+    J = np.asarray(compile_bound_jit(jax.jacfwd(res))(jnp.zeros(len(paths)), jnp.asarray(z)))
     rd = np.asarray(r)[: problem.n_data]
     grad = 2.0 * J.T @ rd
     out = []

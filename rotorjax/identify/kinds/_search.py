@@ -32,6 +32,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..._compile import compile_bound_jit
 from .._fit import FitOptions, fit
 from .._parameters import unbalance_path
 from . import _response
@@ -163,7 +164,7 @@ def starts(problem, data, make_problem, *, seed=0, quiet=True, tolerance=1e-8):
         r, x, kg, ph = ev_thin(u, tdata)
         return r @ r, x, kg, ph
 
-    chunk = jax.jit(jax.vmap(one))
+    chunk = compile_bound_jit(jax.vmap(one))
 
     def evaluate(U):
         U = np.asarray(U, dtype=float)
