@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax.typing import ArrayLike
 
 from ._pytree import pytree_dataclass
@@ -54,6 +55,12 @@ class System:
 def plane_matrices(rotor: Rotor) -> PlaneMatrices:
     """Assemble the one-plane shaft and disk matrices of `rotor` (jit-compatible)."""
     p = rotor.element_properties()
+    element = np.arange(rotor.n_elements)  # the element each row of p belongs to
+    if rotor.is_layered:
+        # concentric layers: beams of their own between the same nodes, their matrices added
+        q = rotor.layer_properties()
+        element = np.concatenate([element, q.pop("element")])
+        p = {k: jnp.concatenate([p[k], q[k]]) for k in p}
     elem = jax.vmap(
         lambda L, od, i, E, rho, nu: beam_element(L, od, i, E, rho, nu, timoshenko=rotor.beam == "timoshenko")
     )
@@ -69,24 +76,13 @@ def plane_matrices(rotor: Rotor) -> PlaneMatrices:
     rho_A = p["rho"] * jnp.pi * (p["od"] ** 2 - p["id"] ** 2) / 4.0
 
     n1 = 2 * rotor.n_nodes
-    idx = 2 * jnp.arange(rotor.n_elements)[:, None] + jnp.arange(4)[None, :]
+    idx = 2 * element[:, None] + np.arange(4)[None, :]
     rows, cols = idx[:, :, None], idx[:, None, :]
     zeros = jnp.zeros((n1, n1))
     M = zeros.at[rows, cols].add(Me)
     K = zeros.at[rows, cols].add(Ke)
     G = zeros.at[rows, cols].add(Ge)
     f = jnp.zeros(n1).at[idx].add(rho_A[:, None] * fe)
-    if rotor.is_layered:
-        # concentric layers: beams of their own between the same nodes, their matrices added
-        q = rotor.layer_properties()
-        at = q["element"]
-        Ml, Kl, Gl, fl = jax.vmap(
-            lambda L, od, i, E, rho, nu: beam_element(L, od, i, E, rho, nu, timoshenko=rotor.beam == "timoshenko")
-        )(q["length"], q["od"], q["id"], q["E"], q["rho"], q["nu"])
-        M = M.at[rows[at], cols[at]].add(Ml)
-        K = K.at[rows[at], cols[at]].add(Kl)
-        G = G.at[rows[at], cols[at]].add(Gl)
-        f = f.at[idx[at]].add((q["rho"] * jnp.pi * (q["od"] ** 2 - q["id"] ** 2) / 4.0)[:, None] * fl)
 
     if rotor.disks:
         nodes = jnp.array([d.node for d in rotor.disks])

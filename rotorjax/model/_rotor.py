@@ -227,8 +227,9 @@ class Rotor:
         return any(s.layers for s in self.sections)
 
     def layer_properties(self):
-        """Per layer and element it covers (`Layer`): element index (numpy int, static), length,
-        od, id, E, rho, nu (each shape (n_layer_elements,))."""
+        """Per layer and element it covers (`Layer`): element index (numpy int, static) and the
+        keys of `element_properties` (od_end, id_end: a layer is uniform), each shape
+        (n_layer_elements,)."""
         import numpy as np
 
         index, rows = [], []
@@ -242,6 +243,7 @@ class Rotor:
         out = {"element": np.concatenate(index) if index else np.zeros(0, dtype=int)}
         for k, name in enumerate(("length", "od", "id", "E", "rho", "nu")):
             out[name] = jnp.concatenate([jnp.full((r[6],), 1.0) * r[k] for r in rows]) if rows else jnp.zeros(0)
+        out["od_end"], out["id_end"] = out["od"], out["id"]
         return out
 
     def disk_names(self):
