@@ -39,13 +39,20 @@ def _command_environment(environ) -> None:
       cores, load 8).
     * XLA:CPU compiled for compile-bound work (`rotorjax._compile.COMPILE_BOUND`): a command
       compiles every program once and runs it for seconds, so compilation is most of its time.
+      ``ROTORJAX_XLA_OPTIONS=off`` leaves XLA's own defaults; a bad value of it is one line on
+      stderr and exit 2.
     """
-    from ._compile import command_xla_flags
+    from ._compile import CompileOptionsError, command_xla_flags
 
     environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
     environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    try:
+        chosen = command_xla_flags(environ)
+    except CompileOptionsError as exc:
+        print(f"rotorjax: error: {exc}", file=_sys.stderr)
+        raise SystemExit(2) from None
     flags = environ.get("XLA_FLAGS", "")
-    for flag in command_xla_flags():
+    for flag in chosen:
         if flag.split("=")[0] not in flags:  # the user's own setting wins
             flags = f"{flags} {flag}".strip()
     if flags:

@@ -233,15 +233,16 @@ def test_command_process_defaults_keep_the_users_settings(monkeypatch):
     env = {}
     rj._command_environment(env)
     assert env["TF_CPP_MIN_LOG_LEVEL"] == "3" and env["OPENBLAS_NUM_THREADS"] == "1"
-    assert env["XLA_FLAGS"].split() == ["--xla_backend_optimization_level=1", "--xla_cpu_use_fusion_emitters=false"]
+    assert env["XLA_FLAGS"].split() == ["--xla_backend_optimization_level=1"]
     env = {"XLA_FLAGS": "--xla_backend_optimization_level=3 --foo=1", "OPENBLAS_NUM_THREADS": "4"}
     rj._command_environment(env)
     assert env["OPENBLAS_NUM_THREADS"] == "4"
-    assert env["XLA_FLAGS"].split() == [
-        "--xla_backend_optimization_level=3",
-        "--foo=1",
-        "--xla_cpu_use_fusion_emitters=false",
-    ]
+    assert env["XLA_FLAGS"].split() == ["--xla_backend_optimization_level=3", "--foo=1"]
+    env = {"ROTORJAX_XLA_OPTIONS": "off"}  # the way out: XLA's own defaults
+    rj._command_environment(env)
+    assert "XLA_FLAGS" not in env and env["OPENBLAS_NUM_THREADS"] == "1"
+    monkeypatch.delenv("ROTORJAX_XLA_OPTIONS", raising=False)
+    monkeypatch.setattr(cb, "COMPILE_BOUND", (*cb.COMPILE_BOUND, ("xla_future_option", True, (9, 0))))
     monkeypatch.setattr(cb, "_jaxlib_version", lambda: (0, 7))
     assert cb.compile_bound_options() == {"xla_backend_optimization_level": 1}
     monkeypatch.setattr(cb, "_jaxlib_version", lambda: None)
