@@ -26,7 +26,7 @@ a time, so every repetition times rotorjax and ROSS back to back under the same 
     number of values whose gradient is not identically zero is reported beside the total;
     against ROSS `run_critical_speed` (6-DOF model; skipped where --ross-critical-max says).
 
-It writes --out (default benchmarks/results/campbell_vs_ross.json) and prints the README rows.
+It writes --out (default benchmarks/results/campbell_vs_ross.json) and prints the rows of the tables in benchmarks/README.md.
 """
 
 from __future__ import annotations
@@ -296,7 +296,7 @@ def _table(header, body):
 
 
 def readme_rows(rows):
-    """The README's tables, from the rows of one run."""
+    """The tables of benchmarks/README.md, from the rows of one run."""
     s = lambda t: "-" if t is None else (f"{t * 1e3:.1f} ms" if t < 1 else f"{t:.2f} s")
     x = lambda v: "-" if v is None else (f"{v:.0f}x" if v >= 10 else f"{v:.1f}x")
     pair = lambda a, b: f"{a} / {b}"

@@ -143,7 +143,7 @@ def rotor_from_dict(data: dict, *, source: str = "model") -> Rotor:
     """Build and validate a rotor from the TOML model format as a dict.
 
     Arguments:
-        data: the parsed model (see the README for the format; SI units).
+        data: the parsed model (format: docs/model-format.md; SI units).
         source: a name for error messages (the file name).
 
     Returns:
@@ -329,7 +329,7 @@ def _check_supported(bearings, housings, where):
 def load_model(source: str | Path) -> Rotor:
     """Load a rotor from a TOML file path or the name of an embedded example (`"acww1000"`).
 
-    The file format is described in the README ("Model file format"); SI units.
+    The file format is described in docs/model-format.md; SI units.
 
     Raises:
         ModelError: when the file is missing, is not TOML, or describes an invalid model.
