@@ -26,7 +26,8 @@ a time, so every repetition times rotorjax and ROSS back to back under the same 
     number of values whose gradient is not identically zero is reported beside the total;
     against ROSS `run_critical_speed` (6-DOF model; skipped where --ross-critical-max says).
 
-It writes --out (default benchmarks/results/campbell_vs_ross.json) and prints the rows of the tables in benchmarks/README.md.
+It writes --out (default benchmarks/results/campbell_vs_ross.json) and prints the rows of the
+tables in benchmarks/README.md.
 """
 
 from __future__ import annotations
