@@ -62,12 +62,10 @@ def _command_environment(environ) -> None:
 if _is_cli_process():
     _command_environment(_os.environ)
 
-import jax as _jax  # noqa: E402
-
-_jax.config.update("jax_enable_x64", True)
-
-from . import examples  # noqa: E402
+# no process-wide jax_enable_x64: each public function computes in float64 (rotorjax._float64)
+from . import _float64, examples  # noqa: E402
 from ._errors import AnalysisError, ModelError, RotorjaxError  # noqa: E402
+from ._float64 import Float64Error  # noqa: E402
 from .analyses import (  # noqa: E402
     FRF,
     UCS,
@@ -133,6 +131,7 @@ __all__ = [
     "Campbell",
     "CriticalSpeeds",
     "Disk",
+    "Float64Error",
     "Housing",
     "Layer",
     "Material",
@@ -176,3 +175,5 @@ __all__ = [
     "unbalance_response",
     "value_paths",
 ]
+
+_float64.export(globals(), __all__)

@@ -31,8 +31,8 @@ import numpy as np
 # (quadratic in z on a conical element) or second moment (quartic): degree <= 8.
 GAUSS_POINTS = 5
 _gx, _gw = np.polynomial.legendre.leggauss(GAUSS_POINTS)
-GAUSS_XI = jnp.asarray((_gx + 1.0) / 2.0)
-GAUSS_W = jnp.asarray(_gw / 2.0)
+GAUSS_XI = (_gx + 1.0) / 2.0  # numpy float64: a jnp array made at import would follow the
+GAUSS_W = _gw / 2.0  # user's x64 setting (float32 with x64 off)
 
 
 def section_properties(od, idia):

@@ -13,7 +13,7 @@ os.environ["ROTORJAX_CACHE_DIR"] = "off"
 
 jax.config.update("jax_enable_x64", True)
 
-import rotorjax  # noqa: E402  (enables x64 too)
+import rotorjax  # noqa: E402  (leaves x64 as set here: rotorjax._float64)
 
 
 @pytest.fixture(scope="session")

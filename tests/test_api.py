@@ -94,7 +94,7 @@ def test_one_batch_map():
     import rotorjax.identify as rid
 
     assert not hasattr(rid, "batch_map")
-    assert rotorjax.batch_map is rotorjax.analyses.batch_map
+    assert inspect.unwrap(rotorjax.batch_map) is rotorjax.analyses.batch_map  # under its float64 wrapper
 
 
 def test_no_private_cross_package_imports():

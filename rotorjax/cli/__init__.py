@@ -48,6 +48,11 @@ def _enable_compilation_cache():
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    import jax
+
+    # the command's own process: float64 everywhere, its own array code too (a library user's
+    # process keeps its setting: rotorjax._float64)
+    jax.config.update("jax_enable_x64", True)
     parser = build_parser()
     args = parser.parse_args(argv)
     os.environ.setdefault("MPLBACKEND", "Agg")  # figures go to files: no window, no display needed

@@ -8,12 +8,15 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from ..model import Rotor
 
+from .._float64 import float64
+
 _HERE = Path(__file__).parent
 
 #: example name -> model file
 EXAMPLES = {p.stem: p for p in sorted(_HERE.glob("*.toml"))}
 
 
+@float64
 def acww1000() -> Rotor:
     """The ACWW 1000 sugar-centrifuge rotor of Zachwieja,
     "Numerical analysis of vertical rotor dynamics of ACWW 1000 centrifuge":

@@ -28,6 +28,7 @@ Example::
     print(rid.text(result))
 """
 
+from .._float64 import export as _export
 from ._config import ConfigError, Study, load_study, study_from_dict
 from ._fit import (
     ABANDON_AFTER,
@@ -171,3 +172,5 @@ __all__ = [
     "text",
     "to_json",
 ]
+
+_export(globals(), __all__)  # float64 whatever jax_enable_x64 (rotorjax._float64)
