@@ -115,6 +115,9 @@ def ross_side(data, speeds, repeat):
 
 
 def main():
+    import jax
+
+    jax.config.update("jax_enable_x64", True)  # the benchmark's own process: float64 in its own jit too
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--speeds", type=int, default=1000)
     ap.add_argument("--ross-speeds", type=int, default=10)

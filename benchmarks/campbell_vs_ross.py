@@ -413,6 +413,9 @@ def readme_rows(rows):
 
 
 def main():
+    import jax
+
+    jax.config.update("jax_enable_x64", True)  # the benchmark's own process: float64 in its own jit too
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--elements", type=int, nargs="+", default=[24, 96])
     ap.add_argument("--ross-speeds", type=int, nargs="+", default=[50, 10], help="K per element count")

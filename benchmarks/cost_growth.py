@@ -80,6 +80,9 @@ def per_speed(rotor, speeds, reduction, repeats=3):
 
 
 def main():
+    import jax
+
+    jax.config.update("jax_enable_x64", True)  # the benchmark's own process: float64 in its own jit too
     ap = argparse.ArgumentParser()
     ap.add_argument("--elements", type=int, nargs="+", default=[24, 48, 96, 200, 400, 800])
     ap.add_argument("--speeds", type=int, default=1000)

@@ -23,6 +23,8 @@ import jax.numpy as jnp
 
 import rotorjax as rj
 
+jax.config.update("jax_enable_x64", True)  # the benchmark's own process: float64 in its own jit too
+
 
 def main():
     ap = argparse.ArgumentParser()

@@ -126,6 +126,9 @@ def per_iteration(elements: int, iterations: int = 5, starts: int = 8):
 
 
 def main():
+    import jax
+
+    jax.config.update("jax_enable_x64", True)  # the benchmark's own process: float64 in its own jit too
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--studies", nargs="*", help="study file names under identify/ (default: all)")
     ap.add_argument("--elements", nargs="*", type=int, default=[24, 96, 400])
