@@ -224,8 +224,8 @@ def test_a_peak_on_a_flat_curve_is_not_clearly_marked():
     """At FLAT both peaks are reached and are the band's two largest, but they rise only a few
     per cent above their valleys (under the half-power level sqrt(2)): the band check fails and
     says why; the calibrated solution's peaks stand far above theirs."""
-    from rotorjax.identify._measurements import peak_spec
     from rotorjax.identify._peaks import band_peaks
+    from rotorjax.identify.kinds.response_peak import peak_spec
 
     s = rid.load_study(ROOT / "identify" / "acww1000.toml")
     param = rid.parameterise(s.parameters, s.rotor, s.unbalances)

@@ -53,22 +53,6 @@ from ._fit import (
     screen,
     starting_points,
 )
-from ._measurements import (
-    AMPLITUDE,
-    Layout,
-    Measurement,
-    PairingError,
-    check_measurements,
-    critical_speed,
-    describe_pairing,
-    layout,
-    natural_frequency,
-    pair,
-    peak_amplitude,
-    predict,
-    response_peak,
-    spectra,
-)
 from ._parameters import (
     SCALES,
     Parameter,
@@ -94,7 +78,20 @@ from ._study import (
     sensitivity_to_others,
 )
 from ._uncertainty import Uncertainty, analyse, covariance_from_jacobian, jacobian
-from .kinds import KINDS, REGISTRY
+from .kinds import KINDS, REGISTRY, describe_pairing
+from .kinds.critical_speed import critical_speed
+from .kinds.natural_frequency import natural_frequency
+from .kinds.response_peak import AMPLITUDE, peak_amplitude, response_peak
+from .kinds.spectral import (
+    Layout,
+    Measurement,
+    PairingError,
+    check_measurements,
+    layout,
+    pair,
+    predict,
+    spectra,
+)
 
 __all__ = [
     "ABANDONED_REASONS",

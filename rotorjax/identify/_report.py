@@ -8,8 +8,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._measurements import AMPLITUDE, describe_pairing
 from ._study import ACCEPT_PROBABILITY
+from .kinds import describe_pairing, kind_of
 
 if TYPE_CHECKING:
     from ._study import Identification
@@ -71,12 +71,12 @@ def to_json(result: Identification) -> dict:
         p = result.predicted[sl][0]
         entry = {
             "name": m.name,
-            "measured_hz": float(m.hz),
+            "measured_hz": float(m.value),
             "predicted_hz": _num(p),
-            "residual_hz": _num(p - m.hz),
+            "residual_hz": _num(p - m.value),
             "paired_mode": int(k) + 1,
         }
-        if m.kind == AMPLITUDE:
+        if m.unit != "Hz":  # a response amplitude
             entry["unit"] = m.unit
         meas.append(entry)
     unc = result.uncertainty
@@ -189,17 +189,17 @@ def text(result: Identification) -> str:
                 ]
             )
             continue
-        r = result.predicted[sl][0] - m.hz
+        r = result.predicted[sl][0] - m.value
         # Hz, or micro-units for a response amplitude (marked "um", "um/s", "um/s^2")
-        f, u = (1e6, " u" + m.unit) if m.kind == AMPLITUDE else (1.0, "")
+        f, u = (1e6, " u" + m.unit) if m.unit != "Hz" else (1.0, "")
         rows.append(
             [
                 m.name,
                 m.describe(),
-                f"{f * m.hz:.4f} +- {f * m.sigma_hz:g}{u}",
+                f"{f * m.value:.4f} +- {f * m.sigma:g}{u}",
                 f"{f * result.predicted_start[sl][0]:.4f}{u}",
                 f"{f * result.predicted[sl][0]:.4f}{u}",
-                f"{f * r:+.4f}{u} ({r / m.sigma_hz:+.2f} sigma)",
+                f"{f * r:+.4f}{u} ({r / m.sigma:+.2f} sigma)",
                 describe_pairing(m, int(result.position[i]), result.whirl[i]),
             ]
         )
@@ -352,13 +352,10 @@ def plots(result: Identification, directory: str | Path, *, max_rpm: float | Non
     prob = result.problem
     par = prob.parameterisation
     # speeds and frequencies only (the curves have their own figures)
-    ms = [m for m in prob.measurements if m.kind != AMPLITUDE and m.size == 1]
-    top = max(
-        [m.rpm for m in ms if m.kind == "natural_frequency"]
-        + [60.0 * m.hz / 1.0 for m in ms if m.kind != "natural_frequency"]
-        + [float(np.max(m.rpm)) for m in prob.measurements if m.size != 1]
-        + [100.0]
-    )
+    points = [(m, kind_of(m).campbell_point(m)) for m in prob.measurements]
+    points = [(m, p) for m, p in points if p is not None]
+    ms = [m for m, _ in points]
+    top = max([p[0] for _, p in points] + [float(np.max(m.rpm)) for m in prob.measurements if m.size != 1] + [100.0])
     max_rpm = max_rpm or 1.25 * top
     rpm = np.linspace(0.0, max_rpm, 121)
     out = plot_files(directory)[: len(PLOT_FILES)]
@@ -371,15 +368,11 @@ def plots(result: Identification, directory: str | Path, *, max_rpm: float | Non
         cs = critical_speeds(rotor, max_rpm=max_rpm)
         plot_campbell(c, cs, ax=ax, title=title)
         fmax = max(fmax, float(np.nanmax(np.asarray(c.frequency_hz))))
-        for m in ms:
-            if m.kind == "natural_frequency":
-                x = m.rpm
-            else:
-                x = 60.0 * m.hz
+        for m, (x, y) in points:
             ax.errorbar(
                 [x],
-                [m.hz if m.kind == "natural_frequency" else m.order * m.hz],
-                yerr=[2 * m.sigma_hz],
+                [y],
+                yerr=[2 * m.sigma],
                 fmt="s",
                 color="k",
                 ms=6,
@@ -387,9 +380,9 @@ def plots(result: Identification, directory: str | Path, *, max_rpm: float | Non
             )
         ax.plot([], [], "s", color="k", label="measured (2 sigma)")
         ax.legend(loc="upper left", fontsize=8)
-    top_hz = max([fmax] + [m.hz for m in ms]) * 1.1
+    top_hz = max([fmax] + [m.value for m in ms]) * 1.1
     for ax in axes:
-        ax.set_ylim(0, min(top_hz, 3 * max([m.hz for m in ms] + [fmax / 3]) + 10))
+        ax.set_ylim(0, min(top_hz, 3 * max([m.value for m in ms] + [fmax / 3]) + 10))
     fig.suptitle(f"{result.study.title or result.study.source}: {'converged' if result.converged else 'NOT converged'}")
     fig.tight_layout()
     fig.savefig(out[0])

@@ -35,20 +35,12 @@ from ._fit import (
     screen,
     starting_points,
 )
-from ._measurements import (
-    Layout,
-    PairingError,
-    check_measurements,
-    describe_pairing,
-    empty_pairing,
-    no_peak_error,
-    pair,
-    peak_spec,
-    spectra,
-)
 from ._parameters import Parameterisation, parameterise
 from ._peaks import QUANTITIES, band_peaks
 from ._uncertainty import Uncertainty, analyse
+from .kinds import describe_pairing, kind_of
+from .kinds.response_peak import peak_spec
+from .kinds.spectral import Layout, PairingError, check_measurements, nearest, pair, spectra
 
 #: |d chi-square / d z| (z: the fitted coordinate) above which a bound at the fit counts as binding
 BINDING_GRADIENT = 1e-6
@@ -150,36 +142,8 @@ class Problem:
         natural frequency or critical speed (of the named whirl; not one-to-one, so a lower
         bound of the paired loss); response peaks as always (searched in their window). What
         the global screen evaluates at thousands of candidates in one call."""
-        lay = self.layout
-        sub = self.plan.spectral
-        sp = spectra(self.rotor_at(z), lay, self.unbalance_at(z), self.reduction)
-        meas = jnp.asarray(self.measured)[self.plan.spectral_rows]
-        hz = jnp.zeros(len(sub))
-        if lay.freq_index:
-            f, w, _ = sp["freq"]
-            g = np.asarray(lay.freq_group)
-            ii = np.asarray(lay.freq_index)
-            fixed = np.array([min(sub[i].mode or 0, f.shape[1]) - 1 for i in lay.freq_index], dtype=np.int32)
-            fw = jnp.asarray(lay.freq_whirl)[:, None]
-            allowed = (fw == 0) | (w[g] == fw)
-            dist = jnp.where(allowed, jnp.abs(f[g] - meas[ii][:, None]), jnp.inf)
-            idx = jnp.where(jnp.asarray(fixed) >= 0, jnp.asarray(fixed), jnp.argmin(dist, axis=1))
-            sel = jnp.take_along_axis(f[g], idx[:, None], axis=1)[:, 0]
-            sel = jnp.where(jnp.any(allowed, axis=1) | (jnp.asarray(fixed) >= 0), sel, jnp.nan)
-            hz = hz.at[ii].set(sel)
-        if lay.crit_index:
-            c, cw = sp["crit"]
-            g = np.asarray(lay.crit_group)
-            ii = np.asarray(lay.crit_index)
-            want = jnp.asarray(lay.crit_whirl)[:, None]
-            allowed = jnp.isfinite(c[g]) & ((want == 0) | (cw[g] == want))
-            dist = jnp.where(allowed, jnp.abs(c[g] - meas[ii][:, None]), jnp.inf)
-            sel = jnp.take_along_axis(c[g], jnp.argmin(dist, axis=1)[:, None], axis=1)[:, 0]
-            hz = hz.at[ii].set(jnp.where(jnp.any(allowed, axis=1), sel, jnp.nan))
-        if lay.peak_index:
-            ph, pa, _, _ = sp["peak"]
-            g = np.asarray(lay.peak_group)
-            hz = hz.at[np.asarray(lay.peak_index)].set(jnp.where(jnp.asarray(lay.peak_amplitude), pa[g], ph[g]))
+        sp = spectra(self.rotor_at(z), self.layout, self.unbalance_at(z), self.reduction)
+        hz = nearest(sp, self.layout, self.plan.spectral, jnp.asarray(self.measured)[self.plan.spectral_rows])
         rows, _ = kinds.predict(self.plan, self.rotor_at(z), self.unbalance_at(z), None, self.reduction, spectral=False)
         rows = rows.at[self.plan.spectral_rows].set(hz)
         r = kinds.weighted(self.plan, rows, jnp.asarray(self.measured))
@@ -246,7 +210,7 @@ class Problem:
 
         Raises PairingError also for a response peak or curve on a model without damping
         (every bearing c = 0 there): its run-up peaks are infinite (use critical speeds)."""
-        responses = [self.plan.spectral[i] for i in self.layout.peak_index]
+        responses = [m for m in self.plan.spectral if kind_of(m).needs_damping]
         responses += [self.measurements[i] for i in self.plan.response_index]
         if responses:
             rotor = self.parameterisation.apply(self.rotor, jnp.asarray(u, dtype=float))
@@ -259,20 +223,19 @@ class Problem:
                     'the bearings damping or use kind = "critical_speed"'
                 )
         lay = self.layout
-        if not (lay.freq_index or lay.crit_index):
+        if not lay.pairs:
             # response peaks only: nothing to pair (each peak is searched in its window at every
             # iterate), so no program of its own; that the model at u has every peak is read off
             # the full-model evaluation that every check after a fit runs (`evaluate_and_jacobian_z`)
-            pairing = empty_pairing()
-            if not (check and lay.peak_index):
+            pairing = {}
+            if not (check and lay.parts):
                 return pairing, (0,) * len(self.measurements)
             z = self.parameterisation.natural_from_u(jnp.asarray(u, dtype=float))
             e = self.full_model.evaluate_and_jacobian_z(z, self.data(pairing))
             hz, pos = np.asarray(e.predicted), np.asarray(e.position)
-            for j in lay.peak_index:
-                i = self.plan.spectral_index[j]
+            for i, m in zip(self.plan.spectral_index, self.plan.spectral):
                 if not np.all(np.isfinite(hz[self.plan.slices[i]])):
-                    raise no_peak_error(self.plan.spectral[j])
+                    raise kind_of(m).missing(m)
             return pairing, tuple(int(k) for k in pos)
         pairing, start = pair(self.spectra_u(jnp.asarray(u, dtype=float)), self.plan.spectral, lay)
         full = [0] * len(self.measurements)
@@ -296,7 +259,7 @@ FIT_BASIS_TOLERANCE_SIGMA = 0.01
 
 def fit_basis(rotor: Rotor, lay: Layout, *, structure: str | None = None) -> int | str:
     """Basis size of the reduced model used inside fits: the smallest whose model has 4 modes
-    more than the fit computes (`Layout.count`), or "full" for small models (fewer than
+    more than the fit computes (`Modes.count` of the natural frequencies), or "full" for small models (fewer than
     `FIT_BASIS_MIN_DOF` DOFs), when no basis would be smaller than half the model, and when
     the full model is the cheaper one: critical speeds (one pencil of the DOFs' size) and
     natural frequencies at rest of an undamped rotor (the real pencil K q = w^2 M q) cost less
@@ -309,11 +272,13 @@ def fit_basis(rotor: Rotor, lay: Layout, *, structure: str | None = None) -> int
     from ..reduction import capacity, max_size
 
     solver = structure or choose_solver(rotor, None)
-    spinning = [s for s in lay.speeds if s != 0.0 or not solver_path(solver).real_at_rest]
+    modes = lay.part("freq")  # `natural_frequency.Modes`: the speeds and the modes per speed
+    speeds = modes.speeds if modes is not None else ()
+    spinning = [s for s in speeds if s != 0.0 or not solver_path(solver).real_at_rest]
     if rotor.n_dof < FIT_BASIS_MIN_DOF or not spinning:
         return "full"
     for m in range(2, max_size(rotor, solver) // 2 + 1):
-        if capacity(rotor, solver, m) >= lay.count + 4:
+        if capacity(rotor, solver, m) >= modes.count + 4:
             return m
     return "full"
 
@@ -1091,7 +1056,7 @@ def _message(
         if m.size == 1:
             p = hz[s][0]
             missed.append(
-                f"{m.name!r} {p:.4g} {m.unit} vs measured {m.hz:.4g} {m.unit} ({(p - m.hz) / m.sigma_hz:+.1f} sigma)"
+                f"{m.name!r} {p:.4g} {m.unit} vs measured {m.value:.4g} {m.unit} ({(p - m.value) / m.sigma:+.1f} sigma)"
             )
         else:
             missed.append(

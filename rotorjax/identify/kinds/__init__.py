@@ -5,7 +5,7 @@ itself for reports (`describe`, `describe_pairing`, `unit`) and belongs to a fam
 predicts it:
 
 * "spectral": natural frequencies, critical speeds, run-up peaks (and their amplitudes), one
-  number each, batched across measurements in `rotorjax.identify._measurements`;
+  number each, batched across measurements (`spectral`, which lists its kinds);
 * "response": run-up curves, from one forced-response solve over all their speeds, and
   transfer functions (FRFs), one solve each (`_response`);
 * "direct": a measurement that predicts its own rows (`m.predict_rows(rotor)`: mode shapes).
@@ -14,19 +14,20 @@ Every measurement contributes residual *rows*: `size` of them, with measured val
 deviations and a flag for rows that are angles (their difference is wrapped). `make_plan`
 lays the rows of a list of measurements out once; `predict` gives the predicted rows and the
 paired positions. The config loader, the fit and the reports iterate over these; adding a
-kind means one module here and one line in `REGISTRY`.
+kind means one module here and one line in `REGISTRY` (a spectral kind: in `spectral.KINDS`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import jax.numpy as jnp
 import numpy as np
 
-from .. import _measurements as _spectral
 from .._tables import ConfigError
-from . import _response, critical_speed, frf, mode_shape, natural_frequency, response_curve, response_peak
+from . import _response, frf, mode_shape, response_curve
+from . import spectral as _spectral
 from ._base import COMMON_KEYS, Kind
 from ._plots import FILES as FIGURE_FILES
 from ._plots import plots as figures
@@ -34,10 +35,7 @@ from ._plots import plots as figures
 REGISTRY = {
     k.name: k
     for k in (
-        natural_frequency.KIND,
-        critical_speed.KIND,
-        response_peak.KIND,
-        response_peak.AMPLITUDE_KIND,
+        *_spectral.KINDS,
         response_curve.KIND,
         frf.KIND,
         mode_shape.KIND,
@@ -69,11 +67,16 @@ def allowed_keys() -> tuple:
     return tuple(out)
 
 
+def describe_pairing(measurement: Any, position: int, whirl_code: int | None = None) -> str:
+    """'mode 3 (forward) at 1800 rpm' / 'critical speed 2 (backward), 1X' for reports."""
+    return kind_of(measurement).describe_pairing(measurement, position, whirl_code)
+
+
 def rows_of(m):
     """(measured, sigma, wrap) rows of one measurement."""
     if hasattr(m, "rows_measured"):
         return m.rows_measured, m.rows_sigma, m.rows_wrap
-    return np.array([m.hz]), np.array([m.sigma_hz]), np.array([False])
+    return np.array([m.value]), np.array([m.sigma]), np.array([False])
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -90,8 +90,8 @@ def _peaks_figure(result, directory):
     import jax.numpy as jnp
     import matplotlib.pyplot as plt  # the user's backend; figures are saved and closed
 
-    from .._measurements import peak_spec
     from .._peaks import QUANTITIES, band_peaks, curve_on_grid
+    from .response_peak import peak_spec
 
     prob = result.problem
     par = prob.parameterisation
