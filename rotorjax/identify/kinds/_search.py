@@ -36,6 +36,7 @@ from ..._compile import compile_bound_jit
 from .._fit import FitOptions, fit
 from .._parameters import unbalance_path
 from . import _response
+from ._plan import predict, weighted
 
 #: screening candidates per projected parameter (at least MIN_SCREEN)
 SCREEN_PER_PARAMETER = 64
@@ -94,8 +95,6 @@ def _projected(problem, cols, kept):
     """evaluate(u_kept, data) -> (residuals, values x, kg_m (U,), phase_deg (U,)) with the
     unbalances solved linearly (one forced-response solve per evaluation), and residuals(u_kept,
     data), its first part."""
-    from . import predict, weighted
-
     par = problem.parameterisation
     plan = problem.plan
     kept = np.asarray(kept)
