@@ -14,7 +14,7 @@ import scipy.stats
 
 import rotorjax.identify as rid
 from rotorjax.cli import main
-from rotorjax.identify._study import mirror_permutation
+from rotorjax.identify._solutions import mirror_permutation
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))

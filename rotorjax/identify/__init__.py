@@ -28,6 +28,7 @@ Example::
     print(rid.text(result))
 """
 
+from ._band import band_check
 from ._config import ConfigError, Study, load_study, study_from_dict
 from ._fit import (
     ABANDON_AFTER,
@@ -65,18 +66,10 @@ from ._parameters import (
     parameterise,
 )
 from ._peaks import QUANTITIES, PeakSpec, band_peaks, peak_speed
+from ._problem import Problem, fit_basis, make_problem, sensitivity_to_others
 from ._report import PLOT_FILES, plot_files, plots, text, to_json
-from ._study import (
-    ACCEPT_PROBABILITY,
-    Identification,
-    Problem,
-    band_check,
-    fit_basis,
-    identify,
-    make_problem,
-    mirror_permutation,
-    sensitivity_to_others,
-)
+from ._solutions import mirror_permutation
+from ._study import ACCEPT_PROBABILITY, Identification, identify
 from ._uncertainty import Uncertainty, analyse, covariance_from_jacobian, jacobian
 from .kinds import KINDS, REGISTRY, describe_pairing
 from .kinds.critical_speed import critical_speed
