@@ -9,7 +9,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import kinds
-from ._fit import CONVERGED_REASONS, cluster
+from ._fit import CONVERGED_REASONS
+from ._global import cluster
 from ._parameters import Parameterisation
 from .kinds.spectral import PairingError
 

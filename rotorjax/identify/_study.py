@@ -15,21 +15,8 @@ import numpy as np
 
 from . import kinds
 from ._band import band_check, best_in_band
-from ._fit import (
-    ABANDONED_REASONS,
-    CONVERGED_REASONS,
-    PROGRESS,
-    REASONS,
-    FitOptions,
-    chi2_quantile,
-    default_candidates,
-    default_starts,
-    design_u,
-    distinct_best,
-    fit,
-    screen,
-    starting_points,
-)
+from ._fit import ABANDONED_REASONS, CONVERGED_REASONS, PROGRESS, REASONS, FitOptions, fit, starting_points
+from ._global import chi2_quantile, default_candidates, default_starts, design_u, distinct_best, screen
 from ._parameters import parameterise
 from ._problem import FIT_BASIS_TOLERANCE_SIGMA, Problem, make_problem, sensitivity_to_others
 from ._solutions import distinct_solutions
