@@ -16,6 +16,9 @@ moment: a static unbalance). The steady state solves
 
 at every speed. Amplitudes are zero-to-peak; a phase phi means x(t) = |X| cos(Omega t + phi),
 measured like the unbalance phase (the response lags the unbalance by phase - phi).
+
+Over 600 lines because the forced-response solve and its result type are being split out in
+another change (issue 20); this line goes with that split.
 """
 
 from __future__ import annotations
