@@ -24,6 +24,11 @@ fixed). Eigenvectors feed values through the reduced bases of `rotorjax.reductio
 their M- and K-orthonormalisation): with these tangents a reduced result's derivative is the
 exact derivative of the reduced value, so it agrees with a finite difference of the same call.
 Mode shapes are differentiable the same way; whirl labels and tracking are discrete.
+
+Over 600 lines because the solver paths are one unit: each path's factorisation, solve and
+critical speeds, and the registry that picks one (`SolverPath`, `solver_path`), sit together
+so that no other module tests a solver's name (`tests/test_eigen.py` checks that only this file
+does); the derivative rules (about 100 lines) could move to a module of their own.
 """
 
 from __future__ import annotations

@@ -3,6 +3,10 @@
 The module leaves matplotlib's backend alone (inline in a notebook, a window on a desktop, Agg
 on a headless machine); the `rotorjax` command line draws with Agg. Functions given a `path`
 save the figure there and close it; without one they return it open.
+
+Over 600 lines because it is a flat list of independent figure functions, one or two per
+analysis, sharing only `_save` and the whirl colours: a reader finds one by its name, and a
+split would sort them into groups no caller needs.
 """
 
 from __future__ import annotations
