@@ -29,6 +29,7 @@ Example::
 """
 
 from .._float64 import export as _export
+from ._band import band_check
 from ._config import ConfigError, Study, load_study, study_from_dict
 from ._fit import (
     ABANDON_AFTER,
@@ -36,39 +37,25 @@ from ._fit import (
     ABANDON_WINDOW,
     ABANDONED_REASONS,
     CONVERGED_REASONS,
-    EDGE,
     OPTIMIZERS,
     REASONS,
     FitOptions,
     FitResult,
     LevenbergMarquardtState,
+    fit,
+    levenberg_marquardt,
+    starting_points,
+)
+from ._global import (
+    EDGE,
     chi2_quantile,
     cluster,
     default_candidates,
     default_starts,
     design_u,
     distinct_best,
-    fit,
     latin_hypercube,
-    levenberg_marquardt,
     screen,
-    starting_points,
-)
-from ._measurements import (
-    AMPLITUDE,
-    Layout,
-    Measurement,
-    PairingError,
-    check_measurements,
-    critical_speed,
-    describe_pairing,
-    layout,
-    natural_frequency,
-    pair,
-    peak_amplitude,
-    predict,
-    response_peak,
-    spectra,
 )
 from ._parameters import (
     SCALES,
@@ -82,20 +69,25 @@ from ._parameters import (
     parameterise,
 )
 from ._peaks import QUANTITIES, PeakSpec, band_peaks, peak_speed
+from ._problem import Problem, fit_basis, make_problem, sensitivity_to_others
 from ._report import PLOT_FILES, plot_files, plots, text, to_json
-from ._study import (
-    ACCEPT_PROBABILITY,
-    Identification,
-    Problem,
-    band_check,
-    fit_basis,
-    identify,
-    make_problem,
-    mirror_permutation,
-    sensitivity_to_others,
-)
+from ._solutions import mirror_permutation
+from ._study import ACCEPT_PROBABILITY, Identification, identify
 from ._uncertainty import Uncertainty, analyse, covariance_from_jacobian, jacobian
-from .kinds import KINDS, REGISTRY
+from .kinds import KINDS, REGISTRY, describe_pairing
+from .kinds.critical_speed import critical_speed
+from .kinds.natural_frequency import natural_frequency
+from .kinds.response_peak import AMPLITUDE, peak_amplitude, response_peak
+from .kinds.spectral import (
+    Layout,
+    Measurement,
+    PairingError,
+    check_measurements,
+    layout,
+    pair,
+    predict,
+    spectra,
+)
 
 __all__ = [
     "ABANDONED_REASONS",
