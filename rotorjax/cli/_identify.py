@@ -14,14 +14,18 @@ from ._io import OutputExists, add_force, check_writable, out, write_json
 def register(sub):
     p = sub.add_parser(
         "identify",
-        help="fit model values to measured natural frequencies / critical speeds / run-up peaks",
-        description="Fit bearing stiffnesses, disk inertias or any model value to measured "
-        "resonances and run-up (unbalance response) peaks, with uncertainty and an identifiability report.",
+        help="fit model values to measurements (frequencies, critical speeds, run-up peaks, curves, FRFs, mode shapes)",
+        description="Fit bearing stiffnesses, disk inertias or any model value to measured natural frequencies, "
+        "critical speeds, run-up peaks, run-up curves, FRFs and mode shapes (the study file's [[measurement]] kinds), "
+        "with uncertainty and an identifiability report.",
     )
     p.add_argument("config", help="identification config (TOML), e.g. identify/acww1000.toml")
     p.add_argument("--json", metavar="FILE", help="write the result as JSON ('-' for stdout)")
     p.add_argument(
-        "--plot", metavar="DIR", help="write Campbell before/after, convergence and posterior figures into DIR"
+        "--plot",
+        metavar="DIR",
+        help="write the report's figures into DIR (Campbell, convergence and posterior; Bode / FRF before-after "
+        "for curve measurements)",
     )
     p.add_argument(
         "--quiet",
