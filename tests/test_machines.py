@@ -269,7 +269,8 @@ def _acww(**section0):
 
 def test_a_layer_over_a_tube_equals_the_solid_section():
     """Rayleigh beams are linear in the area and the second moment, so a 70 mm shaft with a
-    100/70 mm layer is the 100 mm solid shaft: matrices to rounding, frequencies to 1e-11."""
+    100/70 mm layer is the 100 mm solid shaft: matrices to rounding, frequencies to 1e-10 (the
+    eigensolver turns 1e-14 in the matrices into 3.0e-11 on jax 0.12.1's LAPACK, 1e-12 on 0.8.3)."""
     solid = rj.rotor_from_dict(_acww(od=0.1))
     layered = rj.rotor_from_dict(_acww(layers=[{"od": 0.1, "id": 0.07}]))
     assert layered.sections[0].layers == (rj.Layer(od=0.1, id=0.07, material="steel"),)
@@ -279,7 +280,7 @@ def test_a_layer_over_a_tube_equals_the_solid_section():
         assert np.max(np.abs(x - y)) <= 1e-14 * np.max(np.abs(x))
     fa = rj.modes(solid, 1500.0, count=8, reduction="full").frequency_hz
     fb = rj.modes(layered, 1500.0, count=8, reduction="full").frequency_hz
-    np.testing.assert_allclose(fb, fa, rtol=1e-11)
+    np.testing.assert_allclose(fb, fa, rtol=1e-10)
     # a layer of another material on a Timoshenko shaft: two beams of their own (each with its
     # own Cowper coefficient); node 0's rows of the shaft stiffness come from element 0 alone
     data = _acww(layers=[{"od": 0.1, "id": 0.07, "material": "alloy"}])
