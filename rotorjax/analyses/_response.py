@@ -17,8 +17,9 @@ moment: a static unbalance). The steady state solves
 at every speed. Amplitudes are zero-to-peak; a phase phi means x(t) = |X| cos(Omega t + phi),
 measured like the unbalance phase (the response lags the unbalance by phase - phi).
 
-Over 600 lines because the forced-response solve and its result type are being split out in
-another change (issue 20); this line goes with that split.
+Over 600 lines because it holds the unbalance response with its result type (run-up curves,
+peaks, orbits, phase) and the separation margins; the solve itself is `rotorjax.forced`.
+Splitting the result type into a module of its own is the next step (issue 20).
 """
 
 from __future__ import annotations
