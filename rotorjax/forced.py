@@ -90,27 +90,6 @@ def _layout(n_nodes: int, plane_size: int) -> tuple:
     return p, h, np.argsort(np.concatenate([p, h]))
 
 
-def _take(X, axis: int, n_nodes: int, plane_size: int) -> tuple:
-    """X's entries along `axis` (the global ordering) split into the shaft DOFs node by node
-    (4 n) and the housing DOFs (H), as `node_order` and `housing_order` would index them, by
-    slices and reshapes (no gather: less to compile and to run)."""
-    X = jnp.moveaxis(X, axis, -1)
-    n2, lead = 2 * n_nodes, X.shape[:-1]
-    a, b = X[..., :n2].reshape(*lead, n_nodes, 1, 2), X[..., plane_size : plane_size + n2].reshape(*lead, n_nodes, 1, 2)
-    shaft = jnp.concatenate([a, b], axis=-2).reshape(*lead, 2 * n2)
-    house = jnp.concatenate([X[..., n2:plane_size], X[..., plane_size + n2 :]], axis=-1)
-    return jnp.moveaxis(shaft, -1, axis), jnp.moveaxis(house, -1, axis)
-
-
-def _put(shaft, house, axis: int, plane_size: int):
-    """The inverse of `_take`: the global ordering along `axis` from its two parts."""
-    shaft, house = jnp.moveaxis(shaft, axis, -1), jnp.moveaxis(house, axis, -1)
-    lead, n_nodes, H = shaft.shape[:-1], shaft.shape[-1] // 4, house.shape[-1] // 2
-    planes = shaft.reshape(*lead, n_nodes, 2, 2)
-    a, b = (planes[..., k, :].reshape(*lead, 2 * n_nodes) for k in (0, 1))
-    return jnp.moveaxis(jnp.concatenate([a, house[..., :H], b, house[..., H:]], axis=-1), -1, axis)
-
-
 def is_block_tridiagonal(rotor: Rotor) -> bool:
     """True when K, M, C and G of `rotor` are block tridiagonal node by node: a structural
     fact (no assembly), since beam elements couple neighbouring nodes and disks act at one;
@@ -218,11 +197,11 @@ class Banded:
     @classmethod
     def of(cls, A: ArrayLike, n_nodes: int, plane_size: int) -> Banded:
         """The (N, N) matrix A (global ordering) in this form (S = 1)."""
-        n = n_nodes
-        rows_s, rows_h = _take(jnp.asarray(A), 0, n, plane_size)
-        (ss, sh), (hs, hh) = (_take(r, 1, n, plane_size) for r in (rows_s, rows_h))
-        T = ss.reshape(n, 4, n, 4).transpose(0, 2, 1, 3).reshape(n * n, 4, 4)  # block (i, j) at i n + j
-        parts = (T[0 :: n + 1], T[n :: n + 1], T[1 :: n + 1], sh, hs, hh)  # (i, i), (i+1, i), (i, i+1)
+        p, h, _ = _layout(n_nodes, plane_size)
+        A = jnp.asarray(A)
+        T = A[np.ix_(p, p)].reshape(n_nodes, 4, n_nodes, 4).transpose(0, 2, 1, 3)
+        i = np.arange(n_nodes)
+        parts = (T[i, i], T[i[1:], i[:-1]], T[i[:-1], i[1:]], A[np.ix_(p, h)], A[np.ix_(h, p)], A[np.ix_(h, h)])
         return cls(*(x[None] for x in parts), plane_size=plane_size)
 
     @property
@@ -231,12 +210,13 @@ class Banded:
 
     def _split(self, F):
         """F (S, N, R) global -> (shaft rows node by node (n, S, 4, R), housing rows (S, H, R))."""
+        p, h, _ = _layout(self.n_nodes, self.plane_size)
         F = jnp.broadcast_to(F, (self.diag.shape[0], *F.shape[1:]))
-        fs, fh = _take(F, 1, self.n_nodes, self.plane_size)
-        return _to_nodes(fs), fh
+        return _to_nodes(F[:, p, :]), F[:, h, :]
 
     def _join(self, xs, xh):
-        return _put(_from_nodes(xs), xh, 1, self.plane_size)
+        _, _, inverse = _layout(self.n_nodes, self.plane_size)
+        return jnp.concatenate([_from_nodes(xs), xh], axis=1)[:, inverse, :]
 
     def _bands(self):
         """(d, l, u) with the nodes leading, l and u padded to n blocks (zero at the ends)."""
