@@ -29,9 +29,9 @@ from test_identify import model_toml, small_model_dict
 
 import rotorjax as rj
 import rotorjax.identify as rid
-from rotorjax import forced as _solve
 from rotorjax.cli import main
 from rotorjax.identify._parameters import parameterise
+from rotorjax.identify.kinds import _solve
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "identify" / "data"))

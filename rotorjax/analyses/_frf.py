@@ -8,8 +8,7 @@ state q(t) = Re(H(w) F e^{i w t}) with the receptance
 the same dynamic stiffness as the unbalance response (`rotorjax.analyses._response`) with the
 excitation frequency w decoupled from the spin; speed-dependent bearing coefficients are taken
 at the spin speed (as ROSS does for a speed axis). Inputs and outputs are lateral displacements
-`x` or `y` at nodes; all frequencies are one call of the forced-response kernel
-(`rotorjax.forced`: node by node where the model allows it).
+`x` or `y` at nodes; every frequency is one linear solve, all of them one vmapped call.
 """
 
 from __future__ import annotations
@@ -23,7 +22,7 @@ import numpy as np
 
 from .._errors import AnalysisError
 from .._pytree import pytree_dataclass, static
-from ..forced import forced_system
+from ..assembly import assemble
 from ..model import Rotor
 from ._common import ArrayLike, is_concrete, rpm_to_rad_s
 from ._response import DIRECTIONS, _abs, _angle, node_index
@@ -94,10 +93,16 @@ def _dofs(rotor: Rotor, points, name: str):
 
 @partial(jax.jit, static_argnames=("in_dir", "out_dir"))
 def _frf(rotor, rpm, hz, in_at, out_at, in_dofs, out_dofs, in_dir, out_dir):
-    # unit forces at the inputs; speed-dependent bearings at the spin speed (the kernel's rule)
-    B = jnp.zeros((rotor.n_dof, in_dofs.shape[0]), dtype=complex).at[in_dofs, jnp.arange(in_dofs.shape[0])].set(1.0)
-    D = forced_system(rotor).operator(2 * jnp.pi * hz, rpm_to_rad_s(rpm))
-    H = D.solve(B[None])[:, out_dofs, :]
+    s = assemble(rotor, rpm)  # speed-dependent bearings at the spin speed
+    M, C, G, K = (x.astype(complex) for x in (s.M, s.C, s.G, s.K))
+    spin = rpm_to_rad_s(rpm)
+    B = jnp.zeros((K.shape[0], in_dofs.shape[0]), dtype=complex).at[in_dofs, jnp.arange(in_dofs.shape[0])].set(1.0)
+
+    def one(w):
+        D = K - w**2 * M + 1j * w * (C + spin * G)
+        return jnp.linalg.solve(D, B)[out_dofs, :]
+
+    H = jax.vmap(one)(2 * jnp.pi * hz)
     return FRF(
         rpm=jnp.asarray(rpm, dtype=float),
         hz=hz,

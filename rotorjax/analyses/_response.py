@@ -1,4 +1,4 @@
-"""Steady-state synchronous unbalance response over a speed grid (one compiled call).
+"""Steady-state synchronous unbalance response over a speed grid (one compiled, vmapped call).
 
 Conventions (see `rotorjax.assembly` for the DOF ordering and `rotorjax.model` for the axes):
 spin is +Omega about +z; the rotor's angle at time t is Omega t from +x towards +y. An
@@ -35,7 +35,8 @@ import numpy as np
 from .._errors import AnalysisError
 from .._pytree import pytree_dataclass
 from .._validate import node_on_shaft
-from ..forced import forced_system, synchronous_derivatives
+from ..assembly import assemble
+from ..eigen import speed_dependent_factors
 from ..model import Rotor, warn_outside_tables
 from ._common import ArrayLike, is_concrete, rad_s_to_rpm, rpm_to_rad_s
 
@@ -392,9 +393,23 @@ def response_to_unbalance_arrays(
     """`unbalance_response` with the unbalances as arrays (positions `at` in m, amounts `kg_m` in
     kg m, phases in degrees, each (U,)) so that amounts and phases can be traced (fitted)."""
     U = unbalance_force(rotor, at, kg_m, phase_deg)
-    w = rpm_to_rad_s(rpm)
-    # the forced-response kernel at every speed at once (node by node where the model allows)
-    q = forced_system(rotor).operator(w, w).solve((w**2)[:, None, None] * U[None, :, None])[..., 0]
+    if rotor.speed_dependent:
+        sd = speed_dependent_factors(rotor, "general")  # matrices without the tables, once
+
+        def matrices(w):
+            s = sd.matrices(w * (30.0 / jnp.pi))
+            return (x.astype(complex) for x in (s.M, s.C, s.G, s.K))
+    else:
+        s = assemble(rotor)
+        fixed = tuple(x.astype(complex) for x in (s.M, s.C, s.G, s.K))
+        matrices = lambda w: fixed
+
+    def one(w):
+        M, C, G, K = matrices(w)
+        D = K - w**2 * M + 1j * w * (C + w * G)
+        return jnp.linalg.solve(D, w**2 * U)
+
+    q = jax.vmap(one)(rpm_to_rad_s(rpm))
     return UnbalanceResponse(
         rpm=rpm,
         q=q,
@@ -413,9 +428,8 @@ def unbalance_response(
     """Steady-state synchronous response of `rotor` to one or more unbalances over `rpm`.
 
     Solves (K - Omega^2 M + i Omega (C + Omega G)) Q = Omega^2 U at every speed in one
-    compiled call of the forced-response kernel (`rotorjax.forced`: node by node where the
-    supports allow it, no loop over speeds; speed-dependent bearings with their coefficients
-    at each speed); see the module docstring for the sign conventions.
+    compiled, vmapped call (no loop over speeds; speed-dependent bearings with their
+    coefficients at each speed); see the module docstring for the sign conventions.
     Works under jit, vmap and grad (with respect to any model value, the
     unbalance amounts and phases; positions pick nodes and have no derivative).
 
@@ -540,32 +554,35 @@ class SeparationMargins:
 
 
 def _curve_fn(rotor, U, probe_node, of):
-    """(p, derivs): p(Omega), the squared run-up curve at the probe (|X|^2, |Y|^2 or major^2),
-    and derivs(Omega) = (p, p', p'') (d/dOmega; X and its speed derivatives from one
-    factorisation, `rotorjax.forced.synchronous_derivatives`)."""
-    fs = forced_system(rotor)  # assembled once, solved at every Omega asked for
+    """p(Omega): the squared run-up curve at the probe (|X|^2, |Y|^2 or major^2)."""
+    if rotor.speed_dependent:
+        sd = speed_dependent_factors(rotor, "general")  # matrices without the tables, once
+
+        def matrices(w):
+            s = sd.matrices(rad_s_to_rpm(w))
+            return (x.astype(complex) for x in (s.M, s.C, s.G, s.K))
+    else:
+        s = assemble(rotor)
+        fixed = tuple(x.astype(complex) for x in (s.M, s.C, s.G, s.K))
+        matrices = lambda w: fixed
     n1 = rotor.plane_size
 
-    def curve(X, Y):
+    def p(w):
+        M, C, G, K = matrices(w)
+        Q = jnp.linalg.solve(K - w**2 * M + 1j * w * (C + w * G), w**2 * U)
+        X, Y = Q[2 * probe_node], Q[n1 + 2 * probe_node]
         if of == "x":
             return jnp.real(X * jnp.conj(X))
         if of == "y":
             return jnp.real(Y * jnp.conj(Y))
         return orbit_of(X, Y).major ** 2
 
-    def p(w):
-        Q = fs.operator(w, w).solve((w**2 * U)[None, :, None])[0, :, 0]
-        return curve(Q[2 * probe_node], Q[n1 + 2 * probe_node])
+    return p
 
-    def derivs(w):
-        Q = [q[0] for q in synchronous_derivatives(fs, w, U)]
-        (X, X1, X2), (Y, Y1, Y2) = ([q[k] for q in Q] for k in (2 * probe_node, n1 + 2 * probe_node))
-        # the curve along X, Y's second-order Taylor polynomial in Omega has p's derivatives at 0
-        local = lambda t: curve(X + t * X1 + 0.5 * t * t * X2, Y + t * Y1 + 0.5 * t * t * Y2)
-        d1 = jax.grad(local)
-        return local(0.0), d1(0.0), jax.grad(d1)(0.0)
 
-    return p, derivs
+def _derivs(p, w):
+    d1 = jax.grad(p)
+    return p(w), d1(w), jax.grad(d1)(w)
 
 
 @partial(jax.jit, static_argnames=("of", "count"))
@@ -573,8 +590,8 @@ def _margins(rotor, at, kg_m, phase_deg, rpm, probe_node, operating, of, count):
     fixed = jax.lax.stop_gradient(rotor)
     U = unbalance_force(rotor, at, kg_m, phase_deg)
     Uf = jax.lax.stop_gradient(U)
-    pf, df = _curve_fn(fixed, Uf, probe_node, of)
-    pt, dt = _curve_fn(rotor, U, probe_node, of)
+    pf = _curve_fn(fixed, Uf, probe_node, of)
+    pt = _curve_fn(rotor, U, probe_node, of)
     w_grid = rpm_to_rad_s(rpm)
     curve = jnp.sqrt(jax.vmap(pf)(w_grid))
     pk = _find_peaks(rpm, curve, count, 0.0)
@@ -583,8 +600,8 @@ def _margins(rotor, at, kg_m, phase_deg, rpm, probe_node, operating, of, count):
 
     def one(idx, valid, r0):
         # refine the peak: Newton on (1/p)' = 0 (gradient stopped), one traced step
-        def newton(w, derivs):
-            q, q1, q2 = derivs(w)
+        def newton(w, pfun):
+            q, q1, q2 = _derivs(pfun, w)
             q = jnp.maximum(q, 1e-300)
             h1 = -q1 / q**2
             h2 = -q2 / q**2 + 2.0 * q1**2 / q**3
@@ -592,14 +609,14 @@ def _margins(rotor, at, kg_m, phase_deg, rpm, probe_node, operating, of, count):
             return jnp.where(ok, -h1 / jnp.where(ok, h2, 1.0), 0.0), ok
 
         def body(_, w):
-            step, _ = newton(w, df)
+            step, _ = newton(w, pf)
             return w + jnp.clip(step, -2 * h, 2 * h)
 
         w = jax.lax.stop_gradient(jax.lax.fori_loop(0, PEAK_NEWTON_STEPS, body, rpm_to_rad_s(r0)))
-        step_f, maximum = newton(w, df)
+        step_f, maximum = newton(w, pf)
         conv = jnp.abs(step_f) <= 1e-9 * w
         # the traced step: d1, d2 of h = 1/p at w with the model traced
-        q, q1, q2 = dt(w)
+        q, q1, q2 = _derivs(pt, w)
         qf, q1f, q2f = jax.lax.stop_gradient((q, q1, q2))
         h2f = -q2f / qf**2 + 2.0 * q1f**2 / qf**3
         h1 = -q1 / q**2
@@ -633,7 +650,7 @@ def _margins(rotor, at, kg_m, phase_deg, rpm, probe_node, operating, of, count):
 
             a, b = jax.lax.fori_loop(0, HALF_POWER_BISECTIONS, bis, ends)
             x0 = jax.lax.stop_gradient(0.5 * (a + b))
-            slope = jax.lax.stop_gradient(df(x0)[1])
+            slope = jax.lax.stop_gradient(jax.grad(pf)(x0))
             ok = ok & (jnp.abs(slope) > 0)
             return x0 - (pt(x0) - target) / jnp.where(ok, slope, 1.0), ok
 

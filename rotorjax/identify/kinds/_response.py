@@ -19,7 +19,7 @@ import numpy as np
 
 from ...analyses import complex_magnitude as _abs
 from ...analyses import complex_phase as _angle
-from ...forced import is_bordered, solve
+from ._solve import is_bordered, solve
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -33,7 +33,7 @@ class ResponsePlan:
         index: per curve, its points' positions in `omega`.
         probe_node: per curve, the probed node.
         unbalance_node: per study unbalance, its node, (U,).
-        banded: the node-by-node solve applies (`rotorjax.forced.is_bordered`).
+        banded: the node-by-node solve applies (`_solve.is_bordered`).
     """
 
     curves: tuple
