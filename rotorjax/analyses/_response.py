@@ -17,9 +17,9 @@ moment: a static unbalance). The steady state solves
 at every speed. Amplitudes are zero-to-peak; a phase phi means x(t) = |X| cos(Omega t + phi),
 measured like the unbalance phase (the response lags the unbalance by phase - phi).
 
-Over 600 lines because it holds the unbalance response with its result type (run-up curves,
-peaks, orbits, phase) and the separation margins; the solve itself is `rotorjax.forced`.
-Splitting the result type into a module of its own is the next step (issue 20).
+Over 600 lines because it holds the unbalance response with its own solves, its result type
+(run-up curves, peaks, orbits, phase) and the separation margins; one forced-response kernel
+shared with `frf` and the identification (issue 20) takes the solves out.
 """
 
 from __future__ import annotations
