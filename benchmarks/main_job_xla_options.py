@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The main job cold, with the XLA options of two checkouts (issue 19: "within 1.3x of today").
 
-    python benchmarks/main_job_xla_options.py --before DIR [--out FILE]
+    python benchmarks/main_job_xla_options.py --before DIR [--rounds N] [--out FILE]
 
 DIR is a checkout of the code before the change (e.g. `git worktree add --detach /tmp/before
 cfd1d9b`, whose options were LLVM level 1 with XLA:CPU's classic emitters). Runs, one after the
@@ -14,7 +14,9 @@ other in one process so that they share the machine's load, each as a whole cold
 * after, ``ROTORJAX_XLA_OPTIONS=off`` (XLA's own defaults).
 
 Records wall and CPU time (user + system of the child), exit code or signal, and the 1-minute
-load average before each run; writes benchmarks/results/main_job_xla_options.json.
+load average before each run; writes benchmarks/results/main_job_xla_options.json. With
+``--rounds N`` the four runs are repeated N times, the order reversed every other round (so
+that neither checkout always runs first), and the ratios are of the medians.
 """
 
 from __future__ import annotations
@@ -67,25 +69,39 @@ def run(checkout: Path, extra_env: dict, label: str) -> dict:
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--before", required=True, type=Path)
+    ap.add_argument("--rounds", type=int, default=1, help="repeat the four runs N times (default 1)")
     ap.add_argument("--out", type=Path, default=HERE / "benchmarks" / "results" / "main_job_xla_options.json")
     args = ap.parse_args(argv)
     before = args.before.resolve()
     avx512 = "avx512f" in Path("/proc/cpuinfo").read_text().split() if Path("/proc/cpuinfo").exists() else None
-    runs = [
-        run(before, {}, "before, its defaults"),
-        run(before, {"XLA_FLAGS": "--xla_cpu_max_isa=AVX2"}, "before, AVX2 code path"),
-        run(HERE, {}, "after, its defaults"),
-        run(HERE, {"ROTORJAX_XLA_OPTIONS": "off"}, "after, XLA's defaults"),
+    plan = [
+        (before, {}, "before, its defaults"),
+        (before, {"XLA_FLAGS": "--xla_cpu_max_isa=AVX2"}, "before, AVX2 code path"),
+        (HERE, {}, "after, its defaults"),
+        (HERE, {"ROTORJAX_XLA_OPTIONS": "off"}, "after, XLA's defaults"),
     ]
+    runs = []
+    for k in range(args.rounds):
+        for checkout, env, label in plan if k % 2 == 0 else plan[::-1]:
+            runs.append(dict(run(checkout, env, label), round=k + 1))
     doc = {
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "machine": {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(), "avx512f": avx512},
+        "rounds": args.rounds,
         "runs": runs,
     }
-    ok = [r for r in runs if r["exit"] == 0 and r["label"].startswith("after, its")]
-    ref = [r for r in runs if r["exit"] == 0 and r["label"] == "before, AVX2 code path"]
-    if ok and ref:
-        doc["after_over_before_wall"] = round(ok[0]["wall_s"] / ref[0]["wall_s"], 3)
+
+    def median(label, key):
+        xs = sorted(r[key] for r in runs if r["label"] == label and r["exit"] == 0)
+        return None if not xs else (xs[(len(xs) - 1) // 2] + xs[len(xs) // 2]) / 2
+
+    ref_wall, ref_cpu = median("before, AVX2 code path", "wall_s"), median("before, AVX2 code path", "cpu_s")
+    if ref_wall:
+        for label, key in (("after, its defaults", "after_over_before"), ("after, XLA's defaults", "off_over_before")):
+            wall, cpu = median(label, "wall_s"), median(label, "cpu_s")
+            if wall:
+                doc[key + "_wall"] = round(wall / ref_wall, 3)
+                doc[key + "_cpu"] = round(cpu / ref_cpu, 3)
     args.out.write_text(json.dumps(doc, indent=1) + "\n")
     print(f"wrote {args.out}")
 
