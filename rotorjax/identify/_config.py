@@ -21,7 +21,7 @@ from ._tables import ConfigError, Context, integer, keys, num, on_node, string
 from .kinds import KINDS, REGISTRY, allowed_keys, check_table_keys
 
 _TOP = ("title", "description", "model", "fit", "measurement", "parameter", "unbalance")
-_FIT = ("optimizer", "starts", "candidates", "seed", "tolerance", "max_iterations", "accept_sigma")
+_FIT = ("optimizer", "starts", "candidates", "seed", "tolerance", "max_iterations", "accept_sigma", "family")
 _UNBALANCE = ("name", "at", "kg_m", "phase_deg", "note")
 _PARAM = ("path", "lower", "upper", "scale", "initial", "prior_sigma", "link", "note")
 
@@ -42,6 +42,8 @@ class Study:
             `default_candidates`; 0: no screen (starts spread at random, the initial values first).
         seed: seed of the screen's design (and of random starts).
         accept_sigma: a target counts as reached when |predicted - measured| <= this x sigma.
+        family: explore the family of acceptable fits where the data leave directions free
+            (`rotorjax.identify.solution_family`; default true).
         title: optional title.
         unbalances: the [[unbalance]] entries, ((name, at m, kg_m kg m, phase_deg), ...);
             they act in every response measurement (run-up curves, and response peaks
@@ -58,6 +60,7 @@ class Study:
     seed: int = 0
     candidates: int | None = None
     accept_sigma: float = 3.0
+    family: bool = True
     title: str = ""
     unbalances: tuple = ()
 
@@ -214,6 +217,9 @@ def study_from_dict(data: dict, *, source: str = "config", base: Path | None = N
     candidates = _int(fit_in, "candidates", f"{w}.fit", default=None, low=0, high=100000)
     seed = _int(fit_in, "seed", f"{w}.fit", default=0, low=0)
     accept = _num(fit_in, "accept_sigma", f"{w}.fit", default=3.0, positive=True)
+    family = fit_in.get("family", True)
+    if not isinstance(family, bool):
+        raise ConfigError(f"{w}.fit.family: expected true or false, got {family!r}")
 
     meas_in = data.get("measurement")
     if not meas_in:
@@ -258,6 +264,7 @@ def study_from_dict(data: dict, *, source: str = "config", base: Path | None = N
         seed=seed,
         candidates=candidates,
         accept_sigma=accept,
+        family=family,
         title=title,
         unbalances=unbalances,
     )

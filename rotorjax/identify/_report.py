@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ._family import family_json, family_lines
 from ._study import ACCEPT_PROBABILITY
 from .kinds import describe_pairing, kind_of
 
@@ -118,6 +119,8 @@ def to_json(result: Identification) -> dict:
             "abandoned_starts": result.abandoned_starts,
         },
     }
+    if result.family is not None:  # only where the data leave directions free
+        doc["family"] = family_json(result.family, prob)
     if result.band:  # only when a response peak names a band_hz
         doc["band_check"] = [
             {
@@ -211,7 +214,14 @@ def text(result: Identification) -> str:
     for b in result.band:
         L.append("Band check: " + b["text"])
     L.append("")
-    L.append("Parameters (std first order; 95 % interval; log-scale intervals are multiplicative):")
+    fam = result.family
+    if fam is not None:
+        L.append(
+            "Parameters (std first order; 95 % interval; log-scale intervals are multiplicative; where the family "
+            "leaves a parameter undetermined its value is one member's, and its range over the family is given):"
+        )
+    else:
+        L.append("Parameters (std first order; 95 % interval; log-scale intervals are multiplicative):")
     rows = []
     std = result.std_values
     for i, p in enumerate(par.parameters):
@@ -228,7 +238,16 @@ def text(result: Identification) -> str:
                 f"[{p.lower:g}, {p.upper:g}] {p.scale}" + (f"  AT {b.upper()} BOUND" if b else ""),
             ]
         )
-    L.append(_table(["parameter", "initial", "fitted", "std", "95 % interval", "bounds"], rows))
+        if fam is not None:
+            explored = [r for r in fam.readings if r.explored]
+            if fam.determined[i]:
+                rows[-1].append("determined")
+            else:
+                lo = min(r.lower[i] for r in explored)
+                hi = max(r.upper[i] for r in explored)
+                rows[-1].append(f"NOT determined: {lo:.4g} .. {hi:.4g}")
+    headers = ["parameter", "initial", "fitted" if fam is None else "member", "std", "95 % interval", "bounds"]
+    L.append(_table(headers + ([] if fam is None else ["over the family"]), rows))
     L.append("")
     sv = ", ".join(f"{s:.3g}" for s in unc.singular_values)
     cond = "infinite" if not math.isfinite(unc.condition_number) else f"{unc.condition_number:.3g}"
@@ -279,7 +298,10 @@ def text(result: Identification) -> str:
         if strong:
             L.append("Strong correlations: " + "; ".join(strong))
     L.append("")
-    L.extend(_solutions_text(result))
+    if result.family is not None:
+        L.extend(family_lines(result.family, prob))
+    else:
+        L.extend(_solutions_text(result))
     if result.binding:
         L.append("")
         L.append("Bounds that bind:")

@@ -66,7 +66,8 @@ def distinct_solutions(
     problem, study, res, pairings, best, z_best, J_best, loss_best, hz_best, ok_best, threshold, within
 ):
     """The distinct solutions, best first: dicts with z, values, loss, converged, predicted,
-    acceptable, note (see `identify`)."""
+    acceptable, starts, pairing (the measurements' pairing at that optimum), note (see
+    `identify`)."""
     param = problem.parameterisation
     scales = param.column_scales
     B = len(pairings)
@@ -116,6 +117,7 @@ def distinct_solutions(
                 "predicted": preds[h],
                 "acceptable": acceptable(losses[h], preds[h]),
                 "starts": len(g),
+                "pairing": pairings[h],
                 "note": "",
             }
         )
@@ -148,6 +150,7 @@ def distinct_solutions(
                         "predicted": hm,
                         "acceptable": acceptable(lm, hm),
                         "starts": 0,
+                        "pairing": pm,
                         "note": MIRROR_NOTE + " (constructed from solution 1; no start ended there)",
                     }
                 )

@@ -15,6 +15,7 @@ import numpy as np
 
 from . import kinds
 from ._band import band_check, best_in_band
+from ._family import SolutionFamily, solution_family
 from ._fit import ABANDONED_REASONS, CONVERGED_REASONS, PROGRESS, REASONS, FitOptions, fit, starting_points
 from ._global import chi2_quantile, default_candidates, default_starts, design_u, distinct_best, screen
 from ._parameters import parameterise
@@ -64,6 +65,7 @@ class Identification:
     screen_s: float = 0.0
     search: str = ""  # how the starts were found (the report's global-search line)
     band: list = dataclasses.field(default_factory=list)  # `band_check` at the fit
+    family: SolutionFamily | None = None  # the family of acceptable fits (`solution_family`)
     start_reasons: np.ndarray = None  # `REASONS` code of every start
 
     @property
@@ -391,6 +393,14 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
             )
         solutions = kept
 
+    family = None
+    if getattr(study, "family", True) and any(s["acceptable"] for s in solutions):
+        if not options.quiet:
+            PROGRESS.note("exploring the family of acceptable fits (the data leave directions free)")
+        family = solution_family(
+            problem, study, solutions, unc, threshold, progress=None if options.quiet else PROGRESS.note
+        )
+
     binding, helpers = [], []
     grad_z = 2.0 * J.T @ r
     for i, (p, b) in enumerate(zip(param.parameters, bounds)):
@@ -424,8 +434,16 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
     if optimiser_ok and reached and not band_ok:
         message = "not converged: the peaks are reached, but " + "; ".join(b["text"] for b in band if not b["ok"])
     n_ok = sum(s["acceptable"] for s in solutions)
-    if n_ok > 1:
-        message += f"; the data admit {n_ok} solutions (best first in the report)"
+    if family is not None:
+        n_det = int(np.sum(family.determined))
+        n_read = sum(r.explored for r in family.readings)
+        message += (
+            f"; but the data leave {family.free_directions} of {param.size} directions free "
+            f"({n_det} of {param.size} parameters determined; {n_read} reading{'s' if n_read != 1 else ''} "
+            "of the peaks): the fitted values are one member of a family (see its report)"
+        )
+    elif n_ok > 1:
+        message += f"; the data admit {n_ok} distinct solutions (best first in the report)"
     return Identification(
         study=study,
         problem=problem,
@@ -460,6 +478,7 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
         search=search,
         band=band,
         start_reasons=np.asarray(res.reason),
+        family=family,
     )
 
 
