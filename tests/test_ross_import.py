@@ -22,6 +22,11 @@ COMPRESSOR = DATA_DIR / "ross_compressor_example.toml"
 HOUSING = DATA_DIR / "ross_housing_example.toml"
 TAPERED = DATA_DIR / "ross_tapered_example.toml"
 
+#: the import's parity with ROSS's own lateral modes, as docs/model-format.md states it
+FREQUENCY_RTOL = 1e-9
+DAMPING_ATOL = 1e-9
+LOG_DEC_ATOL = 1e-9
+
 
 def test_rotor_example_matches_ross():
     r = rj.from_ross(EXAMPLE)
@@ -35,9 +40,11 @@ def _check_against_ross(rotor, name):
     for ref in REF["models"][name]["modes"]:
         n = len(ref["frequency_hz"])
         m = rj.modes(rotor, ref["rpm"], count=n)
-        np.testing.assert_allclose(m.frequency_hz, ref["frequency_hz"], rtol=1e-6)
-        np.testing.assert_allclose(m.damping_ratio, ref["damping_ratio"], atol=1e-6)
-        np.testing.assert_allclose(m.log_decrement, ref["log_dec"], atol=1e-5)
+        # the tolerances docs/model-format.md states (measured: about 2e-12; ROSS's numbers are
+        # stored to full precision in tests/data/ross_import.json)
+        np.testing.assert_allclose(m.frequency_hz, ref["frequency_hz"], rtol=FREQUENCY_RTOL)
+        np.testing.assert_allclose(m.damping_ratio, ref["damping_ratio"], atol=DAMPING_ATOL)
+        np.testing.assert_allclose(m.log_decrement, ref["log_dec"], atol=LOG_DEC_ATOL)
 
 
 def test_housing_example_matches_ross():
@@ -150,9 +157,9 @@ def test_compressor_example_matches_ross():
         m = rj.modes(r, ref["rpm"], count=n + 8)
         under = np.asarray(m.frequency_hz) > 0
         assert np.all(np.asarray(m.damping_ratio)[~under] == 1.0)
-        np.testing.assert_allclose(np.asarray(m.frequency_hz)[under][:n], ref["frequency_hz"], rtol=1e-6)
-        np.testing.assert_allclose(np.asarray(m.damping_ratio)[under][:n], ref["damping_ratio"], atol=1e-6)
-        np.testing.assert_allclose(np.asarray(m.log_decrement)[under][:n], ref["log_dec"], atol=1e-5)
+        np.testing.assert_allclose(np.asarray(m.frequency_hz)[under][:n], ref["frequency_hz"], rtol=FREQUENCY_RTOL)
+        np.testing.assert_allclose(np.asarray(m.damping_ratio)[under][:n], ref["damping_ratio"], atol=DAMPING_ATOL)
+        np.testing.assert_allclose(np.asarray(m.log_decrement)[under][:n], ref["log_dec"], atol=LOG_DEC_ATOL)
 
 
 @pytest.mark.parametrize(
