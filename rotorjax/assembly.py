@@ -12,7 +12,8 @@ carry the same one-plane shaft and disk matrices (Mp, Kp, Gp), so the equations 
 
 have M = diag(Mp, Mp) + housing masses, G = [[0, Gp], [-Gp, 0]] (skew, zero on housing DOFs)
 and K = diag(Kp, Kp) + supports. The support elements (`rotorjax.model.Bearing`,
-`rotorjax.model.Housing`) give their own blocks at a speed; `assemble` only places them.
+`rotorjax.model.Housing`, any registered `SupportElement`) give their own blocks at a speed;
+`assemble` only places them.
 Use `node_dofs` to read a global vector as per-node ux, uy, rx, ry.
 """
 
@@ -135,8 +136,7 @@ def assemble(rotor: Rotor, rpm: ArrayLike | None = None) -> System:
     blocks = support_blocks(rotor, rpm)
     K = _place(K, rotor, [(d, k) for d, k, _, _ in blocks])
     C = _place(C, rotor, [(d, c) for d, _, c, _ in blocks])
-    if rotor.housings:
-        M = _place(M, rotor, [(d, m) for d, _, _, m in blocks[len(rotor.bearings) :]])
+    M = _place(M, rotor, [(d, m) for (d, _, _, m), s in zip(blocks, rotor.supports) if s.has_mass])
     return System(M=M, C=C, G=G, K=K)
 
 
@@ -158,8 +158,7 @@ def isotropic_plane_system(rotor: Rotor, rpm: ArrayLike | None = None) -> PlaneM
 
     blocks = support_blocks(rotor, rpm)
     K = _place(K, rotor, [plane(d, k) for d, k, _, _ in blocks])
-    if rotor.housings:
-        M = _place(M, rotor, [plane(d, m) for d, _, _, m in blocks[len(rotor.bearings) :]])
+    M = _place(M, rotor, [plane(d, m) for (d, _, _, m), s in zip(blocks, rotor.supports) if s.has_mass])
     return PlaneMatrices(M=M, K=K, G=G, f=f)
 
 
@@ -190,11 +189,15 @@ def gravity_load(rotor: Rotor, *, g: float = STANDARD_GRAVITY, direction: str = 
     pm = plane_matrices(rotor)
     sign = -1.0 if direction[0] == "-" else 1.0
     f = jnp.zeros(rotor.plane_size).at[: pm.f.shape[0]].set(pm.f)
-    for i, h in enumerate(rotor.housings):  # housing weight on its translation in the gravity direction
-        f = f.at[2 * rotor.n_nodes + i].set(h.mx if direction[1] == "x" else h.my)
     zero = jnp.zeros_like(f)
-    plane = sign * g * f
-    return jnp.concatenate([plane, zero]) if direction[1] == "x" else jnp.concatenate([zero, plane])
+    F = jnp.concatenate([f, zero]) if direction[1] == "x" else jnp.concatenate([zero, f])
+    for s in rotor.supports:  # a support's own mass (a housing's) on its translations in the gravity direction
+        if s.has_mass:
+            d = np.asarray(s.dofs(rotor))
+            x = np.arange(len(d)) < len(d) // 2  # its x DOFs come first, then its y DOFs
+            unit = (x if direction[1] == "x" else ~x).astype(float)
+            F = F.at[d].add(s.mass() @ unit)
+    return sign * g * F
 
 
 def static_deflection(rotor: Rotor, *, g: float = STANDARD_GRAVITY, direction: str = "-y") -> jax.Array:

@@ -232,8 +232,7 @@ class SpeedDependentFactors:
 def speed_dependent_factors(rotor: Rotor, solver: str, V=None) -> SpeedDependentFactors:
     """`SpeedDependentFactors` of `rotor` on the `solver` path, full (V None) or projected on the
     basis V (one-plane on the isotropic path)."""
-    tables = tuple(b for b in rotor.bearings if b.is_speed_dependent)
-    rest = rotor.replace(bearings=tuple(b for b in rotor.bearings if not b.is_speed_dependent))
+    rest, tables = rotor.split_speed_dependent()
     path = SOLVER_PATHS[solver]
     iso = path.one_plane
     mats = path.matrices(rest)
@@ -569,7 +568,7 @@ def critical_fixed_point(rotor: Rotor, order, solver: str) -> CriticalSolution:
 
 def _table_speeds(rotor: Rotor):
     """(lowest, highest) table speed (rpm) over the rotor's speed-dependent bearings."""
-    tables = [b.rpm for b in rotor.bearings if b.is_speed_dependent]
+    tables = [s.rpm for s in rotor.supports if s.is_speed_dependent]
     return min(t[0] for t in tables), max(t[-1] for t in tables)
 
 

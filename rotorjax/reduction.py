@@ -184,7 +184,7 @@ def attachment_dofs(rotor: Rotor, solver: str):
     if path.attaches_supports:
         return bearing_dofs(rotor)
     out = set()
-    for b in rotor.bearings:
+    for b in rotor.supports:
         if b.is_speed_dependent:
             out.update(path.plane_dofs(b.dofs(rotor)))
     return sorted(out)

@@ -36,10 +36,10 @@ import tomllib
 from pathlib import Path
 
 from ._errors import ModelError
-from .model import Rotor, rotor_from_dict
+from .model import BEARING_FIELDS, Rotor, rotor_from_dict, support_types
 
 #: bearing coefficients rotorjax keeps (lateral)
-_LATERAL = ("kxx", "kyy", "kxy", "kyx", "cxx", "cyy", "cxy", "cyx")
+_LATERAL = BEARING_FIELDS
 #: ROSS bearing coefficients that must be zero (added masses)
 _MASSES = ("mxx", "myy", "mxy", "myx")
 #: keys of a ROSS bearing table that carry no physics rotorjax needs
@@ -368,7 +368,7 @@ def model_toml(model: dict) -> str:
         lines.append(f"[material.{key}]")
         lines += [f"{k} = {_toml_value(v)}" for k, v in mat.items()]
         lines.append("")
-    for group in ("shaft", "disk", "housing", "bearing"):
+    for group in ("shaft", "disk", *support_types()):
         for t in model.get(group, ()):
             lines.append(f"[[{group}]]")
             lines += [f"{k} = {_toml_value(v)}" for k, v in t.items()]

@@ -8,29 +8,21 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..model import support_type
 from . import kinds
 from ._fit import CONVERGED_REASONS
 from ._global import cluster
 from ._parameters import Parameterisation
 from .kinds.spectral import PairingError
 
-#: x/y mirror of a bearing field (x <-> y swaps kxx with kyy and kxy with kyx)
-_MIRROR_FIELD = {
-    "kxx": "kyy",
-    "kyy": "kxx",
-    "kxy": "kyx",
-    "kyx": "kxy",
-    "cxx": "cyy",
-    "cyy": "cxx",
-    "cxy": "cyx",
-    "cyx": "cxy",
-}
-
 
 def _mirror_path(path: str) -> str:
+    """The path's image under x <-> y: its support type's `mirror` (a bearing's kxx <-> kyy,
+    kxy <-> kyx, cxx <-> cyy, cxy <-> cyx); other paths map to themselves."""
     parts = path.split(".")
-    if parts[0] == "bearing" and parts[-1] in _MIRROR_FIELD:
-        return ".".join([*parts[:-1], _MIRROR_FIELD[parts[-1]]])
+    support = support_type(parts[0])
+    if support is not None and parts[-1] in support.mirror:
+        return ".".join([*parts[:-1], support.mirror[parts[-1]]])
     return path
 
 

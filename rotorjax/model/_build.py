@@ -8,105 +8,33 @@ from pathlib import Path
 import numpy as np
 
 from .._errors import ModelError
-from .._validate import check_keys, node_on_shaft, number
-from ._fields import BEARING_FIELD_TABLE, DISK_FIELDS, HOUSING_FIELD_TABLE, SECTION_FIELDS, TABLE_SPEED, field
-from ._rotor import (
-    BEAM_THEORIES,
-    BEARING_FIELDS,
-    Disk,
-    Layer,
-    Material,
-    Rotor,
-    Section,
-    support_structure,
-)
-from ._supports import INTERPOLATIONS, Bearing, Housing
+from .._validate import check_keys
+from ._fields import DISK_FIELDS, SECTION_FIELDS
+from ._rotor import BEAM_THEORIES, Disk, Layer, Material, Rotor, Section, support_structure
+from ._support_base import Reader, support_types
+from ._supports import Bearing, Housing  # noqa: F401  (registers the built-in support types)
 
-_TOP_KEYS = ("name", "beam", "material", "shaft", "disk", "housing", "bearing")
+_BASE_KEYS = ("name", "beam", "material", "shaft", "disk")
 _MATERIAL_KEYS = ("E", "rho", "nu", "G")
 _SHAFT_KEYS = ("length", "od", "id", "od_end", "id_end", "material", "elements", "layers")
 _LAYER_KEYS = ("od", "id", "material")
 _DISK_KEYS = ("name", "at", "mass", "Id", "Ip")
-_BEARING_KEYS = ("name", "at", "housing", "rpm", "interpolation", *BEARING_FIELDS)
-_HOUSING_KEYS = ("name", *(f.name for f in HOUSING_FIELD_TABLE))
 
 
 def _check_keys(table, allowed, where):
     check_keys(table, allowed, where, ModelError)
 
 
+_PLAIN = Reader(positions=np.zeros(0))  # the field and number checks (no node positions)
+
+
 def _number(table, key, where, **kw):
-    return number(table, key, where, ModelError, **kw)
+    return _PLAIN.number(table, key, where, **kw)
 
 
 def _field(table, f, where, *, required=True, default=None):
     """`table[f.name]` as a number checked against the `Field` f (the one range table)."""
-    value = _number(table, f.name, where, required=required, default=default)
-    if value is not None and f.name in table:
-        f.check(value, f"{where}.{f.name}", ModelError)
-    return value
-
-
-def _speed_table(table, where):
-    """The bearing's table speeds (rpm) as a tuple, or () when it has none."""
-    if "rpm" not in table:
-        if "interpolation" in table:
-            raise ModelError(f"{where}.interpolation: only for a speed table; give the table speeds 'rpm' too")
-        return ()
-    rpm = table["rpm"]
-    if not isinstance(rpm, list) or len(rpm) < 2:
-        raise ModelError(f"{where}.rpm: expected a list of at least 2 table speeds (rpm), got {rpm!r}")
-    out = []
-    for j, v in enumerate(rpm):
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ModelError(f"{where}.rpm[{j}]: expected a number, got {v!r}")
-        TABLE_SPEED.check(float(v), f"{where}.rpm[{j}]", ModelError)
-        if out and not float(v) > out[-1]:
-            raise ModelError(
-                f"{where}.rpm[{j}]: table speeds must be strictly increasing, got {float(v):g} after {out[-1]:g}"
-            )
-        out.append(float(v))
-    return tuple(out)
-
-
-def _coefficient(table, f, where, speeds):
-    """A bearing coefficient: a number, or (with table speeds) a list of their length."""
-    value = table.get(f.name, 0.0)
-    if isinstance(value, list):
-        if not speeds:
-            raise ModelError(f"{where}.{f.name}: a list of values needs the table speeds 'rpm', got {value!r}")
-        if len(value) != len(speeds):
-            raise ModelError(
-                f"{where}.{f.name}: {len(value)} values, but the table has {len(speeds)} speeds (rpm); "
-                "give one value per speed or a single number"
-            )
-        vals = []
-        for j, v in enumerate(value):
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ModelError(f"{where}.{f.name}[{j}]: expected a number, got {v!r}")
-            f.check(float(v), f"{where}.{f.name}[{j}]", ModelError)
-            vals.append(float(v))
-        return np.asarray(vals)
-    return _field(table, f, where, required=False, default=0.0)
-
-
-def _name(table, where, seen, kind):
-    name = table.get("name", "")
-    if not isinstance(name, str):
-        raise ModelError(f"{where}.name: expected a string, got {name!r}")
-    if name:
-        if name in seen:
-            raise ModelError(f"{where}.name: two {kind}s named '{name}'")
-        if name.isdigit():
-            raise ModelError(f"{where}.name: '{name}' must not be a plain number (it would clash with indices)")
-        if "." in name:
-            raise ModelError(f"{where}.name: '{name}' must not contain '.'")
-        seen.add(name)
-    return name
-
-
-def _node_at(table, where, positions):
-    return node_on_shaft(positions, _number(table, "at", where), f"{where}.at", ModelError)
+    return _PLAIN.field(table, f, where, required=required, default=default)
 
 
 def _material_key(table: dict, materials: dict, where: str) -> str:
@@ -153,7 +81,7 @@ def rotor_from_dict(data: dict, *, source: str = "model") -> Rotor:
         ModelError: on any malformed or physically invalid input, naming the field.
     """
     w = source
-    _check_keys(data, _TOP_KEYS, w)
+    _check_keys(data, (*_BASE_KEYS, *support_types()), w)
     name = data.get("name", "")
     if not isinstance(name, str):
         raise ModelError(f"{w}.name: expected a string, got {name!r}")
@@ -221,6 +149,7 @@ def rotor_from_dict(data: dict, *, source: str = "model") -> Rotor:
     skeleton = Rotor(materials=materials, sections=tuple(sections), disks=(), bearings=())
     positions = np.asarray(skeleton.node_positions())
 
+    reader = Reader(positions=positions)
     disks, seen = [], set()
     disks_in = data.get("disk", [])
     if not isinstance(disks_in, list):
@@ -228,8 +157,8 @@ def rotor_from_dict(data: dict, *, source: str = "model") -> Rotor:
     for i, table in enumerate(disks_in):
         where = f"{w}.disk[{i}]"
         _check_keys(table, _DISK_KEYS, where)
-        dname = _name(table, where, seen, "disk")
-        node = _node_at(table, where, positions)
+        dname = reader.name(table, where, seen, "disk")
+        node = reader.node(table, where)
         df = {f.name: f for f in DISK_FIELDS}
         disks.append(
             Disk(
@@ -241,83 +170,33 @@ def rotor_from_dict(data: dict, *, source: str = "model") -> Rotor:
             )
         )
 
-    housings, seen = [], set()
-    housings_in = data.get("housing", [])
-    if not isinstance(housings_in, list):
-        raise ModelError(f"{w}.housing: expected an array of tables [[housing]], got {housings_in!r}")
-    for i, table in enumerate(housings_in):
-        where = f"{w}.housing[{i}]"
-        _check_keys(table, _HOUSING_KEYS, where)
-        if not table.get("name"):
-            raise ModelError(f"{where}.name: missing required key (bearings refer to a housing by name)")
-        hname = _name(table, where, seen, "housing")
-        if "mass" in table and ("mx" in table or "my" in table):
-            raise ModelError(f"{where}: give either 'mass' or both 'mx' and 'my', not both forms")
-        if "mass" in table:
-            mx = my = _field(table, field("housing", "mass"), where)
-        elif "mx" in table and "my" in table:
-            mx, my = _field(table, field("housing", "mx"), where), _field(table, field("housing", "my"), where)
-        else:
-            raise ModelError(f"{where}.mass: missing required key (or both 'mx' and 'my')")
-        vals = {f.name: _field(table, f, where, required=False, default=0.0) for f in BEARING_FIELD_TABLE}
-        housings.append(Housing(mx=mx, my=my, **vals, name=hname))
-    housing_names = [h.name for h in housings]
-
-    bearings, seen = [], set()
-    bearings_in = data.get("bearing", [])
-    if not isinstance(bearings_in, list):
-        raise ModelError(f"{w}.bearing: expected an array of tables [[bearing]], got {bearings_in!r}")
-    for i, table in enumerate(bearings_in):
-        where = f"{w}.bearing[{i}]"
-        _check_keys(table, _BEARING_KEYS, where)
-        bname = _name(table, where, seen, "bearing")
-        node = _node_at(table, where, positions)
-        speeds = _speed_table(table, where)
-        vals = {f.name: _coefficient(table, f, where, speeds) for f in BEARING_FIELD_TABLE}
-        if speeds and not any(np.ndim(v) for v in vals.values()):
-            raise ModelError(f"{where}.rpm: table speeds given but no coefficient is a list of values")
-        interp = table.get("interpolation", "pchip")
-        if interp not in INTERPOLATIONS:
-            raise ModelError(f"{where}.interpolation: must be one of {', '.join(INTERPOLATIONS)}, got {interp!r}")
-        housing = table.get("housing", "")
-        if not isinstance(housing, str) or (housing and housing not in housing_names):
-            known = ", ".join(housing_names) or "none defined"
-            raise ModelError(f"{where}.housing: unknown housing {housing!r}; housings: {known}")
-        bearings.append(Bearing(**vals, node=node, name=bname, rpm=speeds, interpolation=interp, housing=housing))
-
-    used = {b.housing for b in bearings}
-    for i, h in enumerate(housings):
-        if h.name not in used:
-            raise ModelError(
-                f"{w}.housing[{i}].name: housing {h.name!r} is not used by any bearing "
-                f'(give a bearing housing = "{h.name}")'
-            )
-    _check_supported(bearings, housings, w)
-    return Rotor(
+    # support elements, type by type in registry order (housings before the bearings that use them)
+    for key, cls in support_types().items():
+        given = data.get(key, [])
+        if not isinstance(given, list):
+            raise ModelError(f"{w}.{key}: expected an array of tables [[{key}]], got {given!r}")
+        seen = set()
+        reader.built[key] = [cls.from_table(table, f"{w}.{key}[{i}]", reader, seen) for i, table in enumerate(given)]
+    for key, cls in support_types().items():
+        cls.check_model(reader.built[key], reader.built, w)
+    supports = [s for elements in reader.built.values() for s in elements]
+    _check_supported(supports, reader.built, w)
+    rotor = Rotor(
         materials=materials,
         sections=tuple(sections),
         disks=tuple(disks),
-        bearings=tuple(bearings),
-        housings=tuple(housings),
+        bearings=(),
         beam=beam,
-        structure=support_structure(bearings, housings),
         name=name,
-    )
+    ).with_supports({k: tuple(v) for k, v in reader.built.items()})
+    return rotor.replace(structure=support_structure(rotor.supports))
 
 
-def _check_supported(bearings, housings, where):
+def _check_supported(supports, built, where):
     """Lateral stiffness must hold the rotor in both planes: two supports at distinct nodes, with
     stiffness > 0 at every table speed (through a housing: the housing's stiffness too)."""
-    grounded = {h.name: h for h in housings}
-
-    def holds(b, axis):
-        k = f"k{axis}{axis}"
-        if not np.min(np.asarray(getattr(b, k))) > 0:
-            return False
-        return not b.housing or float(getattr(grounded[b.housing], k)) > 0
-
     for axis in ("x", "y"):
-        nodes = {b.node for b in bearings if holds(b, axis)}
+        nodes = {n for s in supports for n in s.supported_nodes(axis, built)}
         if len(nodes) < 2:
             raise ModelError(
                 f"{where}.bearing: the rotor is not supported in {axis} (free-free rigid-body modes "

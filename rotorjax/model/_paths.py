@@ -21,9 +21,8 @@ import numpy as np
 from .._errors import ModelError
 from ._fields import FIELDS
 from ._rotor import STRUCTURES, Rotor, support_structure
-from ._supports import COEFFICIENTS, Housing
+from ._support_base import SupportElement, support_type, support_types
 
-_GROUPS = tuple(FIELDS)
 _MATERIAL = ("E", "rho", "nu")
 _SECTION = ("length", "od", "id")
 _TAPER = ("od_end", "id_end")
@@ -35,7 +34,17 @@ def _names(group):
 
 
 def _items(rotor, group):
-    return {"shaft": rotor.sections, "disk": rotor.disks, "bearing": rotor.bearings, "housing": rotor.housings}[group]
+    """The items of a group: shaft sections, disks, or the support elements of a type."""
+    if group == "shaft":
+        return rotor.sections
+    if group == "disk":
+        return rotor.disks
+    return rotor.supports_of(group)
+
+
+def _read(item, field):
+    """The value of `field` of `item` (a support element's alias: its first field)."""
+    return item.read(field) if isinstance(item, SupportElement) else getattr(item, field)
 
 
 def _locate_layer(rotor: Rotor, path: str, parts: list):
@@ -60,9 +69,10 @@ def _locate(rotor: Rotor, path: str):
     parts = path.split(".") if isinstance(path, str) else []
     if len(parts) == 5 and parts[0] == "shaft" and parts[2] == "layer":
         return _locate_layer(rotor, path, parts)
-    if len(parts) not in (3, 4) or parts[0] not in _GROUPS:
+    groups = tuple(FIELDS)
+    if len(parts) not in (3, 4) or parts[0] not in groups:
         raise ModelError(
-            f"path: {path!r} is not of the form <{'|'.join(_GROUPS)}>.<name or index>.<field>"
+            f"path: {path!r} is not of the form <{'|'.join(groups)}>.<name or index>.<field>"
             " (or bearing.<name>.<coefficient>.<table index>, shaft.<section>.layer.<index>.<od|id>)"
         )
     group, key, field = parts[:3]
@@ -87,20 +97,23 @@ def _locate(rotor: Rotor, path: str):
     item = items[i]
     if group == "shaft" and field in _TAPER and getattr(item, field) is None:
         raise ModelError(f"path: {path!r}: shaft section {key} is not tapered (give od_end / id_end in the model)")
-    if group == "housing" and field == "mass" and not _equal(item.mx, item.my):
-        raise ModelError(f"path: {path!r}: housing {key!r} has mx != my; use .mx or .my")
-    table = group == "bearing" and np.ndim(getattr(item, field)) > 0
+    support = support_type(group)
+    joined = support.aliases.get(field, ()) if support else ()
+    if joined and not all(_equal(getattr(item, joined[0]), getattr(item, f)) for f in joined):
+        use = " or ".join(f".{f}" for f in joined)
+        raise ModelError(f"path: {path!r}: {group} {key!r} has {' != '.join(joined)}; use {use}")
+    table = support is not None and np.ndim(item.read(field)) > 0
     if len(parts) == 4:
         if not table:
             raise ModelError(f"path: {path!r}: {group} {key!r} has no table for {field!r} (use {'.'.join(parts[:3])})")
-        n = np.shape(getattr(item, field))[0]
+        n = np.shape(item.read(field))[0]
         if not parts[3].isdigit() or int(parts[3]) >= n:
             raise ModelError(f"path: {path!r}: table index must be 0 to {n - 1}, got {parts[3]!r}")
         return group, i, field, int(parts[3])
     if table:
-        n = np.shape(getattr(item, field))[0]
+        n = np.shape(item.read(field))[0]
         raise ModelError(
-            f"path: {path!r}: {field} of bearing {key!r} is a table of {n} values; address an entry, "
+            f"path: {path!r}: {field} of {group} {key!r} is a table of {n} values; address an entry, "
             f"{path}.0 to {path}.{n - 1}"
         )
     return group, i, field, None
@@ -126,11 +139,9 @@ def get_value(rotor: Rotor, path: str) -> Any:
     if group == "material":
         return getattr(rotor.materials[key], field)
     item = _items(rotor, group)[key]
-    if group == "housing" and field == "mass":
-        return item.mx
     if field.startswith("layer."):
         return getattr(item.layers[entry], field[len("layer.") :])
-    value = getattr(item, field)
+    value = _read(item, field)
     return value if entry is None else jnp.asarray(value)[entry]
 
 
@@ -142,22 +153,17 @@ def value_paths(rotor: Rotor) -> list[str]:
         out += [f"shaft.{i}.{f}" for f in _TAPER if getattr(s, f) is not None]
         out += [f"shaft.{i}.layer.{j}.{f}" for j in range(len(s.layers)) for f in _LAYER]
     out += [f"disk.{n}.{f}" for n in rotor.disk_names() for f in _names("disk")]
-    for n, h in zip(rotor.housing_names(), rotor.housings):
-        masses = ("mass",) if _equal(h.mx, h.my) else ("mx", "my")
-        out += [f"housing.{n}.{f}" for f in (*masses, *COEFFICIENTS)]
-    for n, b in zip(rotor.bearing_names(), rotor.bearings):
-        for f in COEFFICIENTS:
-            v = getattr(b, f)
-            out += [f"bearing.{n}.{f}.{j}" for j in range(np.shape(v)[0])] if np.ndim(v) else [f"bearing.{n}.{f}"]
+    for group in support_types():
+        for i, s in enumerate(rotor.supports_of(group)):
+            n = s.name or str(i)
+            for f in s.value_fields():
+                v = s.read(f)
+                out += [f"{group}.{n}.{f}.{j}" for j in range(np.shape(v)[0])] if np.ndim(v) else [f"{group}.{n}.{f}"]
     return out
 
 
 def _is_concrete(x) -> bool:
     return not isinstance(x, jax.core.Tracer)
-
-
-#: pairs whose equality keeps a support isotropic (x and y) or Hermitian (cross terms)
-_PAIRS = (("kxx", "kyy"), ("kxy", "kyx"), ("mx", "my"))
 
 
 def _replaced(item, changes: dict):
@@ -172,15 +178,17 @@ def _replaced(item, changes: dict):
             layers[j] = dataclasses.replace(layers[j], **{field[len("layer.") :]: value})
         new["layers"] = tuple(layers)
         changes = {k: v for k, v in changes.items() if k not in layered}
+    # a support element's pairs (kxx, kyy; ...: `SupportElement.pairs`) and aliases (a housing's mass)
+    aliases = getattr(type(item), "aliases", {})
+    targets = lambda f: aliases.get(f, (f,))
     for (field, entry), value in changes.items():
-        fields = ("mx", "my") if field == "mass" and isinstance(item, Housing) else (field,)
-        for f in fields:
+        for f in targets(field):
             old = new.get(f, getattr(item, f))
             new[f] = value if entry is None else jnp.asarray(old, dtype=float).at[entry].set(value)
-    for a, b in _PAIRS:
+    for a, b in getattr(type(item), "pairs", ()):
         if a in new and b in new and _equal(getattr(item, a), getattr(item, b)):
-            ca = {e: v for (f, e), v in changes.items() if f == a or (f == "mass" and a == "mx")}
-            cb = {e: v for (f, e), v in changes.items() if f == b or (f == "mass" and b == "my")}
+            ca = {e: v for (f, e), v in changes.items() if a in targets(f)}
+            cb = {e: v for (f, e), v in changes.items() if b in targets(f)}
             if ca.keys() == cb.keys() and all(ca[e] is cb[e] for e in ca):
                 new[b] = new[a]
     return dataclasses.replace(item, **new)
@@ -217,7 +225,7 @@ def replace_values(rotor: Rotor, values: Mapping[str, Any], *, structure: str | 
         'hermitian'
     """
     materials = dict(rotor.materials)
-    groups = {g: list(_items(rotor, g)) for g in ("shaft", "disk", "bearing", "housing")}
+    groups = {g: list(_items(rotor, g)) for g in ("shaft", "disk", *support_types())}
     changes: dict = {}
     for path, value in values.items():
         group, key, field, entry = _locate(rotor, path)
@@ -227,20 +235,19 @@ def replace_values(rotor: Rotor, values: Mapping[str, Any], *, structure: str | 
             changes.setdefault((group, key), {})[(field, entry)] = value
     for (group, key), ch in changes.items():
         groups[group][key] = _replaced(groups[group][key], ch)
-    bearings, housings = tuple(groups["bearing"]), tuple(groups["housing"])
+    supports = {g: tuple(groups[g]) for g in support_types() if any(c == g for c, _ in changes)}
+    new = rotor.with_supports(supports) if supports else rotor
     if structure is None:
         structure = rotor.structure
-        if any(g in ("bearing", "housing") for g, _ in changes):
-            derived = support_structure(bearings, housings)
-            leaves = jax.tree_util.tree_leaves((bearings, housings))
+        if supports:
+            derived = support_structure(new.supports)
+            leaves = jax.tree_util.tree_leaves(new.supports)
             traced = not all(_is_concrete(x) for x in leaves)
             structure = max(structure, derived, key=_ORDER.get) if traced else derived
     return dataclasses.replace(
-        rotor,
+        new,
         materials=materials,
         sections=tuple(groups["shaft"]),
         disks=tuple(groups["disk"]),
-        bearings=bearings,
-        housings=housings,
         structure=structure,
     )

@@ -19,12 +19,15 @@ import dataclasses
 import jax.numpy as jnp
 
 from .._pytree import pytree_dataclass, static
+from ._support_base import support_type, support_types
 from ._supports import COEFFICIENTS
 
 BEAM_THEORIES = ("rayleigh", "timoshenko")
 #: the solver structures a model can have, most specific (fastest) first
 STRUCTURES = ("isotropic", "hermitian", "general")
 BEARING_FIELDS = COEFFICIENTS
+#: the `Rotor` fields of the built-in support types, in the order of `Rotor.supports`
+_STORED = ("bearings", "housings")
 
 
 @pytree_dataclass
@@ -117,6 +120,10 @@ class Disk:
 class Rotor:
     """A rotor: shaft sections in axial order from z = 0, disks and bearings on nodes.
 
+    Support elements are kept by type: `bearings`, `housings`, and the elements of any other
+    registered support type in `extra_supports` ({table key: tuple}); `supports_of(table)`
+    reads a type's elements, `supports` all of them.
+
     `structure` (static) says which eigen-solver path the supports allow:
     `"isotropic"` (kxx = kyy, no cross-coupling, no damping: real symmetric whirl problem),
     `"hermitian"` (no damping, symmetric stiffness: Hermitian pencil) or `"general"`.
@@ -132,6 +139,7 @@ class Rotor:
     beam: str = static(default="rayleigh")
     structure: str = static(default="general")
     name: str = static(default="")
+    extra_supports: dict = dataclasses.field(default_factory=dict)
 
     # ---- static mesh information -------------------------------------------------
     @property
@@ -148,8 +156,9 @@ class Rotor:
 
     @property
     def plane_size(self) -> int:
-        """DOFs per bending plane: 2 per node (displacement, slope) and 1 per housing."""
-        return 2 * self.n_nodes + self.n_housings
+        """DOFs per bending plane: 2 per node (displacement, slope) and those of the support
+        elements with DOFs of their own (1 per housing)."""
+        return 2 * self.n_nodes + sum(len(s.own_dofs) // 2 for s in self.supports)
 
     @property
     def n_dof(self) -> int:
@@ -161,26 +170,82 @@ class Rotor:
 
     def housing_dofs(self, name) -> tuple:
         """Global (x, y) DOFs of the housing `name` (or index)."""
-        names = self.housing_names()
+        return self.own_dofs_of("housing", name)
+
+    def own_dofs_of(self, table: str, name) -> tuple:
+        """Global DOFs of the own DOFs of support element `name` (or index) of type `table`
+        (its x DOFs, then its y DOFs): after the shaft nodes' in each plane, in `supports` order."""
+        group = self.supports_of(table)
+        names = [s.name or str(i) for i, s in enumerate(group)]
         i = name if isinstance(name, int) else names.index(name)
-        return (2 * self.n_nodes + i, self.plane_size + 2 * self.n_nodes + i)
+        first = 2 * self.n_nodes
+        for key, elements in self.support_groups().items():
+            if key == table:
+                first += sum(len(s.own_dofs) // 2 for s in elements[:i])
+                break
+            first += sum(len(s.own_dofs) // 2 for s in elements)
+        p, n1 = len(group[i].own_dofs) // 2, self.plane_size
+        return (*range(first, first + p), *range(n1 + first, n1 + first + p))
+
+    def support_groups(self) -> dict:
+        """{table key: its support elements}: bearings, housings, then the other registered
+        types by table key (the order of `supports`)."""
+        types = support_types()
+        out = {k: tuple(getattr(self, f)) for f in _STORED for k, cls in types.items() if cls.rotor_field == f}
+        out.update({k: tuple(self.extra_supports[k]) for k in sorted(self.extra_supports)})
+        return out
+
+    def supports_of(self, table: str) -> tuple:
+        """The support elements of type `table` ("bearing", "housing", ...)."""
+        cls = support_type(table)
+        if cls is not None and cls.rotor_field:
+            return tuple(getattr(self, cls.rotor_field))
+        return tuple(self.extra_supports.get(table, ()))
+
+    def with_supports(self, groups: dict) -> Rotor:
+        """The rotor with the support elements of the types in `groups` ({table: elements})
+        replaced (`structure` unchanged)."""
+        fields, extra = {}, dict(self.extra_supports)
+        for key, elements in groups.items():
+            cls = support_type(key)
+            if cls is not None and cls.rotor_field:
+                fields[cls.rotor_field] = tuple(elements)
+            elif elements or key in extra:
+                extra[key] = tuple(elements)
+        return dataclasses.replace(self, **fields, extra_supports=extra)
 
     @property
     def supports(self) -> tuple:
-        """Every support element: bearings, then housings."""
-        return tuple(self.bearings) + tuple(self.housings)
+        """Every support element: bearings, then housings, then those of other types."""
+        return tuple(s for elements in self.support_groups().values() for s in elements)
 
     @property
     def speed_dependent(self) -> bool:
-        """True when a bearing has coefficient tables over speed (static)."""
-        return any(b.is_speed_dependent for b in self.bearings)
+        """True when a support element has coefficient tables over speed (static)."""
+        return any(s.is_speed_dependent for s in self.supports)
 
     def at_speed(self, rpm) -> Rotor:
-        """The rotor with every speed-dependent bearing replaced by its coefficients at the speed
-        `rpm` (rpm, scalar; traced welcome); the rotor itself when nothing depends on speed."""
+        """The rotor with every speed-dependent support element (bearing) replaced by its
+        coefficients at the speed `rpm` (rpm, scalar; traced welcome); the rotor itself when
+        nothing depends on speed."""
         if not self.speed_dependent:
             return self
-        return dataclasses.replace(self, bearings=tuple(b.at_speed(rpm) for b in self.bearings))
+        groups = self.support_groups()
+        changed = {
+            k: tuple(s.at_speed(rpm) for s in v) for k, v in groups.items() if any(s.is_speed_dependent for s in v)
+        }
+        return self.with_supports(changed)
+
+    def split_speed_dependent(self) -> tuple:
+        """(the rotor without its speed-dependent support elements, those elements): the solvers
+        assemble the rest once and add the tabulated elements' blocks per speed. A speed-dependent
+        element has no DOFs of its own (removing it keeps every DOF)."""
+        tables = tuple(s for s in self.supports if s.is_speed_dependent)
+        if not tables:
+            return self, ()
+        groups = self.support_groups()
+        kept = {k: tuple(s for s in v if not s.is_speed_dependent) for k, v in groups.items()}
+        return self.with_supports({k: v for k, v in kept.items() if len(v) != len(groups[k])}), tables
 
     def element_lengths(self):
         """Length of every element (m), shape (n_elements,)."""
@@ -256,9 +321,10 @@ class Rotor:
         return dataclasses.replace(self, **changes)
 
 
-def support_structure(bearings, housings=()) -> str:
-    """The most specific solver structure the (concrete) support values allow."""
-    supports = tuple(bearings) + tuple(housings)
+def support_structure(*groups) -> str:
+    """The most specific solver structure the (concrete) values of the support elements in
+    `groups` (sequences of them) allow."""
+    supports = tuple(s for g in groups for s in g)
     if all(s.is_isotropic for s in supports):
         return "isotropic"
     if all(s.is_symmetric for s in supports):

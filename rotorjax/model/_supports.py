@@ -1,12 +1,15 @@
 """Support elements: bearings (to the ground or to a housing) and housings (pedestals).
 
-Every support element answers the same questions, in the style of ROSS's `Element`:
+Both are `SupportElement`s (`_support_base`: the interface every consumer reads, and the
+registry of support types by model-file table), in the style of ROSS's `Element`:
 
 * `dofs(rotor)`: the global DOFs it touches (static), x DOFs first, then the y DOFs;
 * `stiffness(rpm)`, `damping(rpm)`, `mass()`: small dense blocks on those DOFs, jit-able and
   differentiable in every value and table entry;
 * `is_isotropic`, `is_symmetric`, `is_damped`, `is_speed_dependent`: the facts that pick an
-  eigen-solver path.
+  eigen-solver path;
+* `from_table`: its reader of a `[[bearing]]` / `[[housing]]` table; `fields`, `mirror`: its
+  value-path fields with their ranges and their x/y mirror.
 
 `rotorjax.assembly.assemble(rotor, rpm)` adds every support element's blocks to the shaft's
 matrices; nothing else knows what a bearing is made of.
@@ -23,6 +26,7 @@ values are held (ROSS extrapolates from the end slopes, which can turn a stiffne
 from __future__ import annotations
 
 import warnings
+from types import MappingProxyType
 from typing import TYPE_CHECKING
 
 import jax
@@ -30,8 +34,10 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
+from .._errors import ModelError
 from .._pytree import pytree_dataclass, static
-from ._fields import BEARING_FIELD_TABLE
+from ._fields import BEARING_FIELD_TABLE, HOUSING_FIELD_TABLE, TABLE_SPEED
+from ._support_base import Reader, SupportElement, block, concrete, register_support, same, support_types, zero
 
 if TYPE_CHECKING:
     from ._rotor import Rotor
@@ -40,6 +46,12 @@ COEFFICIENTS = tuple(f.name for f in BEARING_FIELD_TABLE)
 STIFFNESS = ("kxx", "kxy", "kyx", "kyy")
 DAMPING = ("cxx", "cxy", "cyx", "cyy")
 INTERPOLATIONS = ("pchip", "linear")
+#: x <-> y swaps kxx with kyy, kxy with kyx, and the damping terms alike
+MIRROR = MappingProxyType(
+    {"kxx": "kyy", "kyy": "kxx", "kxy": "kyx", "kyx": "kxy", "cxx": "cyy", "cyy": "cxx", "cxy": "cyx", "cyx": "cxy"}
+)
+#: pairs whose equality keeps a support isotropic (x and y) or Hermitian (cross terms)
+PAIRS = (("kxx", "kyy"), ("kxy", "kyx"))
 
 
 # ---------------------------------------------------------------------------------------
@@ -95,30 +107,6 @@ def interpolate(x: ArrayLike, y: ArrayLike, at: ArrayLike, method: str = "pchip"
     )
 
 
-def _concrete(x) -> bool:
-    import jax
-
-    return not isinstance(x, jax.core.Tracer)
-
-
-def _same(a, b) -> bool:
-    """a == b everywhere (concrete values) or the very same object (traced)."""
-    if a is b:
-        return True
-    if not (_concrete(a) and _concrete(b)):
-        return False
-    return bool(np.all(np.asarray(a) == np.asarray(b)))
-
-
-def _zero(a) -> bool:
-    return _concrete(a) and bool(np.all(np.asarray(a) == 0))
-
-
-def _block(xx, xy, yx, yy):
-    """[[xx, xy], [yx, yy]] of arrays of one shape -> (..., 2, 2)."""
-    return jnp.stack([jnp.stack([xx, xy], axis=-1), jnp.stack([yx, yy], axis=-1)], axis=-2)
-
-
 def _link(k2):
     """The 4x4 block of a 2x2 spring between DOFs [a_x, b_x, a_y, b_y] (force -k (u_a - u_b)
     on a, the opposite on b), x DOFs first as `dofs` orders them."""
@@ -129,8 +117,51 @@ def _link(k2):
 
 
 # ---------------------------------------------------------------------------------------
+def _speed_table(table, where):
+    """The bearing's table speeds (rpm) as a tuple, or () when it has none."""
+    if "rpm" not in table:
+        if "interpolation" in table:
+            raise ModelError(f"{where}.interpolation: only for a speed table; give the table speeds 'rpm' too")
+        return ()
+    rpm = table["rpm"]
+    if not isinstance(rpm, list) or len(rpm) < 2:
+        raise ModelError(f"{where}.rpm: expected a list of at least 2 table speeds (rpm), got {rpm!r}")
+    out = []
+    for j, v in enumerate(rpm):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ModelError(f"{where}.rpm[{j}]: expected a number, got {v!r}")
+        TABLE_SPEED.check(float(v), f"{where}.rpm[{j}]", ModelError)
+        if out and not float(v) > out[-1]:
+            raise ModelError(
+                f"{where}.rpm[{j}]: table speeds must be strictly increasing, got {float(v):g} after {out[-1]:g}"
+            )
+        out.append(float(v))
+    return tuple(out)
+
+
+def _coefficient(table, f, where, speeds, reader):
+    """A bearing coefficient: a number, or (with table speeds) a list of their length."""
+    value = table.get(f.name, 0.0)
+    if isinstance(value, list):
+        if not speeds:
+            raise ModelError(f"{where}.{f.name}: a list of values needs the table speeds 'rpm', got {value!r}")
+        if len(value) != len(speeds):
+            raise ModelError(
+                f"{where}.{f.name}: {len(value)} values, but the table has {len(speeds)} speeds (rpm); "
+                "give one value per speed or a single number"
+            )
+        vals = []
+        for j, v in enumerate(value):
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ModelError(f"{where}.{f.name}[{j}]: expected a number, got {v!r}")
+            f.check(float(v), f"{where}.{f.name}[{j}]", ModelError)
+            vals.append(float(v))
+        return np.asarray(vals)
+    return reader.field(table, f, where, required=False, default=0.0)
+
+
 @pytree_dataclass
-class Bearing:
+class Bearing(SupportElement):
     """A linear bearing at a shaft node: springs and dampers to the ground or to a housing.
 
     Stiffness `k..` in N/m, damping `c..` in N s/m; `kxy` is the force in x per unit y. Each
@@ -160,6 +191,12 @@ class Bearing:
     interpolation: str = static(default="pchip")
     housing: str = static(default="")
 
+    table = "bearing"
+    fields = BEARING_FIELD_TABLE
+    mirror = MIRROR
+    pairs = PAIRS
+    rotor_field = "bearings"
+
     # ---- facts -------------------------------------------------------------------
     @property
     def is_speed_dependent(self) -> bool:
@@ -168,17 +205,17 @@ class Bearing:
 
     @property
     def is_damped(self) -> bool:
-        return not all(_zero(getattr(self, f)) for f in DAMPING)
+        return not all(zero(getattr(self, f)) for f in DAMPING)
 
     @property
     def is_symmetric(self) -> bool:
         """Undamped with kxy == kyx (at every table speed): a Hermitian pencil."""
-        return not self.is_damped and _same(self.kxy, self.kyx)
+        return not self.is_damped and same(self.kxy, self.kyx)
 
     @property
     def is_isotropic(self) -> bool:
         """Undamped, kxx == kyy and no cross-coupling (at every table speed)."""
-        return self.is_symmetric and _same(self.kxx, self.kyy) and _zero(self.kxy) and _zero(self.kyx)
+        return self.is_symmetric and same(self.kxx, self.kyy) and zero(self.kxy) and zero(self.kyx)
 
     # ---- coefficients at a speed -------------------------------------------------
     def coefficient(self, name: str, rpm=None):
@@ -199,12 +236,12 @@ class Bearing:
     def K(self, rpm=None):
         """2x2 stiffness [[kxx, kxy], [kyx, kyy]] at `rpm` (N/m), shape rpm.shape + (2, 2)."""
         c = self.coefficients(rpm)
-        return _block(c["kxx"], c["kxy"], c["kyx"], c["kyy"])
+        return block(c["kxx"], c["kxy"], c["kyx"], c["kyy"])
 
     def C(self, rpm=None):
         """2x2 damping [[cxx, cxy], [cyx, cyy]] at `rpm` (N s/m), shape rpm.shape + (2, 2)."""
         c = self.coefficients(rpm)
-        return _block(c["cxx"], c["cxy"], c["cyx"], c["cyy"])
+        return block(c["cxx"], c["cxy"], c["cyx"], c["cyy"])
 
     def at_speed(self, rpm) -> Bearing:
         """The constant bearing with this bearing's coefficients at the speed `rpm` (scalar)."""
@@ -225,12 +262,12 @@ class Bearing:
     def _blocked(self, k2):
         return _link(k2) if self.housing else k2
 
-    def stiffness(self, rpm=None):
-        """Stiffness block on `dofs` at the speed `rpm` (N/m)."""
+    def stiffness(self, rpm=None, frequency=None):
+        """Stiffness block on `dofs` at the speed `rpm` (N/m); independent of `frequency`."""
         return self._blocked(self.K(rpm))
 
-    def damping(self, rpm=None):
-        """Damping block on `dofs` at the speed `rpm` (N s/m)."""
+    def damping(self, rpm=None, frequency=None):
+        """Damping block on `dofs` at the speed `rpm` (N s/m); independent of `frequency`."""
         return self._blocked(self.C(rpm))
 
     def mass(self):
@@ -238,9 +275,47 @@ class Bearing:
         d = 4 if self.housing else 2
         return jnp.zeros((d, d))
 
+    # ---- model file ---------------------------------------------------------------------
+    @classmethod
+    def table_keys(cls) -> tuple:
+        return ("name", "at", "housing", "rpm", "interpolation", *COEFFICIENTS)
+
+    @classmethod
+    def from_table(cls, table: dict, where: str, reader: Reader, seen: set) -> Bearing:
+        """A `[[bearing]]` table: at, coefficients (numbers, or lists over the table speeds
+        `rpm` with an `interpolation`), an optional `housing` (read before the bearings)."""
+        reader.keys(table, cls.table_keys(), where)
+        bname = reader.name(table, where, seen, "bearing")
+        node = reader.node(table, where)
+        speeds = _speed_table(table, where)
+        vals = {f.name: _coefficient(table, f, where, speeds, reader) for f in cls.fields}
+        if speeds and not any(np.ndim(v) for v in vals.values()):
+            raise ModelError(f"{where}.rpm: table speeds given but no coefficient is a list of values")
+        interp = table.get("interpolation", "pchip")
+        if interp not in INTERPOLATIONS:
+            raise ModelError(f"{where}.interpolation: must be one of {', '.join(INTERPOLATIONS)}, got {interp!r}")
+        housing = table.get("housing", "")
+        housing_names = [h.name for h in reader.built.get("housing", ())]
+        if not isinstance(housing, str) or (housing and housing not in housing_names):
+            known = ", ".join(housing_names) or "none defined"
+            raise ModelError(f"{where}.housing: unknown housing {housing!r}; housings: {known}")
+        return cls(**vals, node=node, name=bname, rpm=speeds, interpolation=interp, housing=housing)
+
+    def supported_nodes(self, axis: str, built: dict) -> tuple:
+        """Its node, when k<axis><axis> > 0 at every table speed (through a housing: the
+        housing's too)."""
+        k = f"k{axis}{axis}"
+        if not np.min(np.asarray(getattr(self, k))) > 0:
+            return ()
+        if self.housing:
+            grounded = {h.name: h for h in built.get("housing", ())}
+            if not float(getattr(grounded[self.housing], k)) > 0:
+                return ()
+        return (self.node,)
+
 
 @pytree_dataclass
-class Housing:
+class Housing(SupportElement):
     """A bearing housing (pedestal): a lumped mass with springs and dampers to the ground.
 
     It adds two DOFs (x, y translation; no rotation) that bearings with `housing = name`
@@ -264,80 +339,122 @@ class Housing:
     cyx: float
     name: str = static(default="")
 
-    is_speed_dependent = False
+    table = "housing"
+    fields = HOUSING_FIELD_TABLE
+    #: no x/y mirror in identification's mirror twin (the twin mirrors bearings only)
+    mirror = MappingProxyType({})
+    pairs = (*PAIRS, ("mx", "my"))
+    aliases = MappingProxyType({"mass": ("mx", "my")})
+    own_dofs = ("x", "y")
+    rotor_field = "housings"
+    has_mass = True
 
     @property
     def is_damped(self) -> bool:
-        return not all(_zero(getattr(self, f)) for f in DAMPING)
+        return not all(zero(getattr(self, f)) for f in DAMPING)
 
     @property
     def is_symmetric(self) -> bool:
-        return not self.is_damped and _same(self.kxy, self.kyx)
+        return not self.is_damped and same(self.kxy, self.kyx)
 
     @property
     def is_isotropic(self) -> bool:
         return (
             self.is_symmetric
-            and _same(self.kxx, self.kyy)
-            and _same(self.mx, self.my)
-            and _zero(self.kxy)
-            and _zero(self.kyx)
+            and same(self.kxx, self.kyy)
+            and same(self.mx, self.my)
+            and zero(self.kxy)
+            and zero(self.kyx)
         )
 
     def coefficients(self, rpm=None) -> dict:
         at = jnp.asarray(0.0 if rpm is None else rpm, dtype=float)
         return {f: jnp.broadcast_to(jnp.asarray(getattr(self, f), dtype=float), at.shape) for f in COEFFICIENTS}
 
-    def at_speed(self, rpm) -> Housing:
-        return self
-
     def dofs(self, rotor) -> tuple:
+        """Its own (x, y) translation DOFs."""
         return rotor.housing_dofs(self.name)
 
-    def stiffness(self, rpm=None):
+    def stiffness(self, rpm=None, frequency=None):
+        """Stiffness to the ground on its DOFs (N/m)."""
         c = self.coefficients(rpm)
-        return _block(c["kxx"], c["kxy"], c["kyx"], c["kyy"])
+        return block(c["kxx"], c["kxy"], c["kyx"], c["kyy"])
 
-    def damping(self, rpm=None):
+    def damping(self, rpm=None, frequency=None):
+        """Damping to the ground on its DOFs (N s/m)."""
         c = self.coefficients(rpm)
-        return _block(c["cxx"], c["cxy"], c["cyx"], c["cyy"])
+        return block(c["cxx"], c["cxy"], c["cyx"], c["cyy"])
 
     def mass(self):
         z = jnp.zeros_like(jnp.asarray(self.mx, dtype=float))
-        return _block(jnp.asarray(self.mx, dtype=float), z, z, jnp.asarray(self.my, dtype=float))
+        return block(jnp.asarray(self.mx, dtype=float), z, z, jnp.asarray(self.my, dtype=float))
+
+    @classmethod
+    def from_table(cls, table: dict, where: str, reader: Reader, seen: set) -> Housing:
+        """A `[[housing]]` table: a name (required), `mass` or both `mx` and `my`, coefficients."""
+        reader.keys(table, cls.table_keys(), where)
+        if not table.get("name"):
+            raise ModelError(f"{where}.name: missing required key (bearings refer to a housing by name)")
+        hname = reader.name(table, where, seen, "housing")
+        f = {x.name: x for x in cls.fields}
+        if "mass" in table and ("mx" in table or "my" in table):
+            raise ModelError(f"{where}: give either 'mass' or both 'mx' and 'my', not both forms")
+        if "mass" in table:
+            mx = my = reader.field(table, f["mass"], where)
+        elif "mx" in table and "my" in table:
+            mx, my = reader.field(table, f["mx"], where), reader.field(table, f["my"], where)
+        else:
+            raise ModelError(f"{where}.mass: missing required key (or both 'mx' and 'my')")
+        vals = {x.name: reader.field(table, x, where, required=False, default=0.0) for x in BEARING_FIELD_TABLE}
+        return cls(mx=mx, my=my, **vals, name=hname)
+
+    @classmethod
+    def check_model(cls, elements: list, built: dict, where: str) -> None:
+        """Every housing is used by a bearing."""
+        used = {b.housing for b in built.get("bearing", ())}
+        for i, h in enumerate(elements):
+            if h.name not in used:
+                raise ModelError(
+                    f"{where}.housing[{i}].name: housing {h.name!r} is not used by any bearing "
+                    f'(give a bearing housing = "{h.name}")'
+                )
+
+
+# in the order the model reader reads them: housings first, which bearings refer to
+register_support(Housing)
+register_support(Bearing)
 
 
 # ---------------------------------------------------------------------------------------
 def table_range(rotor: Rotor) -> tuple[float, float] | None:
-    """(lowest, highest) table speed over the speed-dependent bearings (rpm), or None."""
-    tables = [b.rpm for b in rotor.bearings if b.is_speed_dependent]
+    """(lowest, highest) table speed over the speed-dependent support elements (rpm), or None."""
+    tables = [s.rpm for s in rotor.supports if s.is_speed_dependent]
     if not tables:
         return None
     return min(t[0] for t in tables), max(t[-1] for t in tables)
 
 
 def warn_outside_tables(rotor: Rotor, rpm: ArrayLike) -> None:
-    """Warn (once per bearing and side) when concrete speeds `rpm` leave a bearing's table:
-    there its end values are held."""
-    if not _concrete(rpm):
+    """Warn (once per support element and side) when concrete speeds `rpm` leave a bearing's
+    (or another speed-dependent support's) table: there its end values are held."""
+    if not concrete(rpm):
         return
     r = np.asarray(rpm, dtype=float)
     if r.size == 0:
         return
     lo, hi = float(np.min(r)), float(np.max(r))
-    for i, b in enumerate(rotor.bearings):
-        if not b.is_speed_dependent:
-            continue
+    tabulated = [(k, i, s) for k in support_types() for i, s in enumerate(rotor.supports_of(k)) if s.is_speed_dependent]
+    for kind, i, b in tabulated:
         name = b.name or str(i)
         if lo < b.rpm[0]:
             warnings.warn(
-                f"bearing {name!r}: speeds below its table ({b.rpm[0]:g} rpm) use the coefficients at "
+                f"{kind} {name!r}: speeds below its table ({b.rpm[0]:g} rpm) use the coefficients at "
                 f"{b.rpm[0]:g} rpm (end values held)",
                 stacklevel=3,
             )
         if hi > b.rpm[-1]:
             warnings.warn(
-                f"bearing {name!r}: speeds above its table ({b.rpm[-1]:g} rpm) use the coefficients at "
+                f"{kind} {name!r}: speeds above its table ({b.rpm[-1]:g} rpm) use the coefficients at "
                 f"{b.rpm[-1]:g} rpm (end values held)",
                 stacklevel=3,
             )

@@ -104,10 +104,7 @@ def _thomas(Dd, Dl, Du, F):
 
 def _split_tables(rotor):
     """(the rotor without its tabulated bearings, the tabulated bearings)."""
-    tables = tuple(b for b in rotor.bearings if b.is_speed_dependent)
-    if not tables:
-        return rotor, ()
-    return rotor.replace(bearings=tuple(b for b in rotor.bearings if not b.is_speed_dependent)), tables
+    return rotor.split_speed_dependent()
 
 
 def _dynamic_stiffness(matrices, omega, spin):
