@@ -126,6 +126,16 @@ def test_assembles_like_the_equivalent_bearing(c):
     assert np.abs(np.asarray(rj.assemble(rotor).C)).max() == c  # the mount is the only damper
 
 
+def test_a_rotor_with_mounts_is_a_pytree():
+    rotor, _ = with_mount(c=800.0)
+    leaves = jax.tree_util.tree_leaves(rotor.supports_of("mount"))
+    assert [float(x) for x in leaves] == [1.2e8, 0.8e8, 800.0]
+    K = jax.jit(lambda r: rj.assemble(r, 1000.0).K)(rotor)
+    np.testing.assert_array_equal(np.asarray(K), np.asarray(rj.assemble(rotor, 1000.0).K))
+    doubled = jax.tree_util.tree_map(lambda x: 2 * x, rotor)
+    assert doubled.supports_of("mount")[0].c == 1600.0 and doubled.structure == rotor.structure
+
+
 def test_modes_like_the_equivalent_bearing():
     rotor, ref = with_mount()
     a, b = rj.modes(rotor, 3000.0, count=4), rj.modes(ref, 3000.0, count=4)
