@@ -7,16 +7,19 @@ that differs in kind between members), is:
 
 * how many directions the data leave free (singular values of the dimensionless data
   sensitivity that are numerically zero) and how many are poorly determined (below 1);
-* the range each parameter spans over the reading's acceptable fits, within its bounds: a
-  profile over a fixed grid of `FAMILY_GRID` points across the bounds on the parameter's
-  scale. Starting from the reading's solution, each parameter is stepped outward along the
-  grid, one grid point at a time, with every other parameter refitted from the previous
-  step's optimum (continuation: all parameters and both directions in one vmapped,
-  compiled fit per step); a step is acceptable when its chi-square is at most the study's
-  threshold and every measurement is within `accept_sigma` (and, for response peaks naming a
-  band, the band condition holds). The range is the contiguous run of acceptable grid
-  points around the solution. A parameter is *determined* when no neighbouring grid point
-  is acceptable (its range is narrower than one grid step, 1/`FAMILY_GRID` of its bounds).
+* the range each parameter spans over the reading's acceptable fits, within its bounds, met by
+  continuation over a fixed grid of `FAMILY_GRID` points across each parameter's bounds (its
+  natural scale): from a point of the reading, each parameter is stepped outward one grid point
+  at a time, both ways, the others predicted along the family's tangent and refitted with the
+  stepped one held (the 2 P walks in one vmapped, compiled fit per step). A step counts when it
+  is acceptable as a solution is (chi-square at most the study's threshold, every measurement
+  within `accept_sigma`, the band condition of response peaks naming a band); each point met is
+  labelled with its own reading. Readings are explored one at a time, the search's solutions
+  first, then the first point met of each reading not yet explored (at most `MAX_READINGS`).
+  A parameter is *determined* when the first-order analysis sees it (finite std, no loading on
+  a poorly determined direction) and no acceptable point met lies a grid step away: the walk
+  is local and may miss members (a step the band condition rejects may have neighbours it
+  accepts), so narrowness alone is not taken as evidence.
 
 The grid is fixed by the bounds, so the reported ranges do not depend on round-off in where a
 start stopped: the same study gives the same report on any machine (a grid point whose
@@ -40,6 +43,8 @@ from ._uncertainty import RTOL
 
 #: grid points across each parameter's bounds (its natural scale: ln x for log scale)
 FAMILY_GRID = 12
+#: readings explored at most (each a walk of 2 P continuations)
+MAX_READINGS = 4
 #: singular values (dimensionless data sensitivity) below this are "poorly determined": the data
 #: alone cannot narrow the direction below a factor e (or below the bound range)
 POORLY_DETERMINED = 1.0
@@ -57,11 +62,12 @@ class Reading:
         lower, upper: the range of each parameter over the reading's acceptable fits (SI).
         at_lower_bound, at_upper_bound: whether the range reaches the last grid point inside a
             bound (the family runs on to the bound, or beyond the grid's resolution of it).
-        determined: per parameter, no neighbouring grid point is acceptable.
+        determined: per parameter, the first-order analysis sees it and the reading's range is
+            narrower than one grid step.
         solutions: how many of the identification's distinct solutions have this reading.
-        explored: whether the walk started from one of them (a reading met only at the end of
-            another's walk is listed, but its ranges are those of the points met, and it does not
-            count for `SolutionFamily.determined`).
+        explored: whether a walk started from it (from one of the search's solutions or from
+            the first point met of it; at most `MAX_READINGS` readings are explored, the others
+            are listed with the points met and do not count for `SolutionFamily.determined`).
     """
 
     pairing_text: tuple
@@ -86,6 +92,9 @@ class SolutionFamily:
         readings: `Reading`s, ordered by pairing.
         grid: grid points per parameter (`FAMILY_GRID`).
         steps: continuation steps run (compiled fits).
+        determined: per parameter, the first-order analysis sees it (finite std, no loading on a
+            poorly determined direction) and its range over every explored reading together is
+            narrower than one grid step.
     """
 
     free_directions: int
@@ -93,14 +102,7 @@ class SolutionFamily:
     readings: tuple
     grid: int
     steps: int
-
-    @property
-    def determined(self) -> np.ndarray:
-        """Per parameter: determined in every explored reading."""
-        explored = [r.determined for r in self.readings if r.explored]
-        if not explored:
-            return np.zeros(0, bool)
-        return np.all(explored, axis=0)
+    determined: np.ndarray
 
 
 def _grid(param):
@@ -235,14 +237,33 @@ def solution_family(problem, study, solutions, uncertainty, threshold, *, progre
     if not heads:
         return None
     options = FitOptions(quiet=True, max_iterations=study.options.max_iterations, tolerance=study.options.tolerance)
-    met, steps = _walk(problem, study, heads, threshold, options, _profile_residuals(problem), band_needed, progress)
+    residual_fn = _profile_residuals(problem)
+    # one reading at a time (the same compiled fit, 2 P walks), from the search's solutions in the
+    # order of their pairing, then from the first point met of each reading not yet explored
+    queue = {}
+    for h in heads:
+        queue.setdefault(h.key, h)
+    explored, points, steps = {}, list(heads), 0
+    while queue and len(explored) < MAX_READINGS:
+        key = min(queue)
+        head = queue.pop(key)
+        explored[key] = head
+        met, n = _walk(problem, study, [head], threshold, options, residual_fn, band_needed, progress)
+        steps += n
+        points.extend(met)
+        for pt in met:
+            if pt.key not in explored and pt.key not in queue:
+                queue[pt.key] = pt
     grid_step = np.array([(b - a) / FAMILY_GRID for a, b in (p.natural_bounds for p in param.parameters)])
     zlo, zhi = (np.asarray(a) for a in param._bounds())
+    # determined needs both: the first-order analysis sees the parameter (finite std, no loading on a
+    # poorly determined direction) and no acceptable point met lies a grid step away
+    local = np.isfinite(np.asarray(uncertainty.std)) & ~np.isin(np.arange(param.size), uncertainty.poorly_determined)
     readings = []
-    for key in sorted({pt.key for pt in heads + met}):
-        pts = [pt for pt in heads + met if pt.key == key]
+    for key in sorted({pt.key for pt in points}):
+        pts = [pt for pt in points if pt.key == key]
         Z = np.array([pt.z for pt in pts])
-        first = next((pt for pt in heads if pt.key == key), pts[0])
+        first = explored.get(key, pts[0])
         lo, hi = Z.min(axis=0), Z.max(axis=0)
         readings.append(
             Reading(
@@ -253,17 +274,20 @@ def solution_family(problem, study, solutions, uncertainty, threshold, *, progre
                 upper=np.asarray(param.values_from_natural(jnp.asarray(hi))),
                 at_lower_bound=lo <= zlo + grid_step,
                 at_upper_bound=hi >= zhi - grid_step,
-                determined=(hi - lo) < grid_step,
+                determined=local & ((hi - lo) < grid_step),
                 solutions=sum(pt.key == key for pt in heads),
-                explored=any(pt.key == key for pt in heads),
+                explored=key in explored,
             )
         )
+    Zx = np.array([pt.z for pt in points if pt.key in explored])
+    determined = local & ((Zx.max(axis=0) - Zx.min(axis=0)) < grid_step)
     return SolutionFamily(
         free_directions=free,
         poorly_determined_directions=poor,
         readings=tuple(readings),
         grid=FAMILY_GRID,
         steps=steps,
+        determined=determined,
     )
 
 
@@ -289,19 +313,21 @@ def family_lines(family: SolutionFamily, problem) -> list:
         f"form a family, not a count of solutions. {n_det} of {P} parameters determined"
         + (f" ({', '.join(q for q, d in zip(param.paths, det) if d)})" if n_det else "")
         + ".",
-        f"  Explored by continuation from each reading's solution: every parameter stepped outward over a "
+        f"  Explored by continuation, one reading at a time (the search's solutions first, then the first point "
+        f"met of each new reading, at most {MAX_READINGS}): every parameter stepped outward over a "
         f"{family.grid}-point grid across its bounds, the others refitted ({family.steps} compiled fits); a step is "
         "acceptable as a solution is (chi-square, every measurement within accept_sigma, the band condition). The "
         "ranges are those of the acceptable points met, resolved to one grid step (" + step + "); the family may "
-        "reach further than a walk along one parameter at a time finds.",
+        "reach further than a walk along one parameter at a time finds. A parameter is called determined only "
+        "where the first-order analysis sees it too.",
     ]
     for k, r in enumerate(family.readings):
         L.append("")
         meas = "; ".join(f"{m.name} = {t}" for m, t in zip(problem.measurements, r.pairing_text))
         where = (
-            f"{r.solutions} of the search's distinct solutions"
+            (f"explored; {r.solutions} of the search's distinct solutions" if r.solutions else "explored from a point")
             if r.explored
-            else "met at the end of another reading's walk, not explored from here"
+            else "met by another reading's walk, not explored"
         )
         L.append(f"Reading {k + 1}: {meas} ({where})")
         rows = []
@@ -348,6 +374,7 @@ def family_json(family: SolutionFamily, problem) -> dict:
 
 __all__ = [
     "FAMILY_GRID",
+    "MAX_READINGS",
     "POORLY_DETERMINED",
     "Reading",
     "SolutionFamily",
