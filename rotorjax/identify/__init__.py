@@ -18,7 +18,9 @@ Pieces (each usable alone):
   (starts), `cluster` (optima into solutions), `chi2_quantile` (acceptance),
   `mirror_permutation` (the x/y mirror twin);
 * uncertainty: `analyse` (Laplace covariance, correlations, SVD identifiability);
-* studies: `load_study` (TOML config), `identify`, reports `text`, `to_json`, `plots`.
+* studies: `load_study` (TOML config), `identify`, reports `text`, `to_json`, `plots`;
+* test design: `load_candidates` (a candidate file), `design` (greedy D-optimal choice of
+  what to measure next), `verify` (the chosen design checked by simulation).
 
 Example::
 
@@ -30,7 +32,9 @@ Example::
 
 from .._float64 import export as _export
 from ._band import band_check
+from ._candidates import CANDIDATE_KINDS, Candidate, candidates_from_dict, load_candidates
 from ._config import ConfigError, Study, load_study, study_from_dict
+from ._design import Design, Step, design, determined_by, log_det, verify
 from ._fit import (
     ABANDON_AFTER,
     ABANDON_PACE,
@@ -96,6 +100,7 @@ __all__ = [
     "ABANDON_WINDOW",
     "ACCEPT_PROBABILITY",
     "AMPLITUDE",
+    "CANDIDATE_KINDS",
     "CONVERGED_REASONS",
     "EDGE",
     "KINDS",
@@ -105,7 +110,9 @@ __all__ = [
     "REASONS",
     "REGISTRY",
     "SCALES",
+    "Candidate",
     "ConfigError",
+    "Design",
     "FitOptions",
     "FitResult",
     "Identification",
@@ -117,12 +124,14 @@ __all__ = [
     "Parameterisation",
     "PeakSpec",
     "Problem",
+    "Step",
     "Study",
     "Transform",
     "Uncertainty",
     "analyse",
     "band_check",
     "band_peaks",
+    "candidates_from_dict",
     "chain",
     "check_measurements",
     "chi2_quantile",
@@ -132,7 +141,9 @@ __all__ = [
     "default_candidates",
     "default_starts",
     "describe_pairing",
+    "design",
     "design_u",
+    "determined_by",
     "distinct_best",
     "exp_transform",
     "fit",
@@ -143,7 +154,9 @@ __all__ = [
     "latin_hypercube",
     "layout",
     "levenberg_marquardt",
+    "load_candidates",
     "load_study",
+    "log_det",
     "make_problem",
     "mirror_permutation",
     "natural_frequency",
@@ -163,6 +176,7 @@ __all__ = [
     "study_from_dict",
     "text",
     "to_json",
+    "verify",
 ]
 
 _export(globals(), __all__)  # float64 whatever jax_enable_x64 (rotorjax._float64)

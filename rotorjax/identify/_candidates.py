@@ -1,0 +1,196 @@
+"""Candidate files of `rotorjax design` (TOML): what could be measured next.
+
+Each `[[candidate]]` is a measurement template of a study file's `[[measurement]]` kind, without
+its measured value (and file); every list-valued key expands to one candidate per combination
+(a run-up curve's `rpm`, its speed points, excepted). `cost` (optional, > 0, default 1) is the
+relative cost of each expanded candidate. Kinds: "natural_frequency" (a rap test at rest or a
+frequency at speed; `mode` is required: a candidate is paired by its position, there is no
+measured value to pair by) and "response_curve" (`rpm` = "START:STOP:NUM" or a list of speeds;
+the phase is measured when `sigma_phase_deg` is given; a relative amplitude error `sigma_rel`).
+Every problem is one line naming the field and value (`ConfigError`, exit code 2 in the CLI).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._peaks import QUANTITIES
+from ._tables import ConfigError, Context, keys, num, on_node, string
+from .kinds import COMMON_KEYS, REGISTRY, check_table_keys
+from .kinds.response_curve import DIRECTIONS, Curve, phase_sigma, relative_sigma
+
+#: the kinds a candidate may be
+CANDIDATE_KINDS = ("natural_frequency", "response_curve")
+#: a candidate's own key besides its kind's
+CANDIDATE_KEYS = ("cost",)
+_TOP = ("candidate", "trial_weight")
+#: keys a candidate must not have: the measured value, the data file
+_MEASURED = {"natural_frequency": ("hz",), "response_curve": ("file", "sigma", "rpm_range")}
+
+
+@dataclasses.dataclass(frozen=True)
+class Candidate:
+    """One expanded candidate.
+
+    Fields:
+        entry: its `[[measurement]]` table as a user would paste it into the study file
+            (every key but the measured value and file).
+        measurement: the measurement (placeholder measured values: only its rows' sigmas and
+            its pairing matter for the information).
+        cost: relative cost.
+        source: "candidate[i]" of the file, for messages.
+    """
+
+    entry: dict
+    measurement: object
+    cost: float
+    source: str
+
+
+def _speeds(value, where):
+    """A run-up's speeds: "START:STOP:NUM" (rpm) or a list of speeds (rpm), >= 2 of them, > 0."""
+    if isinstance(value, str):
+        parts = value.split(":")
+        try:
+            if len(parts) != 3:
+                raise ValueError
+            start, stop, n = float(parts[0]), float(parts[1]), int(parts[2])
+        except ValueError:
+            raise ConfigError(f'{where}.rpm: expected "START:STOP:NUM" (rpm), got {value!r}') from None
+        if not (math.isfinite(start) and math.isfinite(stop) and 0 < start < stop and n >= 2):
+            raise ConfigError(f'{where}.rpm: expected "START:STOP:NUM" with 0 < START < STOP, NUM >= 2, got {value!r}')
+        return np.linspace(start, stop, n)
+    ok = isinstance(value, list) and len(value) >= 2
+    ok = ok and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+    if not ok or min(value) <= 0:
+        raise ConfigError(f'{where}.rpm: expected "START:STOP:NUM" or a list of >= 2 speeds > 0 (rpm), got {value!r}')
+    return np.asarray(value, dtype=float)
+
+
+def _curve(table, where, ctx):
+    if not ctx.unbalances:
+        raise ConfigError(
+            f'{where}.kind: "response_curve" needs the study\'s [[unbalance]] (name, at, kg_m, phase_deg), which '
+            "drives it; none is given"
+        )
+    if "rpm" not in table:
+        raise ConfigError(f'{where}.rpm: missing required key ("START:STOP:NUM" or a list of speeds, rpm)')
+    rpm = _speeds(table["rpm"], where)
+    probe = num(table, "probe", where, required=True)
+    on_node(ctx.rotor.node_positions(), probe, f"{where}.probe")
+    direction = string(table, "direction", where, choices=DIRECTIONS, required=True)
+    quantity = string(table, "quantity", where, choices=tuple(QUANTITIES), default="displacement")
+    rel = relative_sigma(table, where)
+    phased = "sigma_phase_deg" in table
+    sph = phase_sigma(table, where)
+    if phased and direction == "major":
+        raise ConfigError(
+            f'{where}.sigma_phase_deg: direction "major" (the orbit\'s major semi-axis) has no phase, got {sph:g}'
+        )
+    n = rpm.shape[0]
+    text = f"{100 * rel:g} %" + (f", {sph:g} deg" if phased else "")
+    ones = np.ones(n)
+    return Curve(
+        "response_curve",
+        table["name"],
+        "",
+        probe,
+        direction,
+        quantity,
+        rpm,
+        ones,
+        np.zeros(n) if phased else None,
+        np.full(n, rel),
+        sph,
+        text,
+    )
+
+
+def _one(table, where, ctx):
+    kind = table["kind"]
+    if kind == "natural_frequency":
+        if "mode" not in table:
+            raise ConfigError(
+                f"{where}.mode: missing required key for a candidate (a candidate is paired by its mode: "
+                "there is no measured value to pair by)"
+            )
+        return REGISTRY[kind].from_table(dict(table, hz=1.0), where, ctx)[0]
+    return _curve(table, where, ctx)
+
+
+def _expand(table, kind, where):
+    """Tables of every combination of the list-valued keys (a run-up curve's rpm excepted)."""
+    fixed = {"rpm"} if kind == "response_curve" else set()
+    listed = [k for k, v in table.items() if isinstance(v, list) and k not in fixed]
+    if not listed:
+        return [dict(table)]
+    for k in listed:
+        if not table[k]:
+            raise ConfigError(f"{where}.{k}: an empty list expands to no candidate, got []")
+    return [dict(table, **dict(zip(listed, combo))) for combo in itertools.product(*(table[k] for k in listed))]
+
+
+def candidates_from_dict(data: dict, study: Any, *, source: str = "candidates", base: Path | None = None) -> tuple:
+    """The expanded candidates (`Candidate`) of a parsed candidate file, read against `study`."""
+    keys(data, _TOP, source)
+    if "trial_weight" in data:
+        raise ConfigError(
+            f"{source}.trial_weight: trial-weight runs are not supported yet (the design considers "
+            f"{', '.join(CANDIDATE_KINDS)} candidates), got {data['trial_weight']!r}"
+        )
+    tables = data.get("candidate")
+    if not tables:
+        raise ConfigError(f"{source}.candidate: missing required array of tables [[candidate]] (at least one)")
+    if not isinstance(tables, list) or not all(isinstance(t, dict) for t in tables):
+        raise ConfigError(f"{source}.candidate: expected an array of tables [[candidate]], got {tables!r}")
+    ctx = Context(rotor=study.rotor, base=base, unbalances=tuple(getattr(study, "unbalances", ())))
+    out = []
+    for i, t in enumerate(tables):
+        where = f"{source}.candidate[{i}]"
+        kind = string(t, "kind", where, choices=CANDIDATE_KINDS, required=True)
+        for key in _MEASURED[kind]:
+            if key in t:
+                raise ConfigError(f"{where}.{key}: a candidate has no measured value or file, got {t[key]!r}")
+        own = (*COMMON_KEYS, *CANDIDATE_KEYS, *REGISTRY[kind].keys, *(("rpm",) if kind == "response_curve" else ()))
+        check_table_keys(REGISTRY[kind], {k: v for k, v in t.items() if k not in own}, where)
+        keys(t, own, where)
+        cost = num(t, "cost", where, default=1.0, positive=True)
+        string(t, "name", where)
+        tables_i = _expand({k: v for k, v in t.items() if k != "cost"}, kind, where)
+        for j, table in enumerate(tables_i):
+            name = table.get("name")
+            if not isinstance(name, str) or not name:
+                name = f"candidate {len(out) + 1}"
+            elif len(tables_i) > 1:
+                name = f"{name} {j + 1}"
+            table = dict(table, name=name)
+            out.append(Candidate(table, _one(table, where, ctx), float(cost), where))
+    names = [c.measurement.name for c in out]
+    for k, c in enumerate(out):
+        if c.measurement.name in names[:k]:
+            raise ConfigError(f"{c.source}.name: two candidates named {c.measurement.name!r}")
+    return tuple(out)
+
+
+def load_candidates(path: str | Path, study: Any) -> tuple:
+    """Load and validate a candidate file (TOML) against `study`: the expanded `Candidate`s."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"candidates: no such file: {str(path)!r}")
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p.name}: not a valid TOML file: {exc}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p.name}: not a valid TOML file: not UTF-8 text") from None
+    return candidates_from_dict(data, study, source=p.name, base=p.resolve().parent)
+
+
+__all__ = ["CANDIDATE_KINDS", "Candidate", "candidates_from_dict", "load_candidates"]

@@ -1,0 +1,387 @@
+"""Optimal test design (`design`): which of a list of candidate measurements to make next so
+that the study's fitted parameters become determined, and how precisely.
+
+Information. For Gaussian noise the Fisher information of the fitted parameters, in their
+natural coordinates z (ln x for log scale), is F = J^T J over the weighted residual rows
+((predicted - measured) / sigma), J = d rows / dz at the current estimate (the study's fit).
+The rows of every candidate come from one Jacobian of one `Problem` holding the existing
+measurements and all candidates (one compiled `jax.jacfwd` pass); a candidate's F_i is its rows'
+J_i^T J_i. The existing measurements' F0 and the priors' information add to every set.
+
+Criterion. D-optimality in the dimensionless coordinates of the identifiability report (1
+ln-unit for log scale, the bound width for linear): maximise log det(F0 + Fp + sum F_i + eps I)
+per unit cost. eps (`EPS` = 1e-6) keeps log det finite while some direction is still unseen
+(without it every set that sees fewer than P directions is -inf and no step is better than
+another); it is the information of a prior of std 1000 dimensionless units, far wider than any
+bound, six decades below the singular value 1 that decides "determined", so it changes no
+choice once the directions are seen. log det(A + sum F_i) is monotone and submodular in the
+set, so the greedy choice is within (1 - 1/e) of the best set of its size (Nemhauser, Wolsey &
+Fisher 1978), for equal costs; greedy per unit cost is the usual heuristic for unequal ones.
+It is cheap (one batched log det over the candidates per step) and reports each step's gain,
+which a convex relaxation does not.
+
+Determined: as in the identification report (`rotorjax.identify.analyse`): a parameter is
+determined when its std is finite and it loads no direction of the dimensionless data
+sensitivity whose singular value is below 1.
+
+The information is local (at one estimate); `verify` checks the chosen design by simulation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._candidates import Candidate, load_candidates
+from ._fit import FitOptions, fit
+from ._problem import make_problem
+from ._uncertainty import RTOL, ArrayLike, analyse, covariance_from_jacobian
+
+#: the ridge of the log det criterion (dimensionless information; see the module docstring)
+EPS = 1e-6
+#: two-sided 90 % normal quantile
+Z90 = 1.6448536269514722
+#: a step that adds less log det than this adds no information (the greedy stops)
+MIN_GAIN = 1e-9
+
+
+@dataclasses.dataclass(frozen=True)
+class Step:
+    """One greedy choice.
+
+    Fields:
+        index: the candidate's index into `Design.candidates`.
+        entry: its [[measurement]] table.
+        cost, total_cost: its cost and the set's so far.
+        gain: the log det it adds (dimensionless information).
+        std_before, std_after: (P,) std of every parameter in its units, before and after.
+        determined: paths that become determined with it.
+    """
+
+    index: int
+    entry: dict
+    cost: float
+    total_cost: float
+    gain: float
+    std_before: np.ndarray
+    std_after: np.ndarray
+    determined: tuple
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Design:
+    """The outcome of `design`.
+
+    Fields:
+        paths: fitted parameter paths; values: the estimate (their units), (P,).
+        candidates: the expanded `Candidate`s; chosen: indices of the chosen ones, in order.
+        steps: one `Step` per chosen candidate.
+        cost: the chosen set's cost; budget: the budget (None: none given).
+        std_before, std_after: (P,) std in the parameters' units (x * std(ln x) for log
+            scale; inf: undetermined) with the existing measurements, and with the chosen.
+        interval_90_after: (P, 2) the 90 % interval after (multiplicative for log scale).
+        determined_before, determined: (P,) bool.
+        undeterminable: ((path, why), ...): parameters no set of the candidates determines.
+        message: one line: what the design achieves.
+        information: (K, P, P) each candidate's F_i (natural coordinates).
+        existing_information: (P, P) F0 of the existing measurements; prior_information: (P, P).
+        predicted: per candidate, its predicted rows at the estimate (what it would measure).
+        problem, z, data, jacobian: the candidates' `Problem`, the estimate (natural
+            coordinates), the candidates' data (pairing) and their weighted rows' d / dz there.
+        existing, existing_jacobian, pairing: the study's `Problem`, its Jacobian at the
+            estimate (data rows, then priors) and its pairing.
+    """
+
+    paths: tuple
+    values: np.ndarray
+    candidates: tuple
+    chosen: tuple
+    steps: tuple
+    cost: float
+    budget: float | None
+    std_before: np.ndarray
+    std_after: np.ndarray
+    interval_90_after: np.ndarray
+    determined_before: np.ndarray
+    determined: np.ndarray
+    undeterminable: tuple
+    message: str
+    information: np.ndarray
+    existing_information: np.ndarray
+    prior_information: np.ndarray
+    predicted: tuple
+    problem: object
+    z: np.ndarray
+    data: dict
+    existing: object
+    existing_jacobian: np.ndarray
+    pairing: dict
+    jacobian: np.ndarray
+
+    @property
+    def entries(self) -> list:
+        """The chosen measurements as [[measurement]] tables."""
+        return [self.candidates[k].entry for k in self.chosen]
+
+
+def log_det(information: ArrayLike, column_scales: ArrayLike, *, eps: float = EPS) -> np.ndarray:
+    """log det(S F S + eps I) of information matrices F (..., P, P) in natural coordinates
+    (S: the dimensionless units); stacks are evaluated at once."""
+    S = np.asarray(column_scales, dtype=float)
+    A = np.asarray(information) * S[:, None] * S[None, :] + eps * np.eye(S.shape[0])
+    return np.linalg.slogdet(A)[1]
+
+
+class _Rows:
+    """Jacobian rows of the existing data, the priors and every candidate; the status
+    (std, determined) of any chosen set from them (`analyse`)."""
+
+    def __init__(self, existing, prior, candidates, slices, parameterisation, values):
+        self.existing, self.prior, self.J, self.slices = existing, prior, candidates, slices
+        self.param, self.values = parameterisation, values
+        self.S = parameterisation.column_scales
+
+    def candidate(self, k):
+        return self.J[self.slices[k]]
+
+    def status(self, chosen):
+        Jd = np.concatenate([self.existing] + [self.candidate(k) for k in chosen])
+        unc = analyse(np.concatenate([Jd, self.prior]), Jd.shape[0], self.S)
+        det = np.isfinite(unc.std) & ~np.isin(np.arange(self.S.shape[0]), unc.poorly_determined)
+        return self.to_units(unc.std), det, unc.std
+
+    def to_units(self, std_z):
+        log = np.array([p.scale == "log" for p in self.param.parameters])
+        return np.where(log, self.values * std_z, std_z)
+
+
+def _greedy(info_s, base_s, costs, budget, done, eps=EPS):
+    """Greedy D-optimal choice: indices, best log det gain per unit cost first, until `done`
+    (chosen -> bool), the budget or no gain; info_s (K, P, P) and base_s dimensionless."""
+    K, P = info_s.shape[0], base_s.shape[0]
+    chosen, spent, current = [], 0.0, base_s + eps * np.eye(P)
+    while not done(chosen):
+        free = np.array([k not in chosen and spent + costs[k] <= budget * (1 + 1e-12) for k in range(K)])
+        if not free.any():
+            break
+        ld0 = np.linalg.slogdet(current)[1]
+        gain = np.where(free, np.linalg.slogdet(current[None] + info_s)[1] - ld0, -np.inf)
+        k = int(np.argmax(gain / costs))
+        if not gain[k] > MIN_GAIN:
+            break
+        chosen.append(k)
+        spent += costs[k]
+        current = current + info_s[k]
+    return chosen
+
+
+def design(
+    study: Any, candidates: Any, *, budget: float | None = None, identification: Any = None, quiet: bool = True
+) -> Design:
+    """Choose the measurements to make next (greedy D-optimal; see the module docstring).
+
+    Arguments:
+        study: a `Study` (`load_study`).
+        candidates: a candidate file (path) or `Candidate`s (`rotorjax.identify.load_candidates`).
+        budget: the total cost allowed; None: the smallest greedy set that determines every
+            parameter that any set of the candidates determines (a chosen candidate that is not
+            needed in the end is dropped again).
+        identification: the study's `Identification` (None: `identify(study)` is run); the
+            information is evaluated at its estimate.
+        quiet: no progress line from `identify`.
+
+    Returns:
+        A `Design`; `Design.message` answers first whether and how every parameter is
+        determined, or "no candidate set determines X: X does not enter any candidate".
+    """
+    from ._study import identify
+
+    if budget is not None and not (isinstance(budget, (int, float)) and budget > 0 and math.isfinite(budget)):
+        from ._tables import ConfigError
+
+        raise ConfigError(f"budget: must be a finite number > 0, got {budget!r}")
+    if not isinstance(candidates, (tuple, list)):
+        candidates = load_candidates(candidates, study)
+    candidates = tuple(c for c in candidates if isinstance(c, Candidate))
+    ident = identification if identification is not None else identify(study, quiet=quiet)
+    param = ident.problem.parameterisation
+    existing = ident.problem
+    z = np.asarray(ident.z, dtype=float)
+    J0 = np.asarray(ident.uncertainty.jacobian)
+    # the candidates in one problem of their own (a candidate may repeat an existing measurement,
+    # which one problem's one-to-one pairing would refuse), one Jacobian of all their rows
+    problem = make_problem(study.rotor, param, tuple(c.measurement for c in candidates), reduction="full")
+    pairing, _ = problem.pair_at(ident.u)
+    data = problem.data(pairing)
+    e = problem.evaluate_and_jacobian_z(jnp.asarray(z), data)
+    J, hz = np.asarray(e.jacobian)[: problem.n_data], np.asarray(e.predicted)
+    slices = problem.plan.slices
+    S = param.column_scales
+    rows = _Rows(J0[: existing.n_data], J0[existing.n_data :], J, slices, param, np.asarray(ident.values, dtype=float))
+    K, P = len(candidates), param.size
+    info = np.stack([rows.candidate(k).T @ rows.candidate(k) for k in range(K)]) if K else np.zeros((0, P, P))
+    F0 = rows.existing.T @ rows.existing
+    Fp = rows.prior.T @ rows.prior
+    costs = np.array([c.cost for c in candidates], dtype=float)
+    scale2 = S[:, None] * S[None, :]
+    info_s, base_s = info * scale2, (F0 + Fp) * scale2
+
+    paths = tuple(param.paths)
+    std0, det0, _ = rows.status([])
+    _, det_all, _ = rows.status(list(range(K)))
+    undeterminable = []
+    seen = np.max(np.abs(np.concatenate([rows.existing, J])), axis=0)
+    for i in np.nonzero(~det_all)[0]:
+        if not seen[i] > RTOL * max(float(seen.max(initial=0.0)), 1e-300):
+            why = f"{paths[i]} does not enter any candidate (nor the existing measurements)"
+        else:
+            why = f"all candidates together leave {paths[i]} poorly determined (a singular value below 1)"
+        undeterminable.append((paths[i], why))
+
+    if budget is None:
+        target = det_all
+        done = lambda ch: bool(np.all(rows.status(ch)[1][target]))
+        chosen = _greedy(info_s, base_s, costs, math.inf, done)
+        for k in list(reversed(chosen))[1:]:  # drop what the later choices made unnecessary
+            rest = [j for j in chosen if j != k]
+            if done(rest):
+                chosen = rest
+    else:
+        chosen = _greedy(info_s, base_s, costs, float(budget), lambda ch: False)
+
+    steps, total = [], 0.0
+    std_prev, det_prev = std0, det0
+    ld_prev = float(log_det(F0 + Fp, S))
+    for n, k in enumerate(chosen):
+        std_k, det_k, _ = rows.status(chosen[: n + 1])
+        ld = float(log_det(F0 + Fp + info[chosen[: n + 1]].sum(0), S))
+        total += costs[k]
+        new = tuple(p for p, a, b in zip(paths, det_prev, det_k) if b and not a)
+        steps.append(Step(k, candidates[k].entry, float(costs[k]), total, ld - ld_prev, std_prev, std_k, new))
+        std_prev, det_prev, ld_prev = std_k, det_k, ld
+    std1, det1, stdz1 = rows.status(chosen)
+    x = rows.values
+    log = np.array([p.scale == "log" for p in param.parameters])
+    with np.errstate(over="ignore", invalid="ignore"):
+        lo = np.where(log, x * np.exp(-Z90 * stdz1), x - Z90 * stdz1)
+        hi = np.where(log, x * np.exp(Z90 * stdz1), x + Z90 * stdz1)
+    for i, p in enumerate(param.parameters):  # an interval never leaves the bounds
+        lo[i], hi[i] = max(lo[i], p.lower), min(hi[i], p.upper)
+
+    n_det, cost = int(det1.sum()), float(sum(costs[k] for k in chosen))
+    what = f"{len(chosen)} measurement{'s' if len(chosen) != 1 else ''} (cost {cost:g})"
+    verb = "determines" if len(chosen) == 1 else "determine"
+    if undeterminable:
+        message = "; ".join(f"no candidate set determines {p}: {why}" for p, why in undeterminable)
+        message += f"; the greedy set of {what} determines {n_det} of {P}"
+    elif n_det == P:
+        message = f"{what} {verb} all {P} parameters"
+        if budget is not None:
+            message += f" (budget {budget:g})"
+    else:
+        miss = ", ".join(p for p, d in zip(paths, det1) if not d)
+        message = f"within the budget {budget:g}: {what} {verb} {n_det} of {P} parameters; undetermined: {miss}"
+    return Design(
+        paths=paths,
+        values=x,
+        candidates=candidates,
+        chosen=tuple(chosen),
+        steps=tuple(steps),
+        cost=cost,
+        budget=None if budget is None else float(budget),
+        std_before=std0,
+        std_after=std1,
+        interval_90_after=np.stack([lo, hi], axis=1),
+        determined_before=det0,
+        determined=det1,
+        undeterminable=tuple(undeterminable),
+        message=message,
+        information=info,
+        existing_information=F0,
+        prior_information=Fp,
+        predicted=tuple(hz[slices[k]] for k in range(K)),
+        problem=problem,
+        z=z,
+        data=data,
+        existing=existing,
+        existing_jacobian=J0,
+        pairing=ident.pairing,
+        jacobian=J,
+    )
+
+
+def determined_by(d: Design, chosen: Sequence[int]) -> np.ndarray:
+    """(P,) bool: the parameters the existing measurements and the candidates `chosen`
+    (indices) determine (the same test as `Design.determined`)."""
+    n0 = d.existing.n_data
+    J0 = d.existing_jacobian
+    rows = _Rows(J0[:n0], J0[n0:], d.jacobian, d.problem.plan.slices, d.existing.parameterisation, d.values)
+    return rows.status(list(chosen))[1]
+
+
+def verify(d: Design, n: int, *, seed: int = 0, max_iterations: int = 100) -> dict:
+    """Simulate the existing and the chosen measurements `n` times from the estimate (taken as
+    the truth) with their stated noise (seeded), fit each data set (Levenberg-Marquardt from
+    the study's initial values, all data sets in one vmapped loop; no global search), and count
+    how often the truth lies inside each fit's own 90 % interval (first-order, as reported).
+
+    Returns {"runs", "seed", "covered": {path: count}, "all_covered": count, "converged": count,
+    "recovered": {path: [value per run]}, "truth": {path: value}}."""
+    p0 = d.existing.full_model
+    param = p0.parameterisation
+    z = jnp.asarray(d.z)
+    data0 = p0.data(d.pairing)
+    n0 = p0.n_data
+    truth0 = np.asarray(p0.evaluate_z(z, data0)[0])
+    if d.chosen:
+        p1 = make_problem(p0.rotor, param, [d.candidates[k].measurement for k in d.chosen], reduction="full")
+        pairing1, _ = p1.pair_at(param.u_from_natural(z))
+        data1 = p1.data(pairing1)
+        truth1 = np.asarray(p1.evaluate_z(z, data1)[0])
+        sigma = np.concatenate([p0.sigma, p1.sigma])
+    else:
+        p1, data1, truth1, sigma = None, {}, np.zeros(0), p0.sigma
+
+    def residuals_z(zz, dat):
+        r0 = p0.residuals_z(zz, dat[0])  # existing rows, then the priors
+        if p1 is None:
+            return r0
+        return jnp.concatenate([r0[:n0], p1.residuals_z(zz, dat[1])[: p1.n_data], r0[n0:]])
+
+    def residuals_u(u, dat):
+        return residuals_z(param.natural_from_u(u), dat)
+
+    rng = np.random.default_rng(seed)
+    truth = np.concatenate([truth0, truth1])
+    hz = truth[None, :] + rng.standard_normal((n, truth.shape[0])) * sigma[None, :]
+    batch = lambda tree: jax.tree_util.tree_map(lambda a: jnp.stack([jnp.asarray(a)] * n), tree)
+    data = (dict(batch(data0), hz=jnp.asarray(hz[:, :n0])), dict(batch(data1), hz=jnp.asarray(hz[:, n0:])))
+    u0 = jnp.stack([jnp.asarray(param.init())] * n)
+    options = FitOptions(quiet=True, max_iterations=max_iterations)
+    res = fit(residuals_u, u0, data, n0 + (p1.n_data if p1 else 0), options=options)
+    from ._fit import CONVERGED_REASONS
+
+    zs = jax.vmap(param.natural_from_u)(res.u)
+    Js = np.asarray(jax.jit(jax.vmap(jax.jacfwd(residuals_z)))(zs, data))
+    zs = np.asarray(zs)
+    std = np.stack([covariance_from_jacobian(Jk, param.column_scales)[1] for Jk in Js])
+    inside = np.abs(zs - d.z[None, :]) <= Z90 * std
+    values = np.asarray(jax.vmap(param.values_from_natural)(jnp.asarray(zs)))
+    return {
+        "runs": int(n),
+        "seed": int(seed),
+        "truth": dict(zip(d.paths, d.values.tolist())),
+        "covered": dict(zip(d.paths, inside.sum(0).astype(int).tolist())),
+        "all_covered": int(np.all(inside, axis=1).sum()),
+        "converged": int(np.isin(np.asarray(res.reason), CONVERGED_REASONS).sum()),
+        "recovered": {path: values[:, i].tolist() for i, path in enumerate(d.paths)},
+    }
+
+
+__all__ = ["EPS", "Design", "Step", "design", "determined_by", "log_det", "verify"]

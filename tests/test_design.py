@@ -1,0 +1,195 @@
+"""Test design (`rotorjax design`, `rotorjax.identify.design`): the greedy D-optimal choice
+against random designs and against a brute-force enumeration, the "no candidate set determines
+X" answer, the Fisher information against finite differences, and bad candidate files."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import rotorjax.identify as rid
+from rotorjax.cli import main
+
+#: two support stiffnesses (x = y at each bearing) from the first rest frequency: one number
+#: for two values, underdetermined
+STUDY = """
+model = "acww1000"
+[fit]
+starts = 1
+family = false
+[[measurement]]
+kind = "natural_frequency"
+hz = 9.805155
+sigma_hz = 0.01
+mode = 1
+[[parameter]]
+path = "bearing.lower.kxx"
+link = ["bearing.lower.kyy"]
+lower = 1e6
+upper = 1e10
+initial = 3e7
+[[parameter]]
+path = "bearing.upper.kxx"
+link = ["bearing.upper.kyy"]
+lower = 1e6
+upper = 1e10
+initial = 3e7
+"""
+
+#: a rap test of the stopped rotor (modes 1-4) and the same modes at 1800 rpm
+CANDIDATES = {
+    "candidate": [{"kind": "natural_frequency", "rpm": [0.0, 1800.0], "mode": [1, 2, 3, 4], "sigma_hz": 0.05}]
+}
+
+
+def _study(text=STUDY):
+    return rid.study_from_dict(__import__("tomllib").loads(text), source="study.toml")
+
+
+@pytest.fixture(scope="module")
+def fitted():
+    study = _study()
+    return study, rid.identify(study, quiet=True)
+
+
+@pytest.fixture(scope="module")
+def chosen(fitted):
+    study, ident = fitted
+    cands = rid.candidates_from_dict(CANDIDATES, study)
+    return rid.design(study, cands, identification=ident)
+
+
+def test_candidates_expand_every_combination(fitted):
+    cands = rid.candidates_from_dict(CANDIDATES, fitted[0])
+    assert len(cands) == 8
+    assert [(c.entry["rpm"], c.entry["mode"]) for c in cands] == list(itertools.product([0.0, 1800.0], [1, 2, 3, 4]))
+    assert all(c.cost == 1.0 and "hz" not in c.entry and "cost" not in c.entry for c in cands)
+
+
+def test_design_determines_both_and_beats_random_designs(chosen):
+    d = chosen
+    assert not d.determined_before.any() and np.isinf(d.std_before).all()
+    assert d.determined.all() and np.isfinite(d.std_after).all()
+    assert "determine" in d.message and "all 2 parameters" in d.message
+    assert d.steps[-1].total_cost == d.cost and set(d.steps[-1].determined) | set(d.steps[0].determined)
+    lo, hi = d.interval_90_after.T
+    assert np.all((lo < d.values) & (d.values < hi))
+    # a random design of the same cost determines at most as many
+    rng = np.random.default_rng(0)
+    n = len(d.chosen)
+    for _ in range(20):
+        pick = rng.choice(len(d.candidates), size=n, replace=False)
+        assert rid.determined_by(d, pick).sum() <= d.determined.sum()
+    # the "determined" test is the identification report's: with no candidate, nothing is
+    assert not rid.determined_by(d, []).any()
+
+
+def test_greedy_against_brute_force(fitted, chosen):
+    d = chosen
+    S = d.existing.parameterisation.column_scales
+    base = d.existing_information + d.prior_information
+    f = lambda ks: float(rid.log_det(base + d.information[list(ks)].sum(0), S)) - float(rid.log_det(base, S))
+    for budget in (1, 2, 3):
+        g = rid.design(fitted[0], d.candidates, budget=budget, identification=fitted[1])
+        assert g.cost <= budget
+        best = max(f(ks) for n in range(budget + 1) for ks in itertools.combinations(range(len(d.candidates)), n))
+        assert f(g.chosen) >= (1 - 1 / math.e) * best - 1e-9
+        assert f(g.chosen) <= best + 1e-9
+        assert sum(s.gain for s in g.steps) == pytest.approx(f(g.chosen), rel=1e-9, abs=1e-9)
+
+
+def test_fisher_information_against_finite_differences(chosen):
+    d = chosen
+    p = d.problem
+    z = np.asarray(d.z)
+    h = 1e-3  # ln units: truncation ~h^2, round-off of the eigenvalues (~1e-10 relative) / h
+
+    def rows(zz):
+        return np.asarray(p.residuals_z(jnp.asarray(zz), d.data))[: p.n_data]
+
+    cols = [(rows(z + h * e) - rows(z - h * e)) / (2 * h) for e in np.eye(z.shape[0])]
+    J = np.stack(cols, axis=1)
+    for k, s in enumerate(p.plan.slices):
+        F = J[s].T @ J[s]
+        np.testing.assert_allclose(d.information[k], F, rtol=1e-5, atol=1e-8 * np.abs(F).max())
+    # the existing measurement's information is the identification's own Jacobian
+    n0 = d.existing.n_data
+    np.testing.assert_allclose(d.existing_information, d.existing_jacobian[:n0].T @ d.existing_jacobian[:n0])
+
+
+def test_no_candidate_set_determines_an_invisible_parameter():
+    # the separator's polar inertia enters only the gyroscopic matrix, times the speed: frequencies
+    # at rest cannot see it
+    text = STUDY + '[[parameter]]\npath = "disk.separator.Ip"\nlower = 1.0\nupper = 100.0\n'
+    study = _study(text)
+    rest = {"candidate": [{"kind": "natural_frequency", "rpm": 0.0, "mode": [1, 2, 3, 4], "sigma_hz": 0.05}]}
+    d = rid.design(study, rid.candidates_from_dict(rest, study))
+    assert d.message.startswith("no candidate set determines disk.separator.Ip: disk.separator.Ip does not enter")
+    assert [p for p, _ in d.undeterminable] == ["disk.separator.Ip"]
+    assert list(d.determined) == [True, True, False]  # the greedy set still determines the supports
+
+
+BAD = [
+    ({"candidate": [{"kind": "natural_frequency", "hz": 9.8, "mode": 1, "sigma_hz": 0.05}]}, "candidate[0].hz", "9.8"),
+    ({"candidate": [{"kind": "natural_frequency", "rpm": 0.0, "sigma_hz": 0.05}]}, "candidate[0].mode", "missing"),
+    ({"candidate": [{"kind": "frf", "sigma_rel": 0.05}]}, "candidate[0].kind", "'frf'"),
+    ({"candidate": [{"kind": "natural_frequency", "mode": 1, "sigma_hz": 0.05, "cost": -1}]}, ".cost", "-1"),
+    ({"candidate": [{"kind": "natural_frequency", "mode": [], "sigma_hz": 0.05}]}, "candidate[0].mode", "[]"),
+    ({"candidate": [{"kind": "natural_frequency", "mode": 1, "sigma_hz": 0.05, "colour": 1}]}, "colour", "colour"),
+    ({"candidate": [{"kind": "natural_frequency", "mode": 1, "sigma_hz": 0.05, "probe": 0.15}]}, "probe", "0.15"),
+    ({"candidat": []}, "candidat", "candidat"),
+    ({"trial_weight": [{"at": 1.2, "kg_m": 0.005}]}, "trial_weight", "not supported"),
+]
+
+
+@pytest.mark.parametrize("data, field, value", BAD)
+def test_bad_candidates_one_line(fitted, data, field, value):
+    with pytest.raises(rid.ConfigError) as exc:
+        rid.candidates_from_dict(data, fitted[0], source="c.toml")
+    msg = str(exc.value)
+    assert len(msg.splitlines()) == 1 and field in msg and value in msg, msg
+
+
+def test_cli_bad_candidate_file_exit_2(tmp_path, capsys):
+    (tmp_path / "study.toml").write_text(STUDY)
+    (tmp_path / "c.toml").write_text('[[candidate]]\nkind = "natural_frequency"\nmode = [1, 0]\nsigma_hz = 0.05\n')
+    assert main(["design", str(tmp_path / "study.toml"), "--candidates", str(tmp_path / "c.toml"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "c.toml.candidate[0].mode" in err and "0" in err, err
+    assert "Traceback" not in err
+
+
+def test_cli_json_and_no_overwrite(tmp_path, capsys, monkeypatch, chosen):
+    # the command on a design computed once (its own study run is `identify`'s, tested there)
+    import rotorjax.cli._design as cli
+
+    monkeypatch.setattr(rid, "design", lambda *a, **k: chosen)
+    (tmp_path / "study.toml").write_text(STUDY)
+    (tmp_path / "c.toml").write_text('[[candidate]]\nkind = "natural_frequency"\nmode = [1, 2]\nsigma_hz = 0.05\n')
+    out = tmp_path / "design.json"
+    args = ["design", str(tmp_path / "study.toml"), "--candidates", str(tmp_path / "c.toml"), "--json", str(out)]
+    assert main([*args, "--quiet"]) == 0
+    doc = json.loads(out.read_text())["design"]
+    assert doc["chosen"] == [dict(e) for e in chosen.entries]
+    assert all(set(e) >= {"kind", "rpm", "mode", "sigma_hz"} and "hz" not in e for e in doc["chosen"])
+    assert doc["determined"] == {"bearing.lower.kxx": True, "bearing.upper.kxx": True}
+    assert doc["std_before"]["bearing.lower.kxx"] is None and doc["std_after"]["bearing.lower.kxx"] > 0
+    assert set(doc) >= {"cost", "std_after", "interval_90_after"}
+    assert "determine" in capsys.readouterr().out
+    assert main([*args, "--quiet"]) == 2  # an existing file is not overwritten without --force
+    assert "--force" in capsys.readouterr().err
+    assert cli.to_json(chosen)["design"]["cost"] == chosen.cost
+
+
+def test_verify_recovers_the_truth(chosen):
+    v = rid.verify(chosen, 8, seed=1)
+    assert v["runs"] == 8 and v["converged"] == 8
+    # the truth inside the 90 % interval: 8 draws, at least 5 (binomial(8, 0.9): P(< 5) < 0.5 %)
+    assert all(c >= 5 for c in v["covered"].values()), v["covered"]
+    for path, truth in v["truth"].items():
+        assert np.median(v["recovered"][path]) == pytest.approx(truth, rel=0.1)
