@@ -193,3 +193,33 @@ def test_verify_recovers_the_truth(chosen):
     assert all(c >= 5 for c in v["covered"].values()), v["covered"]
     for path, truth in v["truth"].items():
         assert np.median(v["recovered"][path]) == pytest.approx(truth, rel=0.1)
+
+
+def test_response_curve_candidates_read():
+    text = STUDY + '[[unbalance]]\nname = "separator"\nat = 1.2\nkg_m = 0.01\n'
+    study = _study(text)
+    data = {
+        "candidate": [
+            {"kind": "response_curve", "probe": [0.15, 1.2], "direction": ["x", "y"], "quantity": "velocity",
+             "rpm": "300:1800:61", "sigma_rel": 0.05, "sigma_phase_deg": 5.0, "cost": 2.0},
+            {"kind": "response_curve", "probe": 0.15, "direction": "major", "rpm": [600, 1200, 1800]},
+        ]
+    }  # fmt: skip
+    cands = rid.candidates_from_dict(data, study)
+    assert [(c.entry["probe"], c.entry["direction"]) for c in cands[:4]] == [
+        (0.15, "x"), (0.15, "y"), (1.2, "x"), (1.2, "y")
+    ]  # fmt: skip
+    m = cands[0].measurement
+    assert m.points == 61 and m.size == 122 and m.rpm[0] == 300.0 and m.rpm[-1] == 1800.0
+    assert cands[0].cost == 2.0 and cands[0].entry["rpm"] == "300:1800:61"
+    assert cands[4].measurement.size == 3 and cands[4].measurement.phase_deg is None  # no phase: amplitude alone
+    for bad, field, value in [
+        (dict(data["candidate"][1], sigma_phase_deg=5.0), "sigma_phase_deg", "5"),
+        (dict(data["candidate"][1], rpm="1800:300:5"), "candidate[0].rpm", "'1800:300:5'"),
+        (dict(data["candidate"][1], file="run.csv"), "candidate[0].file", "run.csv"),
+    ]:
+        with pytest.raises(rid.ConfigError) as exc:
+            rid.candidates_from_dict({"candidate": [bad]}, study)
+        assert field in str(exc.value) and value in str(exc.value), str(exc.value)
+    with pytest.raises(rid.ConfigError, match=r"candidate\[0\]\.kind: .*\[\[unbalance\]\]"):
+        rid.candidates_from_dict({"candidate": [data["candidate"][1]]}, _study())
