@@ -82,9 +82,9 @@ def test_design_determines_both_and_beats_random_designs(chosen):
     # a random design of the same cost determines at most as many
     rng = np.random.default_rng(0)
     n = len(d.chosen)
-    for _ in range(20):
-        pick = rng.choice(len(d.candidates), size=n, replace=False)
-        assert rid.determined_by(d, pick).sum() <= d.determined.sum()
+    counts = [int(rid.determined_by(d, rng.choice(len(d.candidates), size=n, replace=False)).sum()) for _ in range(20)]
+    assert max(counts) <= d.determined.sum()
+    assert min(counts) < d.determined.sum()  # the comparison can fail: some designs of that cost do not determine both
     # the "determined" test is the identification report's: with no candidate, nothing is
     assert not rid.determined_by(d, []).any()
 
