@@ -188,7 +188,7 @@ def test_cli_json_and_no_overwrite(tmp_path, capsys, monkeypatch, chosen):
 
 def test_verify_recovers_the_truth(chosen):
     v = rid.verify(chosen, 8, seed=1)
-    assert v["runs"] == 8 and v["converged"] == 8
+    assert v["runs"] == 8 and v["converged"] == 8 and v["start"] == "estimate"
     # the truth inside the 90 % interval: 8 draws, at least 5 (binomial(8, 0.9): P(< 5) < 0.5 %)
     assert all(c >= 5 for c in v["covered"].values()), v["covered"]
     for path, truth in v["truth"].items():

@@ -35,8 +35,8 @@ def register(sub):
         "--verify",
         metavar="N",
         type=positive_int,
-        help="simulate the chosen measurements N times from the estimate (seeded) and fit them: how often the "
-        "truth lies inside the predicted 90 %% interval",
+        help="simulate the existing and chosen measurements N times from the estimate (seeded) and fit them, "
+        "started at the estimate: how often the truth lies inside the predicted 90 %% interval",
     )
     p.add_argument("--quiet", action="store_true", help="no progress of the study's fit")
     add_force(p)
@@ -107,7 +107,8 @@ def text(d, checked=None) -> str:
         cov = ", ".join(f"{p} {c}/{n}" for p, c in checked["covered"].items())
         L += [
             "",
-            f"verify ({n} simulated data sets from the estimate, seed {checked['seed']}): the truth inside the "
+            f"verify ({n} simulated data sets from the estimate, seed {checked['seed']}, fits started at the "
+            f"{checked['start']}): the truth inside the "
             f"predicted 90 % interval: {cov}; all at once {checked['all_covered']}/{n}; fits converged "
             f"{checked['converged']}/{n}",
         ]

@@ -41,6 +41,7 @@ import numpy as np
 from ._candidates import Candidate, load_candidates
 from ._fit import FitOptions, fit
 from ._problem import make_problem
+from ._tables import ConfigError
 from ._uncertainty import RTOL, ArrayLike, analyse, covariance_from_jacobian
 
 #: the ridge of the log det criterion (dimensionless information; see the module docstring)
@@ -192,8 +193,9 @@ def design(
         budget: the total cost allowed; None: the smallest greedy set that determines every
             parameter that any set of the candidates determines (a chosen candidate that is not
             needed in the end is dropped again).
-        identification: the study's `Identification` (None: `identify(study)` is run); the
-            information is evaluated at its estimate.
+        identification: the study's `Identification` (None: `identify(study)` is run, without
+            the walk of the family of acceptable fits); the information is evaluated at its
+            estimate.
         quiet: no progress line from `identify`.
 
     Returns:
@@ -203,13 +205,17 @@ def design(
     from ._study import identify
 
     if budget is not None and not (isinstance(budget, (int, float)) and budget > 0 and math.isfinite(budget)):
-        from ._tables import ConfigError
-
         raise ConfigError(f"budget: must be a finite number > 0, got {budget!r}")
     if not isinstance(candidates, (tuple, list)):
         candidates = load_candidates(candidates, study)
-    candidates = tuple(c for c in candidates if isinstance(c, Candidate))
-    ident = identification if identification is not None else identify(study, quiet=quiet)
+    candidates = tuple(candidates)
+    bad = [c for c in candidates if not isinstance(c, Candidate)]
+    if bad or not candidates:
+        raise ConfigError(f"candidates: expected at least one Candidate (load_candidates), got {(bad or [[]])[0]!r}")
+    if identification is None:  # the estimate only: the family of acceptable fits is not walked
+        quick = dataclasses.replace(study, family=False) if dataclasses.is_dataclass(study) else study
+        identification = identify(quick, quiet=quiet)
+    ident = identification
     param = ident.problem.parameterisation
     existing = ident.problem
     z = np.asarray(ident.z, dtype=float)
@@ -325,14 +331,21 @@ def determined_by(d: Design, chosen: Sequence[int]) -> np.ndarray:
     return rows.status(list(chosen))[1]
 
 
-def verify(d: Design, n: int, *, seed: int = 0, max_iterations: int = 100) -> dict:
+def verify(d: Design, n: int, *, seed: int = 0, start: str = "estimate", max_iterations: int = 100) -> dict:
     """Simulate the existing and the chosen measurements `n` times from the estimate (taken as
-    the truth) with their stated noise (seeded), fit each data set (Levenberg-Marquardt from
-    the study's initial values, all data sets in one vmapped loop; no global search), and count
-    how often the truth lies inside each fit's own 90 % interval (first-order, as reported).
+    the truth) with their stated noise (seeded), fit each data set (Levenberg-Marquardt, all data
+    sets in one vmapped loop), and count how often the truth lies inside each fit's own 90 %
+    interval (first-order, as reported).
 
-    Returns {"runs", "seed", "covered": {path: count}, "all_covered": count, "converged": count,
-    "recovered": {path: [value per run]}, "truth": {path: value}}."""
+    `start`: "estimate" (the fits start at the truth: a check of the predicted precision, the
+    local question the information answers) or "initial" (the study's initial values: a local
+    fit without the global search, which on a multimodal study may end in another basin). No
+    global search runs either way.
+
+    Returns {"runs", "seed", "start", "covered": {path: count}, "all_covered": count,
+    "converged": count, "recovered": {path: [value per run]}, "truth": {path: value}}."""
+    if start not in ("estimate", "initial"):
+        raise ConfigError(f"verify start: must be one of estimate, initial, got {start!r}")
     p0 = d.existing.full_model
     param = p0.parameterisation
     z = jnp.asarray(d.z)
@@ -362,7 +375,8 @@ def verify(d: Design, n: int, *, seed: int = 0, max_iterations: int = 100) -> di
     hz = truth[None, :] + rng.standard_normal((n, truth.shape[0])) * sigma[None, :]
     batch = lambda tree: jax.tree_util.tree_map(lambda a: jnp.stack([jnp.asarray(a)] * n), tree)
     data = (dict(batch(data0), hz=jnp.asarray(hz[:, :n0])), dict(batch(data1), hz=jnp.asarray(hz[:, n0:])))
-    u0 = jnp.stack([jnp.asarray(param.init())] * n)
+    u_start = param.u_from_natural(z) if start == "estimate" else jnp.asarray(param.init())
+    u0 = jnp.stack([jnp.asarray(u_start)] * n)
     options = FitOptions(quiet=True, max_iterations=max_iterations)
     res = fit(residuals_u, u0, data, n0 + (p1.n_data if p1 else 0), options=options)
     from ._fit import CONVERGED_REASONS
@@ -376,6 +390,7 @@ def verify(d: Design, n: int, *, seed: int = 0, max_iterations: int = 100) -> di
     return {
         "runs": int(n),
         "seed": int(seed),
+        "start": start,
         "truth": dict(zip(d.paths, d.values.tolist())),
         "covered": dict(zip(d.paths, inside.sum(0).astype(int).tolist())),
         "all_covered": int(np.all(inside, axis=1).sum()),
