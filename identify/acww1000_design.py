@@ -5,7 +5,8 @@
     python3 identify/acww1000_design.py --docs      # re-render the block of docs/design.md from the file
 
 Runs `rotorjax design identify/acww1000.toml --candidates identify/acww1000_candidates.toml
---verify N` in process (default N = 20) and writes identify/results/acww1000_design.json: the
+--verify N` in process (default N = 20), and the check once more with the fits started at
+the study's initial values and writes identify/results/acww1000_design.json: the
 design document of `--json` (the chosen measurements as [[measurement]] tables, the std of every
 parameter before and after, what becomes determined), the simulation check, the command, the
 machine, jax's version and the wall times, and renders the block of docs/design.md from it:
@@ -69,6 +70,12 @@ def docs_block(doc: dict) -> str:
                   f"{v.get('start', 'initial values')}, no global search; converged "
                   f"{v['converged']}/{n}): the truth inside the predicted 90 % interval {cov}; all six at once "
                   f"{v['all_covered']}/{n}."]  # fmt: skip
+    w = d.get("verify_from_initial")
+    if w:
+        n = w["runs"]
+        cov = ", ".join(f"`{p}` {c}/{n}" for p, c in w["covered"].items())
+        lines += ["", f"The same data sets fitted from the study's initial values instead (a local fit, no global "
+                  f"search): converged {w['converged']}/{n}; the truth inside the interval {cov}."]  # fmt: skip
     return "\n".join(lines)
 
 
@@ -95,7 +102,10 @@ def main(argv=None) -> int:
     t_design = time.perf_counter() - t0
     checked = rid.verify(d, args.verify, seed=0) if args.verify > 0 else None
     t_verify = time.perf_counter() - t0 - t_design
+    # the same check with the fits started at the study's initial values (no global search)
+    initial = rid.verify(d, args.verify, seed=0, start="initial") if args.verify > 0 else None
     doc = to_json(d, checked)
+    doc["design"]["verify_from_initial"] = initial
     doc.update(
         command="rotorjax design identify/acww1000.toml --candidates identify/acww1000_candidates.toml "
         f"--verify {args.verify}",
