@@ -27,9 +27,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-import jax  # noqa: E402
-
-jax.config.update("jax_enable_x64", True)
+import jax  # noqa: E402  (its version; rotorjax computes in float64 per call: rotorjax._float64)
 
 import rotorjax.identify as rid  # noqa: E402
 from rotorjax.cli._design import to_json  # noqa: E402

@@ -223,3 +223,20 @@ def test_response_curve_candidates_read():
         assert field in str(exc.value) and value in str(exc.value), str(exc.value)
     with pytest.raises(rid.ConfigError, match=r"candidate\[0\]\.kind: .*\[\[unbalance\]\]"):
         rid.candidates_from_dict({"candidate": [data["candidate"][1]]}, _study())
+
+
+def test_main_job_docs_block_is_rendered_from_the_results_file():
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("acww1000_design", root / "identify" / "acww1000_design.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    doc = json.loads((root / "identify" / "results" / "acww1000_design.json").read_text())
+    text = (root / "docs" / "design.md").read_text()
+    assert text.count(mod.BEGIN) == 1 and text.count(mod.END) == 1
+    block = text.split(mod.BEGIN, 1)[1].split(mod.END, 1)[0].strip("\n")
+    assert block == mod.docs_block(doc), "re-render with: python3 identify/acww1000_design.py --docs"
+    assert set(doc["design"]) >= {"chosen", "cost", "determined", "std_before", "std_after", "interval_90_after"}
+    assert doc["design"]["verify"]["runs"] == 20
