@@ -143,6 +143,11 @@ BAD = [
     ({"candidate": [{"kind": "natural_frequency", "mode": 1, "sigma_hz": 0.05, "colour": 1}]}, "colour", "colour"),
     ({"candidate": [{"kind": "natural_frequency", "mode": 1, "sigma_hz": 0.05, "probe": 0.15}]}, "probe", "0.15"),
     ({"candidat": []}, "candidat", "candidat"),
+    (
+        {"candidate": [{"kind": "natural_frequency", "mode": [1, 2], "sigma_hz": 0.05}] * 2},
+        "candidate[1].mode",
+        "mode 1 at 0 rpm is already a candidate (c.toml.candidate[0])",
+    ),
     ({"trial_weight": [{"at": 1.2, "kg_m": 0.005}]}, "trial_weight", "not supported"),
 ]
 

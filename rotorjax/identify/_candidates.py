@@ -172,6 +172,17 @@ def candidates_from_dict(data: dict, study: Any, *, source: str = "candidates", 
                 name = f"{name} {j + 1}"
             table = dict(table, name=name)
             out.append(Candidate(table, _one(table, where, ctx), float(cost), where))
+    seen = {}
+    for c in out:  # one measurement per mode and speed: the candidates are paired one-to-one
+        m = c.measurement
+        if m.kind == "natural_frequency":
+            key = (m.rpm, m.mode, m.whirl)
+            if key in seen:
+                raise ConfigError(
+                    f"{c.source}.mode: mode {m.mode} at {m.rpm:g} rpm is already a candidate ({seen[key]}), "
+                    f"got {m.mode!r}"
+                )
+            seen[key] = c.source
     names = [c.measurement.name for c in out]
     for k, c in enumerate(out):
         if c.measurement.name in names[:k]:
