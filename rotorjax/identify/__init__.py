@@ -18,6 +18,8 @@ Pieces (each usable alone):
   (starts), `cluster` (optima into solutions), `chi2_quantile` (acceptance),
   `mirror_permutation` (the x/y mirror twin);
 * uncertainty: `analyse` (Laplace covariance, correlations, SVD identifiability);
+* the posterior: `posterior` (NUTS in the fit's coordinates, numpyro; `Posterior`, `RESULTS`),
+  `posterior_log_density`, `PosteriorOptions` (the study's `[posterior]` table);
 * studies: `load_study` (TOML config), `identify`, reports `text`, `to_json`, `plots`.
 
 Example::
@@ -69,6 +71,8 @@ from ._parameters import (
     parameterise,
 )
 from ._peaks import QUANTITIES, PeakSpec, band_peaks, peak_speed
+from ._posterior import RESULTS, Posterior, posterior, posterior_log_density
+from ._prior import PRIORS, PosteriorOptions
 from ._problem import Problem, fit_basis, make_problem, sensitivity_to_others
 from ._report import PLOT_FILES, plot_files, plots, text, to_json
 from ._solutions import mirror_permutation
@@ -101,9 +105,11 @@ __all__ = [
     "KINDS",
     "OPTIMIZERS",
     "PLOT_FILES",
+    "PRIORS",
     "QUANTITIES",
     "REASONS",
     "REGISTRY",
+    "RESULTS",
     "SCALES",
     "ConfigError",
     "FitOptions",
@@ -116,6 +122,8 @@ __all__ = [
     "Parameter",
     "Parameterisation",
     "PeakSpec",
+    "Posterior",
+    "PosteriorOptions",
     "Problem",
     "Study",
     "Transform",
@@ -154,6 +162,8 @@ __all__ = [
     "peak_speed",
     "plot_files",
     "plots",
+    "posterior",
+    "posterior_log_density",
     "predict",
     "response_peak",
     "screen",

@@ -17,13 +17,15 @@ from .._errors import RotorjaxError
 from ..model import Rotor, check_path, field_of_path, load_model
 from ._fit import OPTIMIZERS, FitOptions
 from ._parameters import SCALES, UNBALANCE, UNBALANCE_FIELDS, Parameter, base_value, unbalance_path
+from ._prior import PRIOR_FORMAT, SAMPLERS, PosteriorOptions, parse_prior
 from ._tables import ConfigError, Context, integer, keys, num, on_node, string
 from .kinds import KINDS, REGISTRY, allowed_keys, check_table_keys
 
-_TOP = ("title", "description", "model", "fit", "measurement", "parameter", "unbalance")
+_TOP = ("title", "description", "model", "fit", "measurement", "parameter", "unbalance", "posterior")
 _FIT = ("optimizer", "starts", "candidates", "seed", "tolerance", "max_iterations", "accept_sigma")
 _UNBALANCE = ("name", "at", "kg_m", "phase_deg", "note")
-_PARAM = ("path", "lower", "upper", "scale", "initial", "prior_sigma", "link", "note")
+_PARAM = ("path", "lower", "upper", "scale", "initial", "prior_sigma", "prior", "link", "note")
+_POSTERIOR = ("sampler", "chains", "warmup", "samples", "seed")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,6 +48,7 @@ class Study:
         unbalances: the [[unbalance]] entries, ((name, at m, kg_m kg m, phase_deg), ...);
             they act in every response measurement (run-up curves, and response peaks
             without their own unbalance).
+        posterior: the `[posterior]` table (`PosteriorOptions`), None without one.
     """
 
     source: str
@@ -60,6 +63,7 @@ class Study:
     accept_sigma: float = 3.0
     title: str = ""
     unbalances: tuple = ()
+    posterior: PosteriorOptions | None = None
 
 
 _keys = keys
@@ -156,6 +160,14 @@ def _parameter(table, where, rotor, unbalances=()) -> Parameter:
             f"{where}.{what}: must be strictly between lower ({lower:g}) and upper ({upper:g}), got {initial:g}"
         )
     prior = _num(table, "prior_sigma", where, positive=True)
+    shape = table.get("prior", "uniform")
+    spec = parse_prior(shape)
+    if spec is None:
+        raise ConfigError(f"{where}.prior: must be {PRIOR_FORMAT}, got {shape!r}")
+    if spec[0] != "uniform" and prior is not None:
+        raise ConfigError(f"{where}.prior: use prior_sigma or a non-uniform prior, not both, got ({shape!r})")
+    if spec[0] == "lognormal" and scale == "linear" and lower < 0:
+        raise ConfigError(f"{where}.prior: a lognormal prior needs lower >= 0, got lower = {lower:g} ({shape!r})")
     link = table.get("link", [])
     if isinstance(link, str):
         link = [link]
@@ -169,7 +181,26 @@ def _parameter(table, where, rotor, unbalances=()) -> Parameter:
         if other in seen:
             raise ConfigError(f"{where}.link[{j}]: {other!r} is listed twice")
         seen.add(other)
-    return Parameter(path, lower, upper, scale, initial, prior, tuple(link))
+    return Parameter(path, lower, upper, scale, initial, prior, tuple(link), shape.strip())
+
+
+def _posterior(data, w) -> PosteriorOptions | None:
+    """The `[posterior]` table, None when the study has none."""
+    if "posterior" not in data:
+        return None
+    t = data["posterior"]
+    where = f"{w}.posterior"
+    if not isinstance(t, dict):
+        raise ConfigError(f"{where}: expected a table [posterior], got {t!r}")
+    _keys(t, _POSTERIOR, where)
+    d = PosteriorOptions()
+    return PosteriorOptions(
+        sampler=_str(t, "sampler", where, choices=SAMPLERS, default=d.sampler),
+        chains=_int(t, "chains", where, default=d.chains, high=64),
+        warmup=_int(t, "warmup", where, default=d.warmup, low=10, high=100000),
+        samples=_int(t, "samples", where, default=d.samples, low=10, high=1000000),
+        seed=_int(t, "seed", where, default=d.seed, low=0),
+    )
 
 
 def study_from_dict(data: dict, *, source: str = "config", base: Path | None = None) -> Study:
@@ -260,6 +291,7 @@ def study_from_dict(data: dict, *, source: str = "config", base: Path | None = N
         accept_sigma=accept,
         title=title,
         unbalances=unbalances,
+        posterior=_posterior(data, w),
     )
 
 

@@ -126,6 +126,9 @@ class Parameter:
         prior_sigma: std of an optional Gaussian prior centred on `initial`, in natural units
             (ln units for log scale); None for no prior.
         link: further paths that take the same value (e.g. `bearing.lower.kyy`).
+        prior: the posterior's prior (`rotorjax.identify.posterior`): "uniform" over the bounds
+            on the parameter's scale, "normal:MEAN:STD" or "lognormal:MEDIAN:SIGMA_LN"
+            (`rotorjax.identify._prior`); the fit itself ignores it.
     """
 
     path: str
@@ -135,6 +138,7 @@ class Parameter:
     initial: float | None = None
     prior_sigma: float | None = None
     link: tuple = ()
+    prior: str = "uniform"
 
     @property
     def paths(self) -> tuple:
