@@ -1,4 +1,4 @@
-"""`rotorjax identify CONFIG [--json FILE] [--plot DIR] [--quiet] [--force]`.
+"""`rotorjax identify CONFIG [--json FILE] [--plot DIR] [--posterior] [--quiet] [--force]`.
 
 Exit codes: 0 the fit converged and reached every target; 1 it ran but did not (the
 report says why); 2 bad input (one line naming the field and value).
@@ -28,6 +28,12 @@ def register(sub):
         "for curve measurements)",
     )
     p.add_argument(
+        "--posterior",
+        action="store_true",
+        help="sample the posterior of the parameters (NUTS) after the fit, with the study's [posterior] table "
+        "or, without one, its defaults (4 chains, 500 warmup, 1000 draws, seed 0)",
+    )
+    p.add_argument(
         "--quiet",
         action="store_true",
         help="no progress (otherwise one updating line on a terminal, a line every few seconds elsewhere)",
@@ -37,7 +43,7 @@ def register(sub):
 
 
 def run_identify(args):
-    from ..identify import identify, load_study, plot_files, plots, text, to_json
+    from ..identify import PosteriorOptions, identify, load_study, plot_files, plots, posterior, text, to_json
 
     check_writable(args.json, args.force, "--json")
     if args.plot:
@@ -51,13 +57,19 @@ def run_identify(args):
                 check_writable(str(f), args.force, "--plot")
     study = load_study(args.config)
     result = identify(study, quiet=args.quiet)
+    options = study.posterior or (PosteriorOptions() if args.posterior else None)
+    post = None
+    if options is not None:
+        post = posterior(
+            study, result, chains=options.chains, warmup=options.warmup, samples=options.samples, seed=options.seed
+        )
     if args.json:
-        write_json(to_json(result), args.json)
+        write_json(to_json(result, post), args.json)
     if args.json != "-":
-        out(text(result))
+        out(text(result, post))
     if args.plot:
         Path(args.plot).mkdir(exist_ok=True)
-        files = plots(result, args.plot)
+        files = plots(result, args.plot, posterior=post)
         if args.json != "-":
             out("figures: " + ", ".join(files))
     return 0 if result.converged else 1

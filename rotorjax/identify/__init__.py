@@ -71,7 +71,7 @@ from ._parameters import (
     parameterise,
 )
 from ._peaks import QUANTITIES, PeakSpec, band_peaks, peak_speed
-from ._posterior import RESULTS, Posterior, posterior, posterior_log_density
+from ._posterior import RESULTS, Posterior, posterior, posterior_draws, posterior_log_density
 from ._prior import PRIORS, PosteriorOptions
 from ._problem import Problem, fit_basis, make_problem, sensitivity_to_others
 from ._report import PLOT_FILES, plot_files, plots, text, to_json
@@ -163,6 +163,7 @@ __all__ = [
     "plot_files",
     "plots",
     "posterior",
+    "posterior_draws",
     "posterior_log_density",
     "predict",
     "response_peak",

@@ -23,7 +23,7 @@ def _num(x):
     return x if math.isfinite(x) else None
 
 
-def to_json(result: Identification) -> dict:
+def to_json(result: Identification, posterior=None) -> dict:
     """The `--json` document of `rotorjax identify` (keys as in docs/identification.md).
 
     `std` is the first-order standard deviation in the parameter's units (x * std(ln x)
@@ -130,6 +130,10 @@ def to_json(result: Identification) -> dict:
             }
             for b in result.band
         ]
+    if posterior is not None:
+        from ._posterior_report import posterior_json
+
+        doc["posterior"] = posterior_json(posterior, prob)
     return doc
 
 
@@ -142,8 +146,8 @@ def _interval(p, x, s):
     return f"[{x - 1.96 * s:.4g}, {x + 1.96 * s:.4g}]"
 
 
-def text(result: Identification) -> str:
-    """A readable report."""
+def text(result: Identification, posterior=None) -> str:
+    """A readable report (with the posterior's section when a `Posterior` is given)."""
     st = result.study
     prob = result.problem
     par = prob.parameterisation
@@ -290,6 +294,10 @@ def text(result: Identification) -> str:
         L.append("Model values not fitted, ranked by the loss sensitivity at the optimum (dloss/dln x):")
         for path, g, factor in result.helpers[:5]:
             L.append(f"  {path:32s} {g:+.4g}   (alone, to first order: x {factor:.3g})")
+    if posterior is not None:
+        from ._posterior_report import posterior_text
+
+        L.extend(["", posterior_text(posterior, prob)])
     return "\n".join(L)
 
 
@@ -328,12 +336,15 @@ def _table(headers, rows):
 
 def plot_files(directory: str | Path) -> list[Path]:
     """Every figure `plots` may write into `directory` (the kinds' figures too)."""
+    from ._posterior_report import CORNER_FILE
     from .kinds import FIGURE_FILES
 
-    return [Path(directory) / name for name in (*PLOT_FILES, *FIGURE_FILES)]
+    return [Path(directory) / name for name in (*PLOT_FILES, *FIGURE_FILES, CORNER_FILE)]
 
 
-def plots(result: Identification, directory: str | Path, *, max_rpm: float | None = None, count: int = 6) -> list[str]:
+def plots(
+    result: Identification, directory: str | Path, *, max_rpm: float | None = None, count: int = 6, posterior=None
+) -> list[str]:
     """Write the three figures into `directory`; returns their paths.
 
     * campbell_before_after.png: Campbell diagrams of the starting and the fitted model with
@@ -341,7 +352,8 @@ def plots(result: Identification, directory: str | Path, *, max_rpm: float | Non
       line) and their 2-sigma bars;
     * convergence.png: loss of every start against iteration (log scale);
     * posterior.png: every parameter's initial value, fit and 95 % interval within its bounds
-      (natural coordinates, ln for log scale).
+      (natural coordinates, ln for log scale);
+    * posterior_corner.png (given a `Posterior`): pairs and marginals of its draws.
     """
     import jax.numpy as jnp
     import matplotlib.pyplot as plt  # the user's backend; figures are saved and closed
@@ -440,7 +452,12 @@ def plots(result: Identification, directory: str | Path, *, max_rpm: float | Non
     plt.close(fig)
     from .kinds import figures
 
-    return [str(p) for p in out] + figures(result, directory)
+    extra = []
+    if posterior is not None:
+        from ._posterior_report import CORNER_FILE, corner_plot
+
+        extra.append(corner_plot(posterior, Path(directory) / CORNER_FILE))
+    return [str(p) for p in out] + figures(result, directory) + extra
 
 
 __all__ = ["PLOT_FILES", "plot_files", "plots", "text", "to_json"]
