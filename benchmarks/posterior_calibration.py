@@ -121,11 +121,17 @@ def main():
     ap.add_argument("--warmup", type=int, default=200)
     ap.add_argument("--samples", type=int, default=300)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--classes", default="1,2", help="parameter classes to run (1, 2, 3: the number of parameters), comma-separated"
+    )
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "posterior_calibration.json"))
     a = ap.parse_args()
     t0 = time.perf_counter()
     results = []
+    chosen = {int(c) for c in a.classes.split(",")}
     for k, (name, params, modes, sigma) in enumerate(CLASSES):
+        if len(params) not in chosen:
+            continue
         r = run_class(name, params, modes, sigma, a.problems, a.chains, a.warmup, a.samples, a.seed + 1000 * k)
         print(
             f"{name}: coverage {r['covered']}/{r['intervals']} = {r['coverage_90']:.2f}, "
@@ -139,9 +145,15 @@ def main():
     doc = {
         "what": "90 % posterior intervals covering the truth on seeded synthetic problems (truth from the prior, "
         "noisy natural frequencies of acww1000 at rest); SBC ranks of the truth",
-        "settings": {"problems_per_class": a.problems, "chains": a.chains, "warmup": a.warmup, "samples": a.samples},
+        "settings": {
+            "classes": sorted(chosen),
+            "problems_per_class": a.problems,
+            "chains": a.chains,
+            "warmup": a.warmup,
+            "samples": a.samples,
+        },
         "seed": a.seed,
-        "problems": a.problems * len(CLASSES),
+        "problems": a.problems * len(results),
         "coverage_90_overall": covered / total,
         "covered": covered,
         "intervals": total,

@@ -105,15 +105,19 @@ def test_without_data_the_samples_are_the_prior(monkeypatch, jacobian):
 
 
 def test_underdetermined_pair_determines_one_combination():
-    # one natural frequency, two bearing stiffnesses: the data fix the frequency (a combination
-    # of the two), neither stiffness alone
-    s = study(0.01, (LOWER, UPPER))
+    # one natural frequency (sigma 0.2 Hz, 2 %), two bearing stiffnesses within a decade: the
+    # data fix the frequency (a combination of the two), neither stiffness alone. (With a
+    # narrow sigma over four decades the ridge is a thin curve along which NUTS needs its
+    # deepest trees: minutes, not a unit test.)
+    narrow_bounds = {"lower": 3e7, "upper": 3e8, "initial": 5e7}
+    s = study(0.2, (dict(LOWER, **narrow_bounds), dict(UPPER, **narrow_bounds)))
     ident = rid.identify(s, quiet=True)
-    post = rid.posterior(s, ident, chains=2, warmup=200, samples=300, seed=3)
+    post = rid.posterior(s, ident, chains=2, warmup=150, samples=300, seed=3, max_tree_depth=8)
     assert not np.any(post.determined), post.width_ratio
+    assert np.all(post.width_ratio > 0.3), post.width_ratio
     width = post.predicted_interval_90[0, 1] - post.predicted_interval_90[0, 0]
-    assert width < 2 * 2.5 * 0.01, width  # the frequency is determined to the data's sigma
-    assert post.correlation[0, 1] < -0.2  # a stiffer lower bearing wants a softer upper one
+    assert width < 2 * 2.0 * 0.2, width  # the frequency is determined to the data's sigma
+    assert post.correlation[0, 1] < -0.3, post.correlation  # a stiffer lower bearing wants a softer upper one
 
 
 def test_log_density_jit_grad_against_finite_differences():
