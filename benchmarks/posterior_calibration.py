@@ -140,6 +140,10 @@ def main():
             flush=True,
         )
         results.append(r)
+        write(a, chosen, results, t0)  # after every class: a long run killed later keeps what it did
+
+
+def write(a, chosen, results, t0):
     covered = sum(r["covered"] for r in results)
     total = sum(r["intervals"] for r in results)
     doc = {
@@ -167,7 +171,7 @@ def main():
     out = Path(a.out)
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps(doc, indent=1) + "\n")
-    print(f"overall coverage {covered}/{total} = {covered / total:.3f}; {doc['wall_s']:.0f} s; wrote {out}")
+    print(f"so far: coverage {covered}/{total} = {covered / total:.3f}; {doc['wall_s']:.0f} s; wrote {out}")
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ from test_cli import one_line_error, run
 
 import rotorjax.identify as rid
 from rotorjax.identify import _posterior
+from rotorjax.identify._posterior_report import CORNER_FILE, corner_plot
 
 F1 = 9.805155  # Hz, the first natural frequency at rest of acww1000 (both bearings 1e8 N/m)
 LOWER = {"path": "bearing.lower.kxx", "link": ["bearing.lower.kyy"], "lower": 1e6, "upper": 1e10, "initial": 3e7}
@@ -69,7 +70,7 @@ def test_narrow_sigma_matches_the_laplace_approximation(narrow):
     assert post.pairing_changed == 0 and post.pairings == 1
 
 
-def test_reports(narrow):
+def test_reports(narrow, tmp_path):
     _, ident, post = narrow
     doc = rid.to_json(ident, post)["posterior"]
     path = "bearing.lower.kxx"
@@ -80,6 +81,8 @@ def test_reports(narrow):
     json.dumps(doc)
     text = rid.text(ident, post)
     assert "Posterior (numpyro" in text and "R-hat" in text and path in text
+    figure = corner_plot(post, tmp_path / CORNER_FILE)
+    assert (tmp_path / CORNER_FILE).stat().st_size > 1000 and figure.endswith(CORNER_FILE)
 
 
 @pytest.mark.parametrize("jacobian", [True, False])
