@@ -96,8 +96,11 @@ def test_without_data_the_samples_are_the_prior(monkeypatch, jacobian):
     if not jacobian:
         monkeypatch.setattr(_posterior, "_log_jacobian", lambda parameterisation, u: 0.0)
     s = study(1e5)
-    # (tree depth 6: without the Jacobian the flat density would let every tree grow to 1023 steps)
-    post = rid.posterior(s, rid.identify(s, quiet=True), chains=2, warmup=150, samples=400, seed=2, max_tree_depth=6)
+    # (tree depth 6, and 4 without the Jacobian: its flat density lets every tree grow to the limit)
+    sizes = {"warmup": 150, "samples": 400, "max_tree_depth": 6}
+    if not jacobian:
+        sizes = {"warmup": 50, "samples": 200, "max_tree_depth": 4}
+    post = rid.posterior(s, rid.identify(s, quiet=True), chains=2, seed=2, **sizes)
     d = ks_uniform(post.natural[..., 0], np.log(1e6), np.log(1e10))
     if jacobian:
         assert d < 0.15, (d, post.message)
