@@ -44,6 +44,7 @@ import enum
 import functools
 import time
 from collections.abc import Callable
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -142,7 +143,7 @@ def _log_jacobian(parameterisation, u):
     return jnp.sum(jnp.log(zhi - zlo) + jax.nn.log_sigmoid(u) + jax.nn.log_sigmoid(-u))
 
 
-def posterior_log_density(problem, pairing=None, hz=None, *, data=None) -> Callable:
+def posterior_log_density(problem: Any, pairing: Any = None, hz: Any = None, *, data: Any = None) -> Callable:
     """u -> ln p(u | data) + const of `problem` (a `Problem`) with the pairing held fixed
     (`problem.pair_at`; None: the pairing on the model at the initial values) and the measured
     rows `hz` (None: the study's), or `data` (`problem.data(pairing, hz)`, possibly traced).
@@ -295,8 +296,17 @@ def _chains_program(problem, warmup, samples, dense_mass, max_tree_depth, target
 
 
 def posterior_draws(
-    problem, u0, data, *, warmup=500, samples=1000, seed=0, dense_mass=True, max_tree_depth=10, target_accept=0.8
-):
+    problem: Any,
+    u0: Any,
+    data: Any,
+    *,
+    warmup: int = 500,
+    samples: int = 1000,
+    seed: int = 0,
+    dense_mass: bool = True,
+    max_tree_depth: int = 10,
+    target_accept: float = 0.8,
+) -> tuple:
     """NUTS chains of `problem`'s posterior, one per row of `u0` (B, P), each with its own data
     (`problem.data(pairing, hz)` stacked over B: measured rows and pairing), in one compiled,
     vmapped program. Returns numpy (draws u (B, samples, P), diverging (B, samples), leapfrog
@@ -351,8 +361,8 @@ def _combinations(z, prior_width):
 
 
 def posterior(
-    study,
-    identification=None,
+    study: Any,
+    identification: Any = None,
     *,
     chains: int = 4,
     warmup: int = 500,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -23,7 +23,7 @@ def _num(x):
     return x if math.isfinite(x) else None
 
 
-def to_json(result: Identification, posterior=None) -> dict:
+def to_json(result: Identification, posterior: Any = None) -> dict:
     """The `--json` document of `rotorjax identify` (keys as in docs/identification.md).
 
     `std` is the first-order standard deviation in the parameter's units (x * std(ln x)
@@ -146,7 +146,7 @@ def _interval(p, x, s):
     return f"[{x - 1.96 * s:.4g}, {x + 1.96 * s:.4g}]"
 
 
-def text(result: Identification, posterior=None) -> str:
+def text(result: Identification, posterior: Any = None) -> str:
     """A readable report (with the posterior's section when a `Posterior` is given)."""
     st = result.study
     prob = result.problem
@@ -343,7 +343,12 @@ def plot_files(directory: str | Path) -> list[Path]:
 
 
 def plots(
-    result: Identification, directory: str | Path, *, max_rpm: float | None = None, count: int = 6, posterior=None
+    result: Identification,
+    directory: str | Path,
+    *,
+    max_rpm: float | None = None,
+    count: int = 6,
+    posterior: Any = None,
 ) -> list[str]:
     """Write the three figures into `directory`; returns their paths.
 
