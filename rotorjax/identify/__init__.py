@@ -18,6 +18,8 @@ Pieces (each usable alone):
   (starts), `cluster` (optima into solutions), `chi2_quantile` (acceptance),
   `mirror_permutation` (the x/y mirror twin);
 * uncertainty: `analyse` (Laplace covariance, correlations, SVD identifiability);
+* the posterior: `posterior` (NUTS in the fit's coordinates, numpyro; `Posterior`, `RESULTS`),
+  `posterior_log_density`, `PosteriorOptions` (the study's `[posterior]` table);
 * studies: `load_study` (TOML config), `identify`, reports `text`, `to_json`, `plots`;
 * test design: `load_candidates` (a candidate file), `design` (greedy D-optimal choice of
   what to measure next), `verify` (the chosen design checked by simulation).
@@ -73,6 +75,8 @@ from ._parameters import (
     parameterise,
 )
 from ._peaks import QUANTITIES, PeakSpec, band_peaks, peak_speed
+from ._posterior import RESULTS, Posterior, posterior, posterior_draws, posterior_log_density
+from ._prior import PRIORS, PosteriorOptions
 from ._problem import Problem, fit_basis, make_problem, sensitivity_to_others
 from ._report import PLOT_FILES, plot_files, plots, text, to_json
 from ._solutions import mirror_permutation
@@ -106,9 +110,11 @@ __all__ = [
     "KINDS",
     "OPTIMIZERS",
     "PLOT_FILES",
+    "PRIORS",
     "QUANTITIES",
     "REASONS",
     "REGISTRY",
+    "RESULTS",
     "SCALES",
     "Candidate",
     "ConfigError",
@@ -123,6 +129,8 @@ __all__ = [
     "Parameter",
     "Parameterisation",
     "PeakSpec",
+    "Posterior",
+    "PosteriorOptions",
     "Problem",
     "Step",
     "Study",
@@ -167,6 +175,9 @@ __all__ = [
     "peak_speed",
     "plot_files",
     "plots",
+    "posterior",
+    "posterior_draws",
+    "posterior_log_density",
     "predict",
     "response_peak",
     "screen",

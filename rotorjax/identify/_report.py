@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,7 +24,7 @@ def _num(x):
     return x if math.isfinite(x) else None
 
 
-def to_json(result: Identification) -> dict:
+def to_json(result: Identification, posterior: Any = None) -> dict:
     """The `--json` document of `rotorjax identify` (keys as in docs/identification.md).
 
     `std` is the first-order standard deviation in the parameter's units (x * std(ln x)
@@ -133,6 +133,10 @@ def to_json(result: Identification) -> dict:
             }
             for b in result.band
         ]
+    if posterior is not None:
+        from ._posterior_report import posterior_json
+
+        doc["posterior"] = posterior_json(posterior, prob)
     return doc
 
 
@@ -145,8 +149,8 @@ def _interval(p, x, s):
     return f"[{x - 1.96 * s:.4g}, {x + 1.96 * s:.4g}]"
 
 
-def text(result: Identification) -> str:
-    """A readable report."""
+def text(result: Identification, posterior: Any = None) -> str:
+    """A readable report (with the posterior's section when a `Posterior` is given)."""
     st = result.study
     prob = result.problem
     par = prob.parameterisation
@@ -312,6 +316,10 @@ def text(result: Identification) -> str:
         L.append("Model values not fitted, ranked by the loss sensitivity at the optimum (dloss/dln x):")
         for path, g, factor in result.helpers[:5]:
             L.append(f"  {path:32s} {g:+.4g}   (alone, to first order: x {factor:.3g})")
+    if posterior is not None:
+        from ._posterior_report import posterior_text
+
+        L.extend(["", posterior_text(posterior, prob)])
     return "\n".join(L)
 
 
@@ -350,12 +358,20 @@ def _table(headers, rows):
 
 def plot_files(directory: str | Path) -> list[Path]:
     """Every figure `plots` may write into `directory` (the kinds' figures too)."""
+    from ._posterior_report import CORNER_FILE
     from .kinds import FIGURE_FILES
 
-    return [Path(directory) / name for name in (*PLOT_FILES, *FIGURE_FILES)]
+    return [Path(directory) / name for name in (*PLOT_FILES, *FIGURE_FILES, CORNER_FILE)]
 
 
-def plots(result: Identification, directory: str | Path, *, max_rpm: float | None = None, count: int = 6) -> list[str]:
+def plots(
+    result: Identification,
+    directory: str | Path,
+    *,
+    max_rpm: float | None = None,
+    count: int = 6,
+    posterior: Any = None,
+) -> list[str]:
     """Write the three figures into `directory`; returns their paths.
 
     * campbell_before_after.png: Campbell diagrams of the starting and the fitted model with
@@ -363,7 +379,8 @@ def plots(result: Identification, directory: str | Path, *, max_rpm: float | Non
       line) and their 2-sigma bars;
     * convergence.png: loss of every start against iteration (log scale);
     * posterior.png: every parameter's initial value, fit and 95 % interval within its bounds
-      (natural coordinates, ln for log scale).
+      (natural coordinates, ln for log scale);
+    * posterior_corner.png (given a `Posterior`): pairs and marginals of its draws.
     """
     import jax.numpy as jnp
     import matplotlib.pyplot as plt  # the user's backend; figures are saved and closed
@@ -462,7 +479,12 @@ def plots(result: Identification, directory: str | Path, *, max_rpm: float | Non
     plt.close(fig)
     from .kinds import figures
 
-    return [str(p) for p in out] + figures(result, directory)
+    extra = []
+    if posterior is not None:
+        from ._posterior_report import CORNER_FILE, corner_plot
+
+        extra.append(corner_plot(posterior, Path(directory) / CORNER_FILE))
+    return [str(p) for p in out] + figures(result, directory) + extra
 
 
 __all__ = ["PLOT_FILES", "plot_files", "plots", "text", "to_json"]
