@@ -131,5 +131,9 @@ def test_determined_problem_has_no_family():
 def test_family_switch_and_its_error():
     out = rid.identify(_study(family=False), quiet=True)
     assert out.family is None
+    # free directions and the family off: never a count of "solutions" the data admit
+    assert "the data admit" not in out.message
+    if sum(s["acceptable"] for s in out.solutions) > 1:
+        assert "family was not explored" in out.message
     with pytest.raises(ConfigError, match=r"fit\.family: expected true or false, got 'yes'"):
         _study(family="yes")

@@ -442,6 +442,11 @@ def identify(study: Any, *, quiet: bool = False, options: FitOptions | None = No
             f"({n_det} of {param.size} parameters determined; {n_read} reading{'s' if n_read != 1 else ''} "
             "of the peaks): the fitted values are one member of a family (see its report)"
         )
+    elif n_ok > 1 and np.any(np.asarray(unc.singular_values) < 1.0):
+        message += (
+            f"; the starts ended at {n_ok} acceptable optima, but the data leave directions free and the family "
+            "was not explored ([fit] family = false): the fitted values are one member of it"
+        )
     elif n_ok > 1:
         message += f"; the data admit {n_ok} distinct solutions (best first in the report)"
     return Identification(
