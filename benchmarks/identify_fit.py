@@ -47,7 +47,7 @@ if str(ROOT) not in sys.path:
 def studies():
     out = []
     for p in sorted((ROOT / "identify").glob("*.toml")):
-        if "[[measurement]]" in p.read_text():
+        if any(line.strip() == "[[measurement]]" for line in p.read_text().splitlines()):  # a table, not a comment
             out.append(p)
     return out
 
