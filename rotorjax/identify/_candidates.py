@@ -15,14 +15,13 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ._peaks import QUANTITIES
-from ._tables import ConfigError, Context, keys, num, on_node, string
+from ._tables import ConfigError, Context, keys, num, on_node, read_toml, string
 from .kinds import COMMON_KEYS, REGISTRY, check_table_keys
 from .kinds.response_curve import DIRECTIONS, Curve, phase_sigma, relative_sigma
 
@@ -192,16 +191,8 @@ def candidates_from_dict(data: dict, study: Any, *, source: str = "candidates", 
 
 def load_candidates(path: str | Path, study: Any) -> tuple:
     """Load and validate a candidate file (TOML) against `study`: the expanded `Candidate`s."""
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"candidates: no such file: {str(path)!r}")
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p.name}: not a valid TOML file: {exc}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{p.name}: not a valid TOML file: not UTF-8 text") from None
-    return candidates_from_dict(data, study, source=p.name, base=p.resolve().parent)
+    data, name, base = read_toml(path, "candidates")
+    return candidates_from_dict(data, study, source=name, base=base)
 
 
 __all__ = ["CANDIDATE_KINDS", "Candidate", "candidates_from_dict", "load_candidates"]

@@ -8,7 +8,6 @@ documented in the README ("Identification config format").
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +17,7 @@ from ..model import Rotor, check_path, field_of_path, load_model
 from ._fit import OPTIMIZERS, FitOptions
 from ._parameters import SCALES, UNBALANCE, UNBALANCE_FIELDS, Parameter, base_value, unbalance_path
 from ._prior import PRIOR_FORMAT, SAMPLERS, PosteriorOptions, parse_prior
-from ._tables import ConfigError, Context, integer, keys, num, on_node, string
+from ._tables import ConfigError, Context, integer, keys, num, on_node, read_toml, string
 from .kinds import KINDS, REGISTRY, allowed_keys, check_table_keys
 
 _TOP = ("title", "description", "model", "fit", "measurement", "parameter", "unbalance", "posterior")
@@ -304,16 +303,8 @@ def study_from_dict(data: dict, *, source: str = "config", base: Path | None = N
 
 def load_study(path: str | Path) -> Study:
     """Load and validate an identification config (TOML file)."""
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"config: no such file: {str(path)!r}")
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p.name}: not a valid TOML file: {exc}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{p.name}: not a valid TOML file: not UTF-8 text") from None
-    return study_from_dict(data, source=p.name, base=p.resolve().parent)
+    data, name, base = read_toml(path, "config")
+    return study_from_dict(data, source=name, base=base)
 
 
 __all__ = ["ConfigError", "Study", "load_study", "study_from_dict"]

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import tomllib
 from pathlib import Path
 
 from .._errors import RotorjaxError
@@ -98,3 +99,18 @@ def resolve(base, name, where):
 
 
 __all__ = ["ConfigError", "Context"]
+
+
+def read_toml(path, what: str) -> tuple:
+    """(table, file name, folder) of a TOML file; a missing, non-TOML or non-UTF-8 file is one
+    `ConfigError` line (`what` names the file's role: "config", "candidates")."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"{what}: no such file: {str(path)!r}")
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p.name}: not a valid TOML file: {exc}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p.name}: not a valid TOML file: not UTF-8 text") from None
+    return data, p.name, p.resolve().parent
