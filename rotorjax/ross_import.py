@@ -16,7 +16,8 @@ from them in a linear model). What maps:
 * DiskElement: mass, Id, Ip at node n;
 * BearingElement / SealElement: a bearing with kxx ... cyx, constant or tabulated against
   speed (ROSS's `speed`, rad/s, becomes the table's `rpm`; same interpolation; outside the
-  table rotorjax holds the end values where ROSS extrapolates the end slopes); ROSS's
+  table `extrapolation = "linear"` from the end slopes, as ROSS 3.x extrapolates, where
+  rotorjax's own default holds the end values: a `UserWarning` says so once per conversion); ROSS's
   mxx ... added masses must be zero; kzz and czz act on the axial DOF and are dropped;
 * a housing: a bearing linked (`n_link = L`) to a node L off the shaft that carries one
   PointMass (its mx, my) and one support to the ground (its constant kxx ... cyx) becomes a
@@ -33,6 +34,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+import warnings
 from pathlib import Path
 
 from ._errors import ModelError
@@ -66,11 +68,10 @@ def _scalar(table, key, where):
 def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
     """rotorjax's model dict (the TOML format of `rotorjax.rotor_from_dict`) from a parsed
     ROSS `Rotor.save` file; raises ModelError naming the first element it cannot represent."""
-    if not isinstance(data, dict) or "ross_version" not in data:
-        _fail(source, "not a ROSS rotor file (no 'ross_version' key; save it with ROSS's Rotor.save)")
-    version = str(data["ross_version"])
-    if not version.startswith("3."):
-        _fail(f"{source}.ross_version", f"files from ROSS 3.x are read, got {version!r}")
+    version = _version(data, source)
+    legacy = not version.startswith("3.")
+    if legacy:
+        data = _speed_tables_of_ross2(data)
     params = data.get("parameters", {})
     for key in ("default_damping_ratio", "alpha", "beta"):
         if float(params.get(key, 0.0) or 0.0) != 0.0:
@@ -87,7 +88,7 @@ def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
         elif cls == "DiskElement":
             disks.append((key, table))
         elif cls in _SUPPORT_CLASSES:
-            supports.append((key, table))
+            supports.append((key, _ross_defaults(table)))
         elif cls == "PointMass":
             masses.append((key, table))
         else:
@@ -193,8 +194,8 @@ def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
             _fail(where, "coefficients tabulated against frequency: not representable")
         speed = t.get("speed")
         if speed is not None and len(speed) > 1:
-            # a speed table (rad/s in ROSS): rotorjax's bearing table over rpm, same interpolation;
-            # outside the table rotorjax holds the end values (ROSS extrapolates the end slopes)
+            # a speed table (rad/s in ROSS): rotorjax's bearing table over rpm, same interpolation,
+            # and ROSS's linear extrapolation from the end slopes outside it
             for k in _MASSES:
                 if any(float(v) != 0.0 for v in t.get(k, [0.0])):
                     _fail(where, f"bearing mass coefficient {k} is not representable")
@@ -204,6 +205,7 @@ def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
             entry = {"name": _clean_name(t.get("tag", key)), "at": at(t["n"], where)}
             entry["rpm"] = [float(v) * 30.0 / math.pi for v in speed]
             entry["interpolation"] = str(t.get("interpolation", "pchip"))
+            entry["extrapolation"] = "linear"
             for k in _LATERAL:
                 v = t.get(k, [0.0] * len(speed))
                 v = v if isinstance(v, list) else [v]
@@ -229,6 +231,20 @@ def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
 
     _unique(disk_tables, "disk")
     _unique(bearing_tables, "bearing")
+    tabulated = sum(1 for t in bearing_tables if "rpm" in t)
+    if tabulated:
+        how = (
+            "ROSS 2.x interpolated them with a cubic smoothing spline (scipy's UnivariateSpline): between "
+            "the table speeds the values differ, at them they agree"
+            if legacy
+            else "as ROSS 3.x does"
+        )
+        warnings.warn(
+            f'{source}: {tabulated} bearing/seal table(s) over speed converted with extrapolation = "linear" '
+            f"(the end slopes continued outside the table speeds; {how}); rotorjax's own default holds the "
+            "end values",
+            stacklevel=3,
+        )
     out = {
         "name": f"{source} (from ROSS {version})",
         "beam": theories.pop(),
@@ -239,6 +255,43 @@ def ross_model_dict(data: dict, *, source: str = "ROSS model") -> dict:
     }
     if housings:
         out["housing"] = housings
+    return out
+
+
+def _ross_defaults(t: dict) -> dict:
+    """ROSS's BearingElement defaults for keys a saved file may leave out: kyy = kxx, cyy = cxx
+    (its `None` defaults, which a TOML file cannot hold)."""
+    t = dict(t)
+    for y, x in (("kyy", "kxx"), ("cyy", "cxx"), ("myy", "mxx")):
+        if y not in t and x in t:
+            t[y] = t[x]
+    return t
+
+
+def _version(data, source: str) -> str:
+    """The ROSS version that wrote the file: its `ross_version` (2.x or 3.x), or "2.x" for a
+    file of element tables without one (ROSS 2.0-2.2's `Rotor.save` wrote no version)."""
+    if not isinstance(data, dict):
+        _fail(source, "not a ROSS rotor file (save it with ROSS's Rotor.save)")
+    if "ross_version" not in data:
+        elements = [k for k, v in data.items() if isinstance(v, dict) and k.split("_", 1)[0].endswith("Element")]
+        if "parameters" in data and elements:
+            return "2.x"
+        _fail(source, "not a ROSS rotor file (no 'ross_version' and no element tables; save it with ROSS's Rotor.save)")
+    version = str(data["ross_version"])
+    if not (version.startswith("3.") or version.startswith("2.")):
+        _fail(f"{source}.ross_version", f"files from ROSS 2.x and 3.x are read, got {version!r}")
+    return version
+
+
+def _speed_tables_of_ross2(data: dict) -> dict:
+    """ROSS 2.x's bearing and seal tables keyed `frequency` (the rotor speed, rad/s, in ROSS 2.x;
+    in 3.x `frequency` is the whirl frequency and `speed` the rotor speed) as 3.x `speed` tables."""
+    out = {}
+    for key, t in data.items():
+        if isinstance(t, dict) and key.split("_", 1)[0] in _SUPPORT_CLASSES and "frequency" in t and "speed" not in t:
+            t = {("speed" if k == "frequency" else k): v for k, v in t.items()}
+        out[key] = t
     return out
 
 

@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from scipy.interpolate import PchipInterpolator
+from scipy.interpolate import PchipInterpolator, interp1d
 
 import rotorjax as rj
 from rotorjax.assembly import assemble, plane_matrices
@@ -74,6 +74,50 @@ def test_pchip_equals_scipy_and_holds_end_values():
         np.testing.assert_allclose(interpolate(x, y, at, "linear"), np.interp(at, x, y), rtol=1e-14)
         out = np.array([x[0] - 100.0, x[-1] + 500.0])
         np.testing.assert_array_equal(np.asarray(interpolate(x, y, out)), [y[0], y[-1]])
+
+
+def test_linear_extrapolation_equals_scipy_end_slopes():
+    """extrapolation = "linear": outside the table the interpolant continues with its end slope,
+    scipy's PchipInterpolator derivative at the ends (ROSS 3.x's `_AxisInterpolator`) and the end
+    secant for "linear" (interp1d's fill_value="extrapolate"); inside, unchanged."""
+    rng = np.random.default_rng(5)
+    for trial in range(6):
+        x = np.cumsum(rng.uniform(50, 800, size=3 + trial))
+        y = rng.normal(3e7, 1e7, size=x.size)
+        p = PchipInterpolator(x, y)
+        dp = p.derivative()
+        at = np.concatenate([np.linspace(x[0] - 900.0, x[0], 7), np.linspace(x[0], x[-1], 50), x[-1] + [1.0, 800.0]])
+        above = np.where(at > x[-1], y[-1] + dp(x[-1]) * (at - x[-1]), p(at))
+        ref = np.where(at < x[0], y[0] + dp(x[0]) * (at - x[0]), above)
+        np.testing.assert_allclose(interpolate(x, y, at, "pchip", "linear"), ref, rtol=1e-12, atol=0)
+        lin = interp1d(x, y, kind="linear", fill_value="extrapolate")(at)
+        np.testing.assert_allclose(interpolate(x, y, at, "linear", "linear"), lin, rtol=1e-12, atol=0)
+    # a linear table extrapolates to the line itself; holding it does not
+    x, y = np.array([1000.0, 2000.0, 3000.0]), np.array([2e7, 3e7, 4e7])
+    np.testing.assert_allclose(interpolate(x, y, np.array([0.0, 4000.0]), "pchip", "linear"), [1e7, 5e7], rtol=1e-14)
+
+
+def test_linear_extrapolation_in_a_model_file_is_silent_and_differentiable():
+    """A table with extrapolation = "linear" at 4000 rpm (its table ends at 3000 rpm): the modes
+    of a constant bearing with scipy's extrapolated coefficients, no warning, and a derivative in
+    the last table entry that matches central differences."""
+    rotor = rj.rotor_from_dict(_bad(lambda d: d["bearing"][0].update(extrapolation="linear")), source="model")
+    b = rotor.bearings[0]
+    assert b.extrapolation == "linear"
+    at = 4000.0
+    coefficients = {}
+    for f in ("kxx", "kyy", "kxy", "kyx", "cxx", "cyy", "cxy", "cyx"):
+        v = np.asarray(getattr(b, f), dtype=float)
+        if v.ndim:
+            p = PchipInterpolator(b.rpm, v)
+            v = v[-1] + p.derivative()(b.rpm[-1]) * (at - b.rpm[-1])
+        coefficients[f] = float(v)
+    const = rotor.replace(bearings=(dataclasses.replace(b, rpm=(), **coefficients), rotor.bearings[1]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "end values held" warning: the file asked for this
+        m = rj.modes(rotor, at, count=4)
+        _check_grad(rotor, "bearing.upper.kxx.4", lambda r: rj.modes(r, at, count=2).frequency_hz)
+    np.testing.assert_allclose(m.frequency_hz, rj.modes(const, at, count=4).frequency_hz, rtol=1e-12)
 
 
 def test_bearing_coefficients_public_evaluation():
@@ -372,6 +416,16 @@ BAD = [
         "housing[1].name: housing 'spare' is not used by any bearing",
     ),
     ("list without speeds", lambda d: d["bearing"][1].update(kxx=[1e8, 2e8]), "bearing[1].kxx: a list of values needs"),
+    (
+        "bad extrapolation",
+        lambda d: d["bearing"][0].update(extrapolation="cubic"),
+        "bearing[0].extrapolation: must be one of hold, linear, got 'cubic'",
+    ),
+    (
+        "extrapolation without a table",
+        lambda d: d["bearing"][1].update(extrapolation="linear"),
+        "bearing[1].extrapolation: only for a speed table",
+    ),
     (
         "bad interpolation",
         lambda d: d["bearing"][0].update(interpolation="cubic"),

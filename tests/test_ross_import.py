@@ -4,7 +4,9 @@ bearing in a housing (point mass at a link node on its own springs and dampers) 
 shaft, and on its `compressor_example()` (layered shaft elements, bearings and seals with speed
 tables); one clear error for what cannot be represented, no overwrite without --force."""
 
+import dataclasses
 import json
+import re
 import tomllib
 from pathlib import Path
 
@@ -21,6 +23,9 @@ EXAMPLE = DATA_DIR / "ross_rotor_example.toml"
 COMPRESSOR = DATA_DIR / "ross_compressor_example.toml"
 HOUSING = DATA_DIR / "ross_housing_example.toml"
 TAPERED = DATA_DIR / "ross_tapered_example.toml"
+
+#: a conversion with speed tables says once that they extrapolate linearly (asserted below)
+pytestmark = pytest.mark.filterwarnings("ignore:.*converted with extrapolation")
 
 #: the import's parity with ROSS's own lateral modes, as docs/model-format.md states it
 FREQUENCY_RTOL = 1e-9
@@ -147,7 +152,10 @@ def test_compressor_example_matches_ross():
     become `Section.layers`; ROSS's lateral modes at 4000, 7000 and 10000 rpm are reproduced
     (measured: frequencies 2.3e-12 relative, damping ratios 1.2e-12, log decrements 1.6e-11).
     ROSS lists under-damped modes only: the overdamped ones rotorjax reports at 0 Hz (4 at
-    4000 rpm, damping ratio 1) are left out of the comparison."""
+    4000 rpm, damping ratio 1) are left out of the comparison. The tables start at 2000-4000 rpm
+    and end at 11000-20000 rpm: at 0, 1000 and 14000 rpm ROSS extrapolates linearly from the
+    end slopes, and so does the converted model (`extrapolation = "linear"`); with the end values
+    held instead, the frequencies at 0 rpm are off by a factor of ~2 (measured 0.998 relative)."""
     r = rj.from_ross(COMPRESSOR)
     assert r.beam == "timoshenko" and r.n_elements == 55 and r.structure == "general" and r.speed_dependent
     assert len(r.disks) == 7 and len(r.bearings) == 14
@@ -215,3 +223,64 @@ def test_cli_convert(capsys, tmp_path):
     assert [s.layers for s in c.sections] == [s.layers for s in ref.sections]
     np.testing.assert_allclose(rj.modes(c, 7000.0).frequency_hz, rj.modes(ref, 7000.0).frequency_hz, rtol=1e-14)
     one_line_error(*run(capsys, "convert", str(tmp_path / "missing.toml"), str(tmp_path / "d.toml")), "no such file")
+
+
+def test_compressor_tables_extrapolate_as_ross_and_say_so_once():
+    """The conversion writes `extrapolation = "linear"` into every table and warns once; holding
+    the end values instead (rotorjax's native default) moves the modes at 0 rpm, where ROSS's
+    reference is, by tens of percent: the option is what makes the 0 rpm parity."""
+    with pytest.warns(UserWarning, match='14 bearing/seal table.*extrapolation = "linear"') as record:
+        r = rj.from_ross(COMPRESSOR)
+    assert len([w for w in record if "extrapolation" in str(w.message)]) == 1
+    assert {b.extrapolation for b in r.bearings} == {"linear"}
+    ref = next(m for m in REF["models"]["compressor_example"]["modes"] if m["rpm"] == 0.0)
+    held = r.with_supports({"bearing": [dataclasses.replace(b, extrapolation="hold") for b in r.bearings]})
+    with pytest.warns(UserWarning, match="end values held"):
+        f = np.asarray(rj.modes(held, 0.0, count=14).frequency_hz)
+    assert np.max(np.abs(f[f > 0][:6] / ref["frequency_hz"] - 1)) > 0.1
+
+
+def _as_ross2(data, *, keep_version=False):
+    """A ROSS 2.x file of the same rotor: bearing tables keyed `frequency` (2.x's rotor speed),
+    no `interpolation` key (2.x had none), kyy/cyy left out where they equal kxx/cxx (2.x's None
+    defaults, which its TOML writer drops), and no `ross_version` (2.0-2.2 wrote none)."""
+    out = {}
+    for key, t in data.items():
+        if isinstance(t, dict) and key.split("_", 1)[0] in ("BearingElement", "SealElement"):
+            t = {("frequency" if k == "speed" else k): v for k, v in t.items() if k != "interpolation"}
+            for y, x in (("kyy", "kxx"), ("cyy", "cxx")):
+                if t.get(y) == t.get(x):
+                    t.pop(y)
+        out[key] = t
+    if keep_version:
+        out["ross_version"] = "2.3.0"
+    else:
+        out.pop("ross_version")
+    return out
+
+
+@pytest.mark.parametrize("keep_version", [False, True])
+def test_ross2_files_read_as_ross3(keep_version):
+    data = tomllib.loads(COMPRESSOR.read_text())
+    three = ross_model_dict(data, source="c3.toml")
+    with pytest.warns(UserWarning, match="ROSS 2.x interpolated them with a cubic smoothing spline"):
+        two = ross_model_dict(_as_ross2(data, keep_version=keep_version), source="c2.toml")
+    assert sum(1 for b in two["bearing"] if b.get("kyy") is not None) == len(three["bearing"])
+    strip = lambda m: {k: v for k, v in m.items() if k != "name"}
+    assert strip(two) == strip(three)  # kyy = kxx, cyy = cxx where left out; tables over speed
+
+
+def test_ross_versions_and_defaults():
+    data = tomllib.loads(EXAMPLE.read_text())
+    with pytest.raises(rj.ModelError, match=re.escape("ROSS 2.x and 3.x are read, got '1.5.0'")):
+        ross_model_dict({**data, "ross_version": "1.5.0"}, source="x.toml")
+    with pytest.raises(rj.ModelError, match="not a ROSS rotor file"):
+        ross_model_dict({"parameters": {}}, source="x.toml")
+    b = dict(data["BearingElement_Bearing 0"])
+    b.pop("kyy"), b.pop("cyy")
+    model = ross_model_dict({**data, "BearingElement_Bearing 0": b}, source="x.toml")
+    assert model["bearing"][0]["kyy"] == model["bearing"][0]["kxx"] == _scalar1(data["BearingElement_Bearing 0"]["kxx"])
+
+
+def _scalar1(v):
+    return float(v[0] if isinstance(v, list) else v)

@@ -94,7 +94,7 @@ def main():
     out = Path(args.out)
     cases = {
         "rotor_example": (rs.rotor_example(), (0.0, 3000.0, 6000.0, 9000.0), 8),
-        "compressor_example": (rs.compressor_example(), (4000.0, 7000.0, 10000.0), 6),
+        "compressor_example": (rs.compressor_example(), (0.0, 1000.0, 4000.0, 7000.0, 10000.0, 14000.0), 6),
         "housing_example": (housing_example(), (0.0, 3000.0, 6000.0), 8),
         "tapered_example": (tapered_example(), (0.0, 3000.0, 6000.0), 8),
     }

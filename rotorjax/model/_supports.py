@@ -46,6 +46,9 @@ COEFFICIENTS = tuple(f.name for f in BEARING_FIELD_TABLE)
 STIFFNESS = ("kxx", "kxy", "kyx", "kyy")
 DAMPING = ("cxx", "cxy", "cyx", "cyy")
 INTERPOLATIONS = ("pchip", "linear")
+#: outside a speed table: "hold" the end values (rotorjax's default) or continue "linear"ly with the
+#: interpolant's end slope (ROSS 3.x's `_AxisInterpolator`, written into converted ROSS models)
+EXTRAPOLATIONS = ("hold", "linear")
 #: x <-> y swaps kxx with kyy, kxy with kyx, and the damping terms alike
 MIRROR = MappingProxyType(
     {"kxx": "kyy", "kyy": "kxx", "kxy": "kyx", "kyx": "kxy", "cxx": "cyy", "cyy": "cxx", "cxy": "cyx", "cyx": "cxy"}
@@ -85,16 +88,29 @@ def pchip_slopes(x, y):
     return jnp.concatenate([first[..., None], inner, last[..., None]], axis=-1)
 
 
-def interpolate(x: ArrayLike, y: ArrayLike, at: ArrayLike, method: str = "pchip") -> jax.Array:
-    """Table `y` (T,) at knots `x` (concrete, strictly increasing) evaluated at `at` (any shape),
-    holding the end values outside [x_0, x_T-1]. Differentiable in `y` and `at`."""
+def interpolate(
+    x: ArrayLike, y: ArrayLike, at: ArrayLike, method: str = "pchip", extrapolation: str = "hold"
+) -> jax.Array:
+    """Table `y` (T,) at knots `x` (concrete, strictly increasing) evaluated at `at` (any shape).
+
+    Outside [x_0, x_T-1] `extrapolation` "hold" keeps the end values; "linear" continues with the
+    interpolant's end slope (the end secant for "linear", the Fritsch-Carlson end derivative for
+    "pchip": `scipy.interpolate.PchipInterpolator(...).derivative()` at the ends, as ROSS 3.x's
+    tables extrapolate). Differentiable in `y` and `at`."""
     x = np.asarray(x, dtype=float)
     y = jnp.asarray(y, dtype=float)
     at = jnp.asarray(at, dtype=float)
     xc = jnp.clip(at, x[0], x[-1])
     if method == "linear" or x.shape[0] == 2:
-        return jnp.interp(xc, jnp.asarray(x), y)
+        inside = jnp.interp(xc, jnp.asarray(x), y)
+        if extrapolation == "hold":
+            return inside
+        first, last = (y[1] - y[0]) / (x[1] - x[0]), (y[-1] - y[-2]) / (x[-1] - x[-2])
+        return inside + jnp.where(at < x[0], first, last) * (at - xc)
     d = pchip_slopes(x, y)
+    if extrapolation == "linear":
+        inside = interpolate(x, y, xc, "pchip")
+        return inside + jnp.where(at < x[0], d[0], d[-1]) * (at - xc)
     k = jnp.clip(jnp.searchsorted(jnp.asarray(x), xc, side="right") - 1, 0, x.shape[0] - 2)
     x0, h = jnp.asarray(x)[k], jnp.asarray(np.diff(x))[k]
     t = (xc - x0) / h
@@ -122,6 +138,8 @@ def _speed_table(table, where):
     if "rpm" not in table:
         if "interpolation" in table:
             raise ModelError(f"{where}.interpolation: only for a speed table; give the table speeds 'rpm' too")
+        if "extrapolation" in table:
+            raise ModelError(f"{where}.extrapolation: only for a speed table; give the table speeds 'rpm' too")
         return ()
     rpm = table["rpm"]
     if not isinstance(rpm, list) or len(rpm) < 2:
@@ -174,6 +192,8 @@ class Bearing(SupportElement):
         name: optional name (static).
         rpm: table speeds (rpm, strictly increasing; static); () for a constant bearing.
         interpolation: "pchip" (default, as ROSS) or "linear" (static).
+        extrapolation: outside the table, "hold" the end values (default) or continue "linear"ly
+            with the end slope, as ROSS does (static; written into converted ROSS models).
         housing: name of the housing the bearing connects the shaft to; "" for the ground.
     """
 
@@ -190,6 +210,7 @@ class Bearing(SupportElement):
     rpm: tuple = static(default=())
     interpolation: str = static(default="pchip")
     housing: str = static(default="")
+    extrapolation: str = static(default="hold")
 
     table = "bearing"
     fields = BEARING_FIELD_TABLE
@@ -224,7 +245,7 @@ class Bearing(SupportElement):
         at = jnp.asarray(0.0 if rpm is None else rpm, dtype=float)
         if value.ndim == 0:
             return jnp.broadcast_to(value, at.shape)
-        return interpolate(self.rpm, value, at, self.interpolation)
+        return interpolate(self.rpm, value, at, self.interpolation, self.extrapolation)
 
     def coefficients(self, rpm=None) -> dict:
         """Every coefficient at the speeds `rpm` (rpm): {name: array of rpm's shape} (N/m, N s/m).
@@ -278,7 +299,7 @@ class Bearing(SupportElement):
     # ---- model file ---------------------------------------------------------------------
     @classmethod
     def table_keys(cls) -> tuple:
-        return ("name", "at", "housing", "rpm", "interpolation", *COEFFICIENTS)
+        return ("name", "at", "housing", "rpm", "interpolation", "extrapolation", *COEFFICIENTS)
 
     @classmethod
     def from_table(cls, table: dict, where: str, reader: Reader, seen: set) -> Bearing:
@@ -294,12 +315,17 @@ class Bearing(SupportElement):
         interp = table.get("interpolation", "pchip")
         if interp not in INTERPOLATIONS:
             raise ModelError(f"{where}.interpolation: must be one of {', '.join(INTERPOLATIONS)}, got {interp!r}")
+        extrap = table.get("extrapolation", "hold")
+        if extrap not in EXTRAPOLATIONS:
+            raise ModelError(f"{where}.extrapolation: must be one of {', '.join(EXTRAPOLATIONS)}, got {extrap!r}")
         housing = table.get("housing", "")
         housing_names = [h.name for h in reader.built.get("housing", ())]
         if not isinstance(housing, str) or (housing and housing not in housing_names):
             known = ", ".join(housing_names) or "none defined"
             raise ModelError(f"{where}.housing: unknown housing {housing!r}; housings: {known}")
-        return cls(**vals, node=node, name=bname, rpm=speeds, interpolation=interp, housing=housing)
+        return cls(
+            **vals, node=node, name=bname, rpm=speeds, interpolation=interp, housing=housing, extrapolation=extrap
+        )
 
     def supported_nodes(self, axis: str, built: dict) -> tuple:
         """Its node, when k<axis><axis> > 0 at every table speed (through a housing: the
@@ -436,7 +462,8 @@ def table_range(rotor: Rotor) -> tuple[float, float] | None:
 
 def warn_outside_tables(rotor: Rotor, rpm: ArrayLike) -> None:
     """Warn (once per support element and side) when concrete speeds `rpm` leave a bearing's
-    (or another speed-dependent support's) table: there its end values are held."""
+    (or another speed-dependent support's) table: there its end values are held. A table with
+    `extrapolation = "linear"` (asked for in the file) is extrapolated without a warning."""
     if not concrete(rpm):
         return
     r = np.asarray(rpm, dtype=float)
@@ -445,23 +472,21 @@ def warn_outside_tables(rotor: Rotor, rpm: ArrayLike) -> None:
     lo, hi = float(np.min(r)), float(np.max(r))
     tabulated = [(k, i, s) for k in support_types() for i, s in enumerate(rotor.supports_of(k)) if s.is_speed_dependent]
     for kind, i, b in tabulated:
+        if getattr(b, "extrapolation", "hold") == "linear":
+            continue  # asked for in its table (a converted ROSS model): extrapolated as ROSS does
         name = b.name or str(i)
-        if lo < b.rpm[0]:
-            warnings.warn(
-                f"{kind} {name!r}: speeds below its table ({b.rpm[0]:g} rpm) use the coefficients at "
-                f"{b.rpm[0]:g} rpm (end values held)",
-                stacklevel=3,
-            )
-        if hi > b.rpm[-1]:
-            warnings.warn(
-                f"{kind} {name!r}: speeds above its table ({b.rpm[-1]:g} rpm) use the coefficients at "
-                f"{b.rpm[-1]:g} rpm (end values held)",
-                stacklevel=3,
-            )
+        for outside, side, end in ((lo < b.rpm[0], "below", b.rpm[0]), (hi > b.rpm[-1], "above", b.rpm[-1])):
+            if outside:
+                warnings.warn(
+                    f"{kind} {name!r}: speeds {side} its table ({end:g} rpm) use the coefficients at "
+                    f"{end:g} rpm (end values held)",
+                    stacklevel=3,
+                )
 
 
 __all__ = [
     "COEFFICIENTS",
+    "EXTRAPOLATIONS",
     "INTERPOLATIONS",
     "Bearing",
     "Housing",
