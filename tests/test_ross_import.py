@@ -8,6 +8,7 @@ import dataclasses
 import json
 import re
 import tomllib
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -217,8 +218,11 @@ def test_cli_convert(capsys, tmp_path):
     code, _, err = run(capsys, "convert", str(EXAMPLE), str(out_file), "--force")
     assert code == 0, err
     # layered elements and speed tables survive the round trip through the TOML file
-    code, _, err = run(capsys, "convert", str(COMPRESSOR), str(tmp_path / "c.toml"))
-    assert code == 0, err
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        code, _, err = run(capsys, "convert", str(COMPRESSOR), str(tmp_path / "c.toml"))
+    assert code == 0 and err.count("\n") == 1, err  # the extrapolation warning, one line
+    assert err.startswith("rotorjax convert: warning: ross_compressor_example.toml: 14 bearing/seal table(s)"), err
     c, ref = rj.load_model(str(tmp_path / "c.toml")), rj.from_ross(COMPRESSOR)
     assert [s.layers for s in c.sections] == [s.layers for s in ref.sections]
     np.testing.assert_allclose(rj.modes(c, 7000.0).frequency_hz, rj.modes(ref, 7000.0).frequency_hz, rtol=1e-14)

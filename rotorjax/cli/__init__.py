@@ -10,6 +10,7 @@ import argparse
 import importlib
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 
 from .._errors import RotorjaxError
@@ -57,8 +58,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     os.environ.setdefault("MPLBACKEND", "Agg")  # figures go to files: no window, no display needed
     _enable_compilation_cache()
+
+    def one_line(message, category, filename, lineno, file=None, line=None):
+        # a warning is one line naming the command, as errors are (not Python's source echo)
+        print(f"rotorjax {args.command}: warning: {message}", file=sys.stderr if file is None else file)
+
     try:
-        return int(args.func(args) or 0)
+        with warnings.catch_warnings():
+            warnings.showwarning = one_line
+            return int(args.func(args) or 0)
     except RotorjaxError as exc:
         print(f"rotorjax {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -1,4 +1,4 @@
-"""`rotorjax convert`: a rotor saved by ROSS 3.x (`Rotor.save`, TOML) to a rotorjax model file."""
+"""`rotorjax convert`: a rotor saved by ROSS 3.x or 2.x (`Rotor.save`, TOML) to a rotorjax model file."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from ._io import add_force, out
 
 
 def register(sub):
-    p = sub.add_parser("convert", help="convert a ROSS 3.x model file (Rotor.save TOML) to a rotorjax model")
+    p = sub.add_parser("convert", help="convert a ROSS 3.x or 2.x model file (Rotor.save TOML) to a rotorjax model")
     p.add_argument("ross_model", metavar="ROSS_MODEL.toml", help="file written by ROSS's Rotor.save")
     p.add_argument("output", metavar="OUT.toml", help="rotorjax model file to write")
     add_force(p)
