@@ -45,12 +45,25 @@ class PlaneMatrices:
 
 @pytree_dataclass
 class System:
-    """Full second-order system M q'' + (C + Omega G) q' + K q = 0; each (N, N)."""
+    """Full second-order system M q'' + (C + Omega G) q' + K q = 0; each (N, N).
+
+    `H` (N, N) is the hysteretic (loss) stiffness of supports with a loss factor (eta k, N/m;
+    None where there are none): at a whirl frequency w > 0 their stiffness is the complex
+    K + i H (`complex_stiffness`), the same as a viscous damping H / w at that frequency. The
+    frequency-domain solves (response, FRF, identification) and the general eigen path use it.
+    """
 
     M: jax.Array
     C: jax.Array
     G: jax.Array
     K: jax.Array
+    H: jax.Array | None = None
+
+
+def complex_stiffness(s) -> jax.Array:
+    """K + i H of a `System` (K itself, real, where it has no hysteretic part)."""
+    H = getattr(s, "H", None)
+    return s.K if H is None else s.K + 1j * H
 
 
 def plane_matrices(rotor: Rotor) -> PlaneMatrices:
@@ -137,7 +150,9 @@ def assemble(rotor: Rotor, rpm: ArrayLike | None = None) -> System:
     K = _place(K, rotor, [(d, k) for d, k, _, _ in blocks])
     C = _place(C, rotor, [(d, c) for d, _, c, _ in blocks])
     M = _place(M, rotor, [(d, m) for (d, _, _, m), s in zip(blocks, rotor.supports) if s.has_mass])
-    return System(M=M, C=C, G=G, K=K)
+    lossy = [(s.dofs(rotor), s.loss_stiffness(rpm)) for s in rotor.supports if s.is_hysteretic]
+    H = _place(jnp.zeros_like(K), rotor, lossy) if lossy else None
+    return System(M=M, C=C, G=G, K=K, H=H)
 
 
 def isotropic_plane_system(rotor: Rotor, rpm: ArrayLike | None = None) -> PlaneMatrices:

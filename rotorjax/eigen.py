@@ -43,7 +43,7 @@ import numpy as np
 
 from ._errors import AnalysisError
 from ._pytree import pytree_dataclass, static
-from .assembly import assemble, isotropic_plane_system
+from .assembly import assemble, complex_stiffness, isotropic_plane_system
 from .model import STRUCTURES, Rotor
 
 SOLVERS = STRUCTURES
@@ -244,7 +244,7 @@ def speed_dependent_factors(rotor: Rotor, solver: str, V=None) -> SpeedDependent
     if V is not None:
         proj = lambda X: V.T @ X @ V
         mats = dataclasses.replace(
-            mats, **{k: proj(getattr(mats, k)) for k in ("M", "K", "G", "C") if hasattr(mats, k)}
+            mats, **{k: proj(getattr(mats, k)) for k in ("M", "K", "G", "C", "H") if getattr(mats, k, None) is not None}
         )
         if iso:
             mats = dataclasses.replace(mats, f=V.T @ mats.f)
@@ -282,12 +282,15 @@ def _prepare_hermitian(sysm, n_nodes: int, V=None) -> Factors:
 
 def _prepare_general(sysm, n_nodes: int, V=None) -> Factors:
     # the inverse form (`_solve_general`): K^-1 M, K^-1 G, K^-1 C (K non-symmetric with
-    # cross-coupling: LU; a model holds stiffness at two nodes in both planes, so K is regular)
-    lu = jsl.lu_factor(sysm.K)
+    # cross-coupling: LU; a model holds stiffness at two nodes in both planes, so K is regular).
+    # A loss factor makes K complex, K + i H: the complex-stiffness eigenproblem, whose modes of
+    # positive frequency (the N `_solve_general` keeps) carry H / w at their own frequency w
+    lu = jsl.lu_factor(complex_stiffness(sysm))
+    dt = lu[0].dtype
     return Factors(
-        F=jsl.lu_solve(lu, sysm.M),
-        H=jsl.lu_solve(lu, sysm.G),
-        D=jsl.lu_solve(lu, sysm.C),
+        F=jsl.lu_solve(lu, sysm.M.astype(dt)),
+        H=jsl.lu_solve(lu, sysm.G.astype(dt)),
+        D=jsl.lu_solve(lu, sysm.C.astype(dt)),
         LK=jnp.zeros(()),
         V=V,
         solver="general",

@@ -242,11 +242,13 @@ def _project_plane_k(pm: PlaneMatrices, W) -> PlaneMatrices:
 
 def _project_system_k(sysm: System, W) -> System:
     I = jnp.eye(W.shape[1])
-    return System(M=W.T @ sysm.M @ W, C=W.T @ sysm.C @ W, G=W.T @ sysm.G @ W, K=I)
+    H = None if sysm.H is None else W.T @ sysm.H @ W
+    return System(M=W.T @ sysm.M @ W, C=W.T @ sysm.C @ W, G=W.T @ sysm.G @ W, K=I, H=H)
 
 
 def project_system(sysm: System, V) -> System:
-    return System(M=V.T @ sysm.M @ V, C=V.T @ sysm.C @ V, G=V.T @ sysm.G @ V, K=V.T @ sysm.K @ V)
+    H = None if sysm.H is None else V.T @ sysm.H @ V
+    return System(M=V.T @ sysm.M @ V, C=V.T @ sysm.C @ V, G=V.T @ sysm.G @ V, K=V.T @ sysm.K @ V, H=H)
 
 
 def basis_dim(rotor: Rotor, solver: str) -> int:

@@ -22,7 +22,7 @@ import numpy as np
 
 from .._errors import AnalysisError
 from .._pytree import pytree_dataclass, static
-from ..assembly import assemble
+from ..assembly import assemble, complex_stiffness
 from ..model import Rotor
 from ._common import ArrayLike, is_concrete, rpm_to_rad_s
 from ._response import DIRECTIONS, _abs, _angle, node_index
@@ -94,7 +94,7 @@ def _dofs(rotor: Rotor, points, name: str):
 @partial(jax.jit, static_argnames=("in_dir", "out_dir"))
 def _frf(rotor, rpm, hz, in_at, out_at, in_dofs, out_dofs, in_dir, out_dir):
     s = assemble(rotor, rpm)  # speed-dependent bearings at the spin speed
-    M, C, G, K = (x.astype(complex) for x in (s.M, s.C, s.G, s.K))
+    M, C, G, K = (x.astype(complex) for x in (s.M, s.C, s.G, complex_stiffness(s)))
     spin = rpm_to_rad_s(rpm)
     B = jnp.zeros((K.shape[0], in_dofs.shape[0]), dtype=complex).at[in_dofs, jnp.arange(in_dofs.shape[0])].set(1.0)
 

@@ -35,7 +35,7 @@ import numpy as np
 from .._errors import AnalysisError
 from .._pytree import pytree_dataclass
 from .._validate import node_on_shaft
-from ..assembly import assemble
+from ..assembly import assemble, complex_stiffness
 from ..eigen import speed_dependent_factors
 from ..model import Rotor, warn_outside_tables
 from ._common import ArrayLike, is_concrete, rad_s_to_rpm, rpm_to_rad_s
@@ -398,10 +398,10 @@ def response_to_unbalance_arrays(
 
         def matrices(w):
             s = sd.matrices(w * (30.0 / jnp.pi))
-            return (x.astype(complex) for x in (s.M, s.C, s.G, s.K))
+            return (x.astype(complex) for x in (s.M, s.C, s.G, complex_stiffness(s)))
     else:
         s = assemble(rotor)
-        fixed = tuple(x.astype(complex) for x in (s.M, s.C, s.G, s.K))
+        fixed = tuple(x.astype(complex) for x in (s.M, s.C, s.G, complex_stiffness(s)))
         matrices = lambda w: fixed
 
     def one(w):
@@ -560,10 +560,10 @@ def _curve_fn(rotor, U, probe_node, of):
 
         def matrices(w):
             s = sd.matrices(rad_s_to_rpm(w))
-            return (x.astype(complex) for x in (s.M, s.C, s.G, s.K))
+            return (x.astype(complex) for x in (s.M, s.C, s.G, complex_stiffness(s)))
     else:
         s = assemble(rotor)
-        fixed = tuple(x.astype(complex) for x in (s.M, s.C, s.G, s.K))
+        fixed = tuple(x.astype(complex) for x in (s.M, s.C, s.G, complex_stiffness(s)))
         matrices = lambda w: fixed
     n1 = rotor.plane_size
 

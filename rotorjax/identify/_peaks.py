@@ -54,7 +54,7 @@ import numpy as np
 
 from .._compile import compile_bound_jit
 from ..analyses import CIRCLE_TOLERANCE, find_peaks, node_index, orbit_of, unbalance_force
-from ..assembly import assemble
+from ..assembly import assemble, complex_stiffness
 from ..eigen import speed_dependent_factors
 from ..model import Rotor
 from ..reduction import bearing_dofs, max_size, system_basis
@@ -142,11 +142,11 @@ def _curve(rotor, spec: PeakSpec, unbalance=None, V=None, system=None) -> _Curve
 
         def dynamic(w):
             s = sd.matrices(w * (30.0 / jnp.pi))
-            return s.K - w**2 * s.M + 1j * w * (s.C + w * s.G)
+            return complex_stiffness(s) - w**2 * s.M + 1j * w * (s.C + w * s.G)
 
         return _Curve(None, None, None, None, U, rx, ry, dynamic)
     s = assemble(rotor) if system is None else system
-    mats = (s.M, s.C, s.G, s.K)
+    mats = (s.M, s.C, s.G, complex_stiffness(s))
     if V is not None:
         mats = tuple(V.T @ x @ V for x in mats)
         U, rx, ry = V.T @ U, V.T @ rx, V.T @ ry

@@ -101,6 +101,7 @@ HOUSING_FIELD_TABLE = (
     _f("mx", "kg", "housing mass in x", low=0.0, strict=True),
     _f("my", "kg", "housing mass in y", low=0.0, strict=True),
     *_COEFFICIENTS,
+    _f("loss_factor", "", "hysteretic loss factor of the housing's stiffness to the ground", low=0.0, high=2.0),
 )
 #: table speeds of a speed-dependent bearing (not a value path: the speeds are static)
 TABLE_SPEED = _f("rpm", "rpm", "bearing table speed", low=0.0)

@@ -7,9 +7,11 @@ mirror of identification and the TOML writer look it up by its table key (`[[bea
 
 * `table` (the model file's array of tables and the first part of value paths) and `fields`
   (`Field`s: name, unit, meaning, range) for the reader, value paths and range checks;
-* `dofs(rotor)`, `stiffness(rpm, frequency)`, `damping(rpm, frequency)`, `mass()` for assembly;
+* `dofs(rotor)`, `stiffness(rpm, frequency)`, `damping(rpm, frequency)`, `mass()` for assembly,
+  and `is_hysteretic` / `loss_stiffness(rpm)` for a loss factor (the complex stiffness' i eta k);
   `own_dofs` for a support with DOFs of its own (a housing's translations);
-* `is_isotropic`, `is_symmetric`, `is_damped`, `is_speed_dependent`, `pairs` for the solver path;
+* `is_isotropic`, `is_symmetric`, `is_damped` (a loss factor counts), `is_speed_dependent`,
+  `pairs` for the solver path;
 * `mirror` (field -> field under x <-> y) for identification's mirror twin;
 * `from_table` (its reader), `check_model` and `supported_nodes` for model validation.
 
@@ -163,6 +165,16 @@ class SupportElement(abc.ABC):
         """Mass block on `dofs` (kg); none by default (then `has_mass` stays False)."""
         d = jnp.shape(self.stiffness())[-1]
         return jnp.zeros((d, d))
+
+    @property
+    def is_hysteretic(self) -> bool:
+        """True when the element has a hysteretic (loss-factor) part: `loss_stiffness`."""
+        return False
+
+    def loss_stiffness(self, rpm=None):
+        """Hysteretic stiffness block on `dofs` (N/m): the imaginary part of the element's
+        complex stiffness k (1 + i eta) at a whirl frequency > 0; zeros by default."""
+        return jnp.zeros_like(jnp.asarray(self.stiffness(rpm)))
 
     # ---- solver-path facts ---------------------------------------------------------------
     @property

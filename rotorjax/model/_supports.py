@@ -347,9 +347,21 @@ class Housing(SupportElement):
     It adds two DOFs (x, y translation; no rotation) that bearings with `housing = name`
     connect the shaft to.
 
+    An elastomer mount (rubber) has hysteretic damping: with a `loss_factor` eta its stiffness to
+    the ground is complex, K (1 + i eta), at every whirl frequency w > 0 (the energy lost per
+    cycle is independent of frequency). That is the same as a viscous damping eta K / w at the
+    frequency w, which is how the solvers see it: the frequency-domain analyses (unbalance
+    response, FRF, identification's kinds) add i eta K to the dynamic stiffness at each forcing
+    frequency, and the modes (general eigen path) solve the complex-stiffness eigenproblem, so
+    each mode carries eta K / w at its own frequency w (an isolated mount mode has damping
+    ratio eta / 2). A loss factor is a value path (`housing.NAME.loss_factor`).
+
     Arguments:
         mx, my: mass in x and y (kg).
-        kxx, kyy, kxy, kyx, cxx, cyy, cxy, cyx: coefficients to the ground (N/m, N s/m).
+        kxx, kyy, kxy, kyx, cxx, cyy, cxy, cyx: coefficients to the ground (N/m, N s/m); the k's
+            are the storage stiffness of a mount with a loss factor.
+        loss_factor: hysteretic loss factor eta of the stiffness to the ground (0 <= eta < 2;
+            rubber 0.05-0.3, a metal pedestal ~0.001-0.01; default 0).
         name: its name (static), referenced by bearings.
     """
 
@@ -363,6 +375,7 @@ class Housing(SupportElement):
     cyy: float
     cxy: float
     cyx: float
+    loss_factor: float = 0.0
     name: str = static(default="")
 
     table = "housing"
@@ -377,7 +390,16 @@ class Housing(SupportElement):
 
     @property
     def is_damped(self) -> bool:
-        return not all(zero(getattr(self, f)) for f in DAMPING)
+        return not all(zero(getattr(self, f)) for f in DAMPING) or self.is_hysteretic
+
+    @property
+    def is_hysteretic(self) -> bool:
+        return not zero(self.loss_factor)
+
+    def loss_stiffness(self, rpm=None):
+        """eta times the stiffness to the ground on its DOFs (N/m): the imaginary part of the
+        mount's complex stiffness K (1 + i eta)."""
+        return jnp.asarray(self.loss_factor, dtype=float) * self.stiffness(rpm)
 
     @property
     def is_symmetric(self) -> bool:
@@ -432,7 +454,8 @@ class Housing(SupportElement):
         else:
             raise ModelError(f"{where}.mass: missing required key (or both 'mx' and 'my')")
         vals = {x.name: reader.field(table, x, where, required=False, default=0.0) for x in BEARING_FIELD_TABLE}
-        return cls(mx=mx, my=my, **vals, name=hname)
+        eta = reader.field(table, f["loss_factor"], where, required=False, default=0.0)
+        return cls(mx=mx, my=my, **vals, loss_factor=eta, name=hname)
 
     @classmethod
     def check_model(cls, elements: list, built: dict, where: str) -> None:

@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ...assembly import assemble
+from ...assembly import assemble, complex_stiffness
 
 
 def node_order(n_nodes: int, plane_size: int | None = None) -> np.ndarray:
@@ -128,21 +128,22 @@ def solve(rotor, omega, spin, F, *, banded: bool = True):
     """
     rest, tables = _split_tables(rotor)
     s = assemble(rest)
+    Kc = complex_stiffness(s)  # K + i H: a loss factor's hysteretic part
     rpm = spin * (30.0 / np.pi)
     # per tabulated bearing: its global DOFs and (S, d, d) stiffness and damping at the spin speeds
     extra = [(np.asarray(b.dofs(rotor)), b.stiffness(rpm), b.damping(rpm)) for b in tables]
     if not banded:
-        D = _dynamic_stiffness((s.K[None], s.M[None], s.C[None], s.G[None]), omega[:, None, None], spin[:, None, None])
+        D = _dynamic_stiffness((Kc[None], s.M[None], s.C[None], s.G[None]), omega[:, None, None], spin[:, None, None])
         for d, k, c in extra:
             D = D.at[:, d[:, None], d[None, :]].add(k + 1j * omega[:, None, None] * c)
         return jnp.linalg.solve(D, F)
     n = rotor.n_nodes
     p = node_order(n, rotor.plane_size)
-    mats = [_blocks(A[jnp.ix_(p, p)].astype(complex), n) for A in (s.K, s.M, s.C, s.G)]
+    mats = [_blocks(A[jnp.ix_(p, p)].astype(complex), n) for A in (Kc, s.M, s.C, s.G)]
     h = housing_order(rotor)
 
     def dynamic(rows, cols):  # (S, len(rows), len(cols)) of D(w) from the assembled matrices
-        parts = tuple(A[jnp.ix_(rows, cols)].astype(complex)[None] for A in (s.K, s.M, s.C, s.G))
+        parts = tuple(A[jnp.ix_(rows, cols)].astype(complex)[None] for A in (Kc, s.M, s.C, s.G))
         return _dynamic_stiffness(parts, omega[:, None, None], spin[:, None, None])
 
     def combine(k):  # k = 0 diagonal, 1 lower, 2 upper: (n or n-1, S, 4, 4)
