@@ -44,8 +44,10 @@ def log_decrement(damping_ratio: ArrayLike) -> jax.Array:
 
 
 def _eigen_log_dec(lam):
-    """Log decrement -2 pi Re(lambda) / Im(lambda) (equal to `log_decrement` of the damping ratio)."""
-    return -2 * jnp.pi * jnp.real(lam) / jnp.imag(lam)
+    """Log decrement -2 pi Re(lambda) / |Im(lambda)| (equal to `log_decrement` of the damping
+    ratio); an overdamped (real) eigenvalue gives +inf when it decays, -inf when it grows,
+    whatever the sign of its zero imaginary part."""
+    return -2 * jnp.pi * jnp.real(lam) / jnp.abs(jnp.imag(lam))
 
 
 @pytree_dataclass

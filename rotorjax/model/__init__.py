@@ -4,6 +4,7 @@ TOML loading; value paths."""
 
 from ._build import load_model, rotor_from_dict
 from ._fields import FIELDS, Field, field, field_of_path
+from ._journal import JournalBearing
 from ._paths import check_path, get_value, replace_values, value_paths
 from ._rotor import BEARING_FIELDS, STRUCTURES, Disk, Layer, Material, Rotor, Section
 from ._support_base import SupportElement, register_support, support_type, support_types, unregister_support
@@ -17,6 +18,7 @@ __all__ = [
     "Disk",
     "Field",
     "Housing",
+    "JournalBearing",
     "Layer",
     "Material",
     "Rotor",

@@ -113,11 +113,14 @@ FIELDS = {
     "bearing": BEARING_FIELD_TABLE,
     "housing": HOUSING_FIELD_TABLE,
 }
+#: group -> the fields of the support types sharing its table by `type` (a journal bearing's
+#: geometry in `bearing`), which `field` finds too
+VARIANT_FIELDS: dict = {}
 
 
 def field(group: str, name: str) -> Field:
-    """The `Field` `name` of `group` (KeyError if there is none)."""
-    for f in FIELDS[group]:
+    """The `Field` `name` of `group` or of a variant sharing its table (KeyError if none)."""
+    for f in (*FIELDS[group], *VARIANT_FIELDS.get(group, ())):
         if f.name == name:
             return f
     raise KeyError(f"{group}.{name}")
@@ -145,6 +148,7 @@ __all__ = [
     "MATERIAL_FIELDS",
     "SECTION_FIELDS",
     "TABLE_SPEED",
+    "VARIANT_FIELDS",
     "Field",
     "field",
     "field_of_path",

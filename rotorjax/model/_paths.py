@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._errors import ModelError
-from ._fields import FIELDS
+from ._fields import FIELDS, VARIANT_FIELDS
 from ._rotor import STRUCTURES, Rotor, support_structure
 from ._support_base import SupportElement, support_type, support_types
 
@@ -77,7 +77,8 @@ def _locate(rotor: Rotor, path: str):
         )
     group, key, field = parts[:3]
     allowed = _MATERIAL if group == "material" else _names(group)
-    if field not in allowed:
+    variant_fields = tuple(f.name for f in VARIANT_FIELDS.get(group, ()))
+    if field not in allowed and field not in variant_fields:
         raise ModelError(f"path: {path!r}: unknown field {field!r}; {group} fields: {', '.join(allowed)}")
     if group == "material":
         if key not in rotor.materials:
@@ -95,9 +96,13 @@ def _locate(rotor: Rotor, path: str):
         known = ", ".join(n or str(j) for j, n in enumerate(names)) or "none"
         raise ModelError(f"path: {path!r}: no {group} {key!r}; {group}s: {known}")
     item = items[i]
+    if variant_fields and isinstance(item, SupportElement) and field not in {f.name for f in item.fields}:
+        own = ", ".join(f.name for f in item.fields)
+        kind = getattr(item, "variant", group)
+        raise ModelError(f"path: {path!r}: {group} {key!r} ({kind}) has no field {field!r}; its fields: {own}")
     if group == "shaft" and field in _TAPER and getattr(item, field) is None:
         raise ModelError(f"path: {path!r}: shaft section {key} is not tapered (give od_end / id_end in the model)")
-    support = support_type(group)
+    support = type(item) if isinstance(item, SupportElement) else support_type(group)
     joined = support.aliases.get(field, ()) if support else ()
     if joined and not all(_equal(getattr(item, joined[0]), getattr(item, f)) for f in joined):
         use = " or ".join(f".{f}" for f in joined)

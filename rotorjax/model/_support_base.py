@@ -32,7 +32,7 @@ import numpy as np
 
 from .._errors import ModelError
 from .._validate import check_keys, node_on_shaft, number
-from ._fields import FIELDS, Field
+from ._fields import FIELDS, VARIANT_FIELDS, Field
 
 if TYPE_CHECKING:
     from ._rotor import Rotor
@@ -189,6 +189,22 @@ class SupportElement(abc.ABC):
         """The constant element with this element's blocks at the speed `rpm` (scalar)."""
         return self
 
+    def outside_speeds(self, kind: str, name: str, lo: float, hi: float) -> list:
+        """Warnings (one line each) for an analysis over the concrete speeds lo..hi (rpm) of a
+        speed-dependent element: by default, leaving its table `rpm` (end values held)."""
+        out = []
+        if lo < self.rpm[0]:
+            out.append(
+                f"{kind} {name!r}: speeds below its table ({self.rpm[0]:g} rpm) use the coefficients at "
+                f"{self.rpm[0]:g} rpm (end values held)"
+            )
+        if hi > self.rpm[-1]:
+            out.append(
+                f"{kind} {name!r}: speeds above its table ({self.rpm[-1]:g} rpm) use the coefficients at "
+                f"{self.rpm[-1]:g} rpm (end values held)"
+            )
+        return out
+
     # ---- model file and validation ---------------------------------------------------------
     @classmethod
     def table_keys(cls) -> tuple:
@@ -270,6 +286,29 @@ def register_support(cls: type[SupportElement]) -> type[SupportElement]:
     return cls
 
 
+_VARIANTS: dict[str, dict[str, type[SupportElement]]] = {}
+
+
+def register_variant(cls: type[SupportElement]) -> type[SupportElement]:
+    """Register a support type that shares another type's table and is chosen there by
+    `type = "<cls.variant>"` (a journal bearing in `[[bearing]]`): the table's own type reads
+    the other keys when `type` is absent and hands the table to the variant when it is given.
+    Its elements live beside the table type's (`Rotor.bearings` may hold both); its fields are
+    value paths of the table's group (`FIELDS_OF_VARIANTS`)."""
+    key, name = getattr(cls, "table", None), getattr(cls, "variant", None)
+    if support_type(key) is None or not isinstance(name, str):
+        raise TypeError(f"{cls.__name__}: a variant needs a registered table and a `variant` name")
+    _VARIANTS.setdefault(key, {})[name] = cls
+    known = {f.name for f in VARIANT_FIELDS.get(key, ())} | {f.name for f in FIELDS[key]}
+    VARIANT_FIELDS[key] = (*VARIANT_FIELDS.get(key, ()), *(f for f in cls.fields if f.name not in known))
+    return cls
+
+
+def variants(key: str) -> dict[str, type[SupportElement]]:
+    """{type name: support type} of the variants registered in table `key`."""
+    return dict(_VARIANTS.get(key, {}))
+
+
 def unregister_support(key: str) -> None:
     """Remove the support type of table `key` (tests that register a type of their own)."""
     if _TYPES.pop(key, None) is not None:
@@ -292,9 +331,11 @@ __all__ = [
     "block",
     "concrete",
     "register_support",
+    "register_variant",
     "same",
     "support_type",
     "support_types",
     "unregister_support",
+    "variants",
     "zero",
 ]

@@ -37,7 +37,17 @@ from jax.typing import ArrayLike
 from .._errors import ModelError
 from .._pytree import pytree_dataclass, static
 from ._fields import BEARING_FIELD_TABLE, HOUSING_FIELD_TABLE, TABLE_SPEED
-from ._support_base import Reader, SupportElement, block, concrete, register_support, same, support_types, zero
+from ._support_base import (
+    Reader,
+    SupportElement,
+    block,
+    concrete,
+    register_support,
+    same,
+    support_types,
+    variants,
+    zero,
+)
 
 if TYPE_CHECKING:
     from ._rotor import Rotor
@@ -284,6 +294,12 @@ class Bearing(SupportElement):
     def from_table(cls, table: dict, where: str, reader: Reader, seen: set) -> Bearing:
         """A `[[bearing]]` table: at, coefficients (numbers, or lists over the table speeds
         `rpm` with an `interpolation`), an optional `housing` (read before the bearings)."""
+        if "type" in table:  # a bearing type of its own in this table (a journal bearing)
+            kinds = variants(cls.table)
+            kind = table["type"]
+            if kind not in kinds:
+                raise ModelError(f"{where}.type: must be one of {', '.join(kinds) or 'none'}, got {kind!r}")
+            return kinds[kind].from_table(table, where, reader, seen)
         reader.keys(table, cls.table_keys(), where)
         bname = reader.name(table, where, seen, "bearing")
         node = reader.node(table, where)
@@ -445,19 +461,8 @@ def warn_outside_tables(rotor: Rotor, rpm: ArrayLike) -> None:
     lo, hi = float(np.min(r)), float(np.max(r))
     tabulated = [(k, i, s) for k in support_types() for i, s in enumerate(rotor.supports_of(k)) if s.is_speed_dependent]
     for kind, i, b in tabulated:
-        name = b.name or str(i)
-        if lo < b.rpm[0]:
-            warnings.warn(
-                f"{kind} {name!r}: speeds below its table ({b.rpm[0]:g} rpm) use the coefficients at "
-                f"{b.rpm[0]:g} rpm (end values held)",
-                stacklevel=3,
-            )
-        if hi > b.rpm[-1]:
-            warnings.warn(
-                f"{kind} {name!r}: speeds above its table ({b.rpm[-1]:g} rpm) use the coefficients at "
-                f"{b.rpm[-1]:g} rpm (end values held)",
-                stacklevel=3,
-            )
+        for message in b.outside_speeds(kind, b.name or str(i), lo, hi):
+            warnings.warn(message, stacklevel=3)
 
 
 __all__ = [
