@@ -7,11 +7,14 @@ table (a *variant* of `Bearing`, chosen by `type`; `register_variant`), so its v
 `bearing.<name>.radial_clearance`, `.viscosity`, `.length`, `.diameter` and `.load`.
 
 Convention. Spin is +Omega about +z (x toward y). `load_direction` is the direction of the
-static load acting on the journal, an angle alpha from +x toward +y. In the load frame (u along
-the load, v = u turned 90 degrees in the direction of spin) the journal centre settles at the
-eccentricity e = eps c at the attitude angle phi from the load toward the spin. The blocks in
-x, y are R K_uv R^T and R C_uv R^T with R the rotation by alpha. With `load_direction = "x"`
-the u, v frame is x, y: ROSS's frame for its `CylindricalBearing` coefficients.
+static load acting on the journal, an angle alpha from +x toward +y. The journal centre settles
+at the eccentricity e = eps c at the attitude angle phi from the load direction toward the spin.
+The textbook's coefficients (below) are in the frame (u, v) with the load along -v and the spin
+from u toward v: with `load_direction = "-y"` (270 degrees) that frame is x, y, and otherwise the
+blocks in x, y are R K_uv R^T and R C_uv R^T with R the rotation by alpha - 270 degrees. ROSS's
+`CylindricalBearing` (weight "positive in the -Y direction") puts the same expressions into x, y
+unrotated: its frame is rotorjax's with `load_direction = "-y"` (not x along the load: the
+direct term that grows without bound as eps -> 1, b_vv and a_vv, is the one along the load).
 
 Models.
 
@@ -117,8 +120,8 @@ def short_attitude(eps):
 
 
 def short_dimensionless(eps):
-    """Dimensionless short-bearing coefficients in the load frame (u along the load, v turned
-    toward the spin), Friswell eq. 5.80-5.81: (a_uu, a_uv, a_vu, a_vv), (b_uu, b_uv, b_vu, b_vv),
+    """Dimensionless short-bearing coefficients in the textbook frame (load along -v, spin from
+    u toward v), Friswell eq. 5.80-5.81: (a_uu, a_uv, a_vu, a_vv), (b_uu, b_uv, b_vu, b_vv),
     with K = (W / c) a and C = (W / (c Omega)) b."""
     pi2, e2 = jnp.pi**2, eps * eps
     s = jnp.sqrt(1 - e2)
@@ -230,8 +233,8 @@ class JournalBearing(SupportElement):
         r = 0.5 * self.diameter
         return self.load / (self.viscosity * self._omega(rpm) * r * self.length * (r / self.radial_clearance) ** 2)
 
-    def load_frame(self, rpm=None) -> tuple:
-        """(K, C) in the load frame (u along the load, v toward the spin), rpm.shape + (2, 2)."""
+    def textbook_frame(self, rpm=None) -> tuple:
+        """(K, C) in the textbook frame (load along -v, spin from u toward v), rpm.shape + (2, 2)."""
         w, c = self.load, self.radial_clearance
         omega = self._omega(rpm)
         if self.model == "short":
@@ -247,11 +250,11 @@ class JournalBearing(SupportElement):
 
     def K(self, rpm=None):
         """2x2 stiffness [[kxx, kxy], [kyx, kyy]] at `rpm` (N/m), shape rpm.shape + (2, 2)."""
-        return _rotate(self.load_frame(rpm)[0], jnp.deg2rad(self.load_direction))
+        return _rotate(self.textbook_frame(rpm)[0], jnp.deg2rad(self.load_direction - 270.0))
 
     def C(self, rpm=None):
         """2x2 damping at `rpm` (N s/m), shape rpm.shape + (2, 2)."""
-        return _rotate(self.load_frame(rpm)[1], jnp.deg2rad(self.load_direction))
+        return _rotate(self.textbook_frame(rpm)[1], jnp.deg2rad(self.load_direction - 270.0))
 
     def coefficients(self, rpm=None) -> dict:
         """Every coefficient at the speeds `rpm`: {kxx, kxy, kyx, kyy, cxx, ...: rpm's shape}."""

@@ -1,0 +1,355 @@
+"""Fluid-film journal bearings from their geometry (`[[bearing]] type = "journal"`).
+
+* the short bearing against Friswell et al. (2010) eq. 5.77-5.81, re-implemented here from the
+  textbook's dimensionless expressions with the eccentricity from the quartic's roots (numpy),
+  to 1e-10; and against a derivation of ours that shares nothing with either: the short-bearing
+  pressure integrated by Gauss-Legendre quadrature over the film's positive half, the
+  equilibrium from the force balance and K, C by jax.jacfwd of that force;
+* ROSS 3.1.0's `CylindricalBearing` doctest numbers (its attitude angle formula is wrong);
+* derivatives through the equilibrium against central differences (every geometry path);
+* the bearing in every analysis, and the oil-whirl onset near twice the first critical speed;
+* bad geometry: one line each;
+* identification of clearance and viscosity from noise-free run-up curves.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from test_identify import model_toml
+
+import rotorjax as rj
+import rotorjax.identify as rid
+from rotorjax import ModelError
+
+PI = np.pi
+PATHS = ("radial_clearance", "viscosity", "length", "diameter", "load")
+
+
+# ---- the textbook, a second time (Friswell, Penny, Garvey & Lees 2010, section 5.5.2) -----
+def friswell_eccentricity(Ss):
+    """eps from the quartic in eps^2 (eq. 5.78):
+    e^8 - 4 e^6 + (6 - Ss^2 (16 - pi^2)) e^4 - (4 + pi^2 Ss^2) e^2 + 1 = 0, the root in (0, 1)."""
+    roots = np.roots([1.0, -4.0, 6.0 - Ss**2 * (16 - PI**2), -(4.0 + PI**2 * Ss**2), 1.0])
+    real = roots[(np.abs(roots.imag) < 1e-12) & (roots.real > 0) & (roots.real < 1)].real
+    assert real.size == 1
+    return float(np.sqrt(real[0]))
+
+
+def friswell_coefficients(e):
+    """(a, b) dimensionless 2x2 in the textbook's frame (load along -v, spin u -> v), eq. 5.80-5.81."""
+    h0 = 1.0 / (PI**2 * (1 - e**2) + 16 * e**2) ** 1.5
+    r = np.sqrt(1 - e**2)
+    a = h0 * np.array(
+        [
+            [4 * (PI**2 * (2 - e**2) + 16 * e**2), PI * (PI**2 * (1 - e**2) ** 2 - 16 * e**4) / (e * r)],
+            [
+                -PI * (PI**2 * (1 - e**2) * (1 + 2 * e**2) + 32 * e**2 * (1 + e**2)) / (e * r),
+                4 * (PI**2 * (1 + 2 * e**2) + 32 * e**2 * (1 + e**2) / (1 - e**2)),
+            ],
+        ]
+    )
+    b = h0 * np.array(
+        [
+            [2 * PI * r * (PI**2 * (1 + 2 * e**2) - 16 * e**2) / e, -8 * (PI**2 * (1 + 2 * e**2) - 16 * e**2)],
+            [-8 * (PI**2 * (1 + 2 * e**2) - 16 * e**2), 2 * PI * (PI**2 * (1 - e**2) ** 2 + 48 * e**2) / (e * r)],
+        ]
+    )
+    return a, b
+
+
+def rot(deg):
+    t = np.radians(deg)
+    return np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+
+
+GEOMETRY = dict(diameter=0.10, length=0.05, radial_clearance=80e-6, viscosity=0.035, load=1270.0)
+
+
+def journal(**kw):
+    g = {**GEOMETRY, **kw}
+    direction = g.pop("load_direction", 0.0)
+    return rj.model.JournalBearing(**g, node=0, load_direction=direction)
+
+
+@pytest.mark.parametrize("rpm", [300.0, 1500.0, 3600.0, 12000.0])
+@pytest.mark.parametrize("direction", [0.0, 270.0, 33.0])
+def test_short_bearing_matches_the_textbook(rpm, direction):
+    b = journal(load_direction=direction)
+    om = rpm * PI / 30
+    D, L, c, mu, W = (GEOMETRY[k] for k in ("diameter", "length", "radial_clearance", "viscosity", "load"))
+    Ss = D * om * mu * L**3 / (8 * W * c**2)  # eq. 5.77
+    e = friswell_eccentricity(Ss)
+    a, bb = friswell_coefficients(e)
+    R = rot(direction - 270.0)  # the textbook frame: load along -v
+    K, C = R @ (W / c * a) @ R.T, R @ (W / (c * om) * bb) @ R.T
+    eps, phi = (float(x) for x in b.equilibrium(rpm))
+    assert eps == pytest.approx(e, rel=1e-12)
+    assert phi == pytest.approx(np.arctan(PI * np.sqrt(1 - e**2) / (4 * e)), rel=1e-12)  # eq. 5.79
+    np.testing.assert_allclose(np.asarray(b.K(rpm)), K, rtol=1e-10, atol=1e-10 * np.abs(K).max())
+    np.testing.assert_allclose(np.asarray(b.C(rpm)), C, rtol=1e-10, atol=1e-10 * np.abs(C).max())
+
+
+def short_film_force(q, v, omega, g, lo):
+    """Film force on the journal (N) at centre q = (x, y) (m) and velocity v (m/s): the short
+    bearing's pressure p = 3 mu (z^2 - L^2/4) (omega dh/dtheta + 2 dh/dt) / h^3 (Reynolds'
+    equation without its circumferential flow), integrated over z in closed form and over the
+    positive half theta in (lo, lo + pi) by 200-point Gauss-Legendre quadrature."""
+    t, w = np.polynomial.legendre.leggauss(200)
+    th = lo + 0.5 * PI * (t + 1)
+    wt = 0.5 * PI * w
+    cos, sin = jnp.cos(th), jnp.sin(th)
+    h = g["radial_clearance"] - q[0] * cos - q[1] * sin
+    G = 6 * g["viscosity"] * (omega * (q[0] * sin - q[1] * cos) + 2 * (-v[0] * cos - v[1] * sin))
+    R, L = 0.5 * g["diameter"], g["length"]
+    # F = -int p n R dtheta dz, int (z^2 - L^2/4) dz = -L^3/6
+    return R * L**3 / 12 * jnp.stack([jnp.sum(wt * G / h**3 * cos), jnp.sum(wt * G / h**3 * sin)])
+
+
+@pytest.mark.parametrize("rpm", [800.0, 4000.0])
+def test_short_bearing_against_the_film_force_by_quadrature_and_jacfwd(rpm):
+    """The journal sits where the film carries the load, and K, C are minus the derivatives of
+    the film force (fixed positive half: the pressure is zero at both its ends, so moving them
+    changes nothing to first order), in the frame and spin convention of rotorjax (load -y)."""
+    b = journal(load_direction=270.0)
+    om = rpm * PI / 30
+    eps, phi = (float(x) for x in b.equilibrium(rpm))
+    psi = np.radians(270.0) + phi  # the journal sits phi from the load toward the spin
+    q0 = GEOMETRY["radial_clearance"] * eps * np.array([np.cos(psi), np.sin(psi)])
+    lo = psi + PI  # p > 0 where dh/dtheta < 0
+    F = short_film_force(jnp.asarray(q0), jnp.zeros(2), om, GEOMETRY, lo)
+    np.testing.assert_allclose(np.asarray(F), [0.0, GEOMETRY["load"]], atol=1e-9 * GEOMETRY["load"])
+    K = -jax.jacfwd(lambda q: short_film_force(q, jnp.zeros(2), om, GEOMETRY, lo))(jnp.asarray(q0))
+    C = -jax.jacfwd(lambda v: short_film_force(jnp.asarray(q0), v, om, GEOMETRY, lo))(jnp.zeros(2))
+    np.testing.assert_allclose(np.asarray(b.K(rpm)), np.asarray(K), rtol=1e-9, atol=1e-9 * float(jnp.abs(K).max()))
+    np.testing.assert_allclose(np.asarray(b.C(rpm)), np.asarray(C), rtol=1e-9, atol=1e-9 * float(jnp.abs(C).max()))
+
+
+# ROSS 3.1.0, ross/bearing_seal_element.py, CylindricalBearing's doctest (printed by ROSS, not
+# computed here): n=0, speed 1500 rpm, weight=525 N, bearing_length=30 mm,
+# journal_diameter=100 mm, radial_clearance=0.1 mm, oil_viscosity=0.1 Pa s ->
+# K = [[12807959..., 16393593...], [-25060393..., 8815302...]] (N/m, truncated by the doctest's
+# ellipsis). ROSS puts the textbook's (u, v) coefficients into x, y with the weight along -Y:
+# rotorjax's load_direction = "-y".
+ROSS_K_1500 = np.array([[12807959.0, 16393593.0], [-25060393.0, 8815302.0]])
+
+
+def test_ross_cylindrical_bearing_doctest_and_its_attitude_angle():
+    b = rj.model.JournalBearing(
+        diameter=0.1, length=0.03, radial_clearance=1e-4, viscosity=0.1, load=525.0, node=0, load_direction=270.0
+    )
+    K = np.asarray(b.K(1500.0))
+    np.testing.assert_allclose(K, ROSS_K_1500, rtol=1e-7, atol=1.0)
+    # ROSS's attitude angle is np.arctan(np.pi * np.sqrt(1 - e**2) / 4 * e), which Python reads
+    # as arctan(pi sqrt(1 - e^2) e / 4): not eq. 5.79's arctan(pi sqrt(1 - e^2) / (4 e)). The
+    # force balance by quadrature (the test above) holds at ours; at ROSS's it does not.
+    eps, phi = (float(x) for x in b.equilibrium(1500.0))
+    ross_phi = np.arctan(np.pi * np.sqrt(1 - eps**2) / 4 * eps)
+    g = dict(diameter=0.1, length=0.03, radial_clearance=1e-4, viscosity=0.1, load=525.0)
+    om = 1500 * PI / 30
+
+    def residual(angle):
+        psi = 1.5 * PI + angle
+        q = 1e-4 * eps * np.array([np.cos(psi), np.sin(psi)])
+        return float(
+            jnp.linalg.norm(short_film_force(jnp.asarray(q), jnp.zeros(2), om, g, psi + PI) - jnp.array([0.0, 525.0]))
+        )
+
+    assert residual(phi) < 1e-9 * 525.0
+    assert residual(ross_phi) > 0.3 * 525.0
+    assert abs(np.degrees(phi - ross_phi)) > 20.0
+
+
+@pytest.mark.parametrize("path", PATHS)
+def test_derivatives_through_the_equilibrium_match_central_differences(path):
+    """d(coefficients at 2000 rpm)/d(geometry) by the implicit function theorem (custom_jvp)
+    against central differences with a relative step of 1e-5."""
+    b = journal(load_direction=270.0)
+
+    def coeffs(x):
+        bb = b.__class__(**{**{k: getattr(b, k) for k in PATHS}, path: x}, node=0, load_direction=270.0)
+        return jnp.concatenate([bb.K(2000.0).ravel() / 1e8, bb.C(2000.0).ravel() / 1e5])
+
+    x0 = GEOMETRY[path]
+    d = np.asarray(jax.jacfwd(coeffs)(x0))
+    g = np.asarray(jax.grad(lambda x: coeffs(x)[1])(x0))
+    h = 1e-5 * x0
+    fd = (np.asarray(coeffs(x0 + h)) - np.asarray(coeffs(x0 - h))) / (2 * h)
+    np.testing.assert_allclose(d, fd, rtol=1e-6, atol=1e-7 * np.abs(fd).max())
+    assert g == pytest.approx(d[1], rel=1e-12)
+
+
+def test_coefficients_vectorised_over_speed_and_held_at_rest():
+    b = journal()
+    rpm = np.array([0.0, 30.0, 60.0, 1000.0, 5000.0])
+    K = np.asarray(b.K(rpm))
+    assert K.shape == (5, 2, 2) and np.all(np.isfinite(K)) and np.all(np.isfinite(np.asarray(b.C(rpm))))
+    np.testing.assert_array_equal(K[0], K[2])  # below min_rpm (60): the coefficients at 60 rpm
+    np.testing.assert_allclose(K[3], np.asarray(b.K(1000.0)), rtol=1e-14)
+
+
+# ---- a Jeffcott-like rotor on two short journal bearings ----------------------------------
+def jeffcott(**kw):
+    b = dict(type="journal", diameter=0.05, length=0.02, radial_clearance=50e-6, viscosity=0.02)
+    b.update(load=478.0, load_direction="-y")  # half the weight of 82 kg + 15.4 kg of shaft
+    b.update(kw)
+    return {
+        "name": "jeffcott",
+        "beam": "rayleigh",
+        "material": {"steel": {"E": 2.1e11, "rho": 7850.0, "nu": 0.3}},
+        "shaft": [{"length": 1.0, "od": 0.05, "id": 0.0, "material": "steel", "elements": 8}],
+        "disk": [{"name": "d", "at": 0.5, "mass": 82.0, "Id": 0.5, "Ip": 1.0}],
+        "bearing": [{"name": "a", "at": 0.0, **b}, {"name": "b", "at": 1.0, **b}],
+    }
+
+
+@pytest.fixture(scope="module")
+def rotor():
+    return rj.rotor_from_dict(jeffcott())
+
+
+def test_model_file_value_paths_and_facts(rotor):
+    assert type(rotor.bearings[0]).__name__ == "JournalBearing"
+    assert rotor.structure == "general" and rotor.speed_dependent
+    paths = [p for p in rj.value_paths(rotor) if p.startswith("bearing.a.")]
+    assert paths == [f"bearing.a.{f}" for f in ("diameter", "length", "radial_clearance", "viscosity", "load")]
+    r2 = rj.replace_values(rotor, {"bearing.a.viscosity": 0.03})
+    assert float(rj.get_value(r2, "bearing.a.viscosity")) == 0.03
+    with pytest.raises(ModelError, match=r"bearing 'a' \(journal\) has no field 'kxx'"):
+        rj.get_value(rotor, "bearing.a.kxx")
+    assert rj.model.field_of_path("bearing.a.radial_clearance").unit == "m"
+
+
+def test_every_analysis_takes_it(rotor):
+    """Campbell and response over a speed grid equal those of the rotor whose bearings are
+    speed tables of the journal's coefficients at the grid's speeds (plain `Bearing`s, linear
+    interpolation: exact at the knots), and modes and FRF at a speed those of the rotor with the
+    coefficients frozen there (`at_speed`): the film is evaluated per speed, vectorised."""
+    rpm = np.array([1200.0, 2000.0, 3000.0])
+    tables = tuple(
+        rj.Bearing(
+            **{k: np.asarray(v) for k, v in b.coefficients(rpm).items()},
+            node=b.node,
+            name=b.name,
+            rpm=tuple(rpm),
+            interpolation="linear",
+        )
+        for b in rotor.bearings
+    )
+    tabulated = rotor.replace(bearings=tables)
+    cb, cbt = rj.campbell(rotor, rpm, count=4), rj.campbell(tabulated, rpm, count=4)
+    np.testing.assert_allclose(np.asarray(cb.frequency_hz), np.asarray(cbt.frequency_hz), rtol=1e-9)
+    r_journal = rj.unbalance_response(rotor, [(0.5, 1e-4, 0.0)], rpm)
+    r_table = rj.unbalance_response(tabulated, [(0.5, 1e-4, 0.0)], rpm)
+    for d in "xy":
+        np.testing.assert_allclose(
+            np.asarray(r_journal.amplitude(0.5, d)), np.asarray(r_table.amplitude(0.5, d)), rtol=1e-9
+        )
+    frozen = rotor.at_speed(3000.0).replace(structure="general")
+    m, mf = rj.modes(rotor, 3000.0, count=4), rj.modes(frozen, 3000.0, count=4)
+    np.testing.assert_allclose(np.asarray(m.frequency_hz), np.asarray(mf.frequency_hz), rtol=1e-9)
+    np.testing.assert_allclose(np.asarray(m.damping_ratio), np.asarray(mf.damping_ratio), rtol=1e-9, atol=1e-12)
+    hz = np.array([10.0, 30.0])
+    H = rj.frf(rotor, 3000.0, hz, inputs=[(0.5, "x")], outputs=[(0.5, "y")]).receptance
+    Hf = rj.frf(frozen, 3000.0, hz, inputs=[(0.5, "x")], outputs=[(0.5, "y")])
+    np.testing.assert_allclose(np.asarray(H), np.asarray(Hf.receptance), rtol=1e-9)
+
+
+def test_oil_whirl_onset_near_twice_the_first_critical_speed(rotor):
+    """The classic: a flexible rotor on plain journal bearings goes unstable in forward whirl at
+    about half the running speed, so the onset lies near twice its first (forward) critical
+    speed. Band [1.7, 2.3] x the critical: the whirl frequency ratio of a short bearing tends to
+    0.5 at light load (the flexible shaft's first mode, whirling at ~the critical, is what the
+    film drives), and a whirl ratio of the mode at the onset within [0.43, 0.55]."""
+    cs = rj.critical_speeds(rotor, max_rpm=6000.0)
+    first = min(r for r, w in cs.listed() if w == "forward")
+    on = rj.stability_onset(rotor, np.linspace(600.0, 6000.0, 19), count=8)
+    assert bool(on.found) and not bool(on.unstable_at_start)
+    ratio = float(on.rpm) / first
+    whirl_ratio = float(on.frequency_hz) * 60.0 / float(on.rpm)
+    print(
+        f"first forward critical {first:.1f} rpm, onset {float(on.rpm):.1f} rpm, "
+        f"ratio {ratio:.3f}, whirl {whirl_ratio:.3f}"
+    )
+    assert 1.7 < ratio < 2.3
+    assert 0.43 < whirl_ratio < 0.55 and int(on.whirl) == 1
+
+
+def test_gradient_of_a_critical_speed_through_the_film(rotor):
+    f = lambda c: rj.critical_speeds(rj.replace_values(rotor, {"bearing.a.radial_clearance": c}), max_rpm=6000.0).rpm[0]
+    g = float(jax.grad(f)(50e-6))
+    h = 50e-6 * 1e-5
+    fd = (float(f(50e-6 + h)) - float(f(50e-6 - h))) / (2 * h)
+    assert g == pytest.approx(fd, rel=1e-5)
+
+
+# ---- bad geometry: one line each ------------------------------------------------------------
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"radial_clearance": 0.0}, r"bearing\[0\]\.radial_clearance: must be > 0"),
+        ({"radial_clearance": -1e-5}, r"bearing\[0\]\.radial_clearance: must be > 0 .*got -1e-05"),
+        ({"diameter": 0.0}, r"bearing\[0\]\.diameter: must be > 0"),
+        ({"length": -0.02}, r"bearing\[0\]\.length: must be > 0"),
+        ({"viscosity": 0.0}, r"bearing\[0\]\.viscosity: must be > 0"),
+        ({"load": None}, r"bearing\[0\]\.load: missing required key"),
+        ({"load": 1e9}, r"bearing\[0\]\.load: 1e\+09 N is more than the film carries .*eccentricity ratio"),
+        ({"model": "long"}, r"bearing\[0\]\.model: must be one of short, finite"),
+        ({"load_direction": "z"}, r"bearing\[0\]\.load_direction: must be one of x, -x, y, -y"),
+        ({"type": "foil"}, r"bearing\[0\]\.type: must be one of journal, got 'foil'"),
+        ({"kxx": 1e8}, r"bearing\[0\]: unknown key"),
+        ({"min_rpm": 0.0}, r"bearing\[0\]\.min_rpm: must be > 0"),
+    ],
+)
+def test_bad_geometry_one_line(change, message):
+    d = jeffcott()
+    for k, v in change.items():
+        if v is None:
+            d["bearing"][0].pop(k)
+        else:
+            d["bearing"][0][k] = v
+    with pytest.raises(ModelError, match=message) as e:
+        rj.rotor_from_dict(d)
+    assert "\n" not in str(e.value)
+
+
+# ---- identification ---------------------------------------------------------------------------
+def test_identify_recovers_clearance_and_viscosity_from_runup_curves(tmp_path):
+    """A seeded truth (clearance 62 um, viscosity 0.027 Pa s) and noise-free x and y run-up
+    curves at the disk; the fit starts from the design values (50 um, 0.02 Pa s) with the
+    default settings and recovers both to 1e-4 relative."""
+    truth = {"radial_clearance": 62e-6, "viscosity": 0.027}
+    true_model = jeffcott(**truth)
+    rotor = rj.rotor_from_dict(true_model)
+    rpm = np.linspace(800.0, 2600.0, 37)
+    r = rj.unbalance_response(rotor, [(0.5, 2e-4, 30.0)], rpm)
+    for d in "xy":
+        amp, ph = np.asarray(r.amplitude(0.5, d)), np.asarray(r.phase_deg(0.5, d))
+        np.savetxt(
+            tmp_path / f"{d}.csv",
+            np.column_stack([rpm, amp, ph]),
+            delimiter=",",
+            header="rpm,amplitude,phase_deg",
+            comments="",
+            fmt="%.17g",
+        )
+    (tmp_path / "rotor.toml").write_text(model_toml(jeffcott()), encoding="utf-8")
+    curve = 'kind = "response_curve"\nprobe = 0.5\n'
+    (tmp_path / "s.toml").write_text(
+        'model = "rotor.toml"\n[[unbalance]]\nname = "u"\nat = 0.5\nkg_m = 2e-4\nphase_deg = 30.0\n'
+        f'[[measurement]]\nname = "x"\n{curve}file = "x.csv"\ndirection = "x"\n'
+        f'[[measurement]]\nname = "y"\n{curve}file = "y.csv"\ndirection = "y"\n'
+        '[[parameter]]\npath = "bearing.a.radial_clearance"\nlower = 2e-5\nupper = 2e-4\nscale = "log"\n'
+        'link = ["bearing.b.radial_clearance"]\n'
+        '[[parameter]]\npath = "bearing.a.viscosity"\nlower = 0.005\nupper = 0.1\nscale = "log"\n'
+        'link = ["bearing.b.viscosity"]\n',
+        encoding="utf-8",
+    )
+    res = rid.identify(rid.load_study(tmp_path / "s.toml"), quiet=True)
+    found = dict(zip(res.problem.parameterisation.paths, res.values))
+    err = {k: abs(found[f"bearing.a.{k}"] / v - 1) for k, v in truth.items()}
+    print("relative recovery error", err)
+    assert res.converged, res.message
+    assert max(err.values()) < 1e-4, err
