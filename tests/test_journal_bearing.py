@@ -353,3 +353,19 @@ def test_identify_recovers_clearance_and_viscosity_from_runup_curves(tmp_path):
     print("relative recovery error", err)
     assert res.converged, res.message
     assert max(err.values()) < 1e-4, err
+
+
+# ---- the finite (Reynolds) model ---------------------------------------------------------------
+def test_finite_model_tends_to_the_short_bearing_as_l_over_d_goes_to_zero():
+    """L/D = 0.02 at eps = 0.14 on a 128 x 4 grid: equilibrium to 3e-4 and every coefficient to
+    1e-2 of the largest (measured: 5.3e-3 K, 5.4e-3 C; the Gumbel-clipped film's derivatives
+    converge at first order in the theta spacing, so this grid does not reach 1e-3: 256 points
+    halve it); the circumferential flow the short model drops is O((L/D)^2) = 4e-4."""
+    kw = dict(diameter=0.1, length=0.002, radial_clearance=80e-6, viscosity=0.035, load=1270.0 * 0.04**3, node=0)
+    s = rj.model.JournalBearing(**kw)
+    f = rj.model.JournalBearing(**kw, model="finite", grid=(128, 4))
+    rpm = np.array([3000.0])
+    assert float(f.equilibrium(rpm)[0][0]) == pytest.approx(float(s.equilibrium(rpm)[0][0]), rel=3e-4)
+    for a, b in ((f.K(rpm), s.K(rpm)), (f.C(rpm), s.C(rpm))):
+        a, b = np.asarray(a), np.asarray(b)
+        assert np.abs(a - b).max() / np.abs(b).max() < 1e-2
