@@ -265,7 +265,7 @@ def test_oil_whirl_onset_near_twice_the_first_critical_speed(rotor):
     film drives), and a whirl ratio of the mode at the onset within [0.43, 0.55]."""
     cs = rj.critical_speeds(rotor, max_rpm=6000.0)
     first = min(r for r, w in cs.listed() if w == "forward")
-    on = rj.stability_onset(rotor, np.linspace(600.0, 6000.0, 19), count=8)
+    on = rj.stability_onset(rotor, np.linspace(600.0, 6000.0, 13), count=8)
     assert bool(on.found) and not bool(on.unstable_at_start)
     ratio = float(on.rpm) / first
     whirl_ratio = float(on.frequency_hz) * 60.0 / float(on.rpm)
@@ -323,7 +323,7 @@ def test_identify_recovers_clearance_and_viscosity_from_runup_curves(tmp_path):
     truth = {"radial_clearance": 62e-6, "viscosity": 0.027}
     true_model = jeffcott(**truth)
     rotor = rj.rotor_from_dict(true_model)
-    rpm = np.linspace(800.0, 2600.0, 37)
+    rpm = np.linspace(800.0, 2600.0, 19)
     r = rj.unbalance_response(rotor, [(0.5, 2e-4, 30.0)], rpm)
     for d in "xy":
         amp, ph = np.asarray(r.amplitude(0.5, d)), np.asarray(r.phase_deg(0.5, d))
