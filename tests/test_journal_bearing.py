@@ -356,16 +356,84 @@ def test_identify_recovers_clearance_and_viscosity_from_runup_curves(tmp_path):
 
 
 # ---- the finite (Reynolds) model ---------------------------------------------------------------
+def short_dimensionless_force(state):
+    """The finite model's dimensionless film force f = -3 int int pb (cos, sin) in the limit
+    L/D -> 0, over (L/D)^2: (D/L)^2 hb^3 d2pb/dzeta2 = G(theta) = A sin(theta) + B cos(theta)
+    (A = X - 2 Y', B = -Y - 2 X'), pb = (L/D)^2 G (zeta^2 - 1) / (2 hb^3), int (1 - zeta^2) / 2 =
+    2/3, Gumbel: the film where G < 0, the half circle (pi - beta, 2 pi - beta), beta = atan2(B, A);
+    400-point Gauss-Legendre quadrature (the pressure vanishes at both ends of the half circle, so
+    its motion changes nothing to first order and jacfwd through the fixed ends is exact)."""
+    X, Y, Xd, Yd = state
+    A, B = X - 2 * Yd, -Y - 2 * Xd
+    t, w = np.polynomial.legendre.leggauss(400)
+    th = jax.lax.stop_gradient(PI - jnp.arctan2(B, A)) + 0.5 * PI * (t + 1)
+    G = A * jnp.sin(th) + B * jnp.cos(th)
+    h3 = (1 - X * jnp.cos(th) - Y * jnp.sin(th)) ** 3
+    return PI * jnp.stack([jnp.sum(w * G / h3 * jnp.cos(th)), jnp.sum(w * G / h3 * jnp.sin(th))])
+
+
+def test_finite_film_force_converges_at_second_order_in_theta():
+    """The finite model's film force and its derivatives (the coefficients) at L/D = 1e-3, where
+    the model error O((L/D)^2) is ~1e-6, against the short-bearing limit: each of the 2 x 4
+    Jacobian entries converges at second order in the theta spacing (the cavitation boundary
+    located within its cell, `positive_part_weights`; clipping the nodal pressures makes the
+    derivatives first order and erratic). Measured: the worst entry's relative error 1.1e-2,
+    2.7e-3, 7.2e-4 at 64, 128, 256 points (orders 1.96, 1.91)."""
+    from rotorjax.model._reynolds import film_force
+
+    ld, state = 1e-3, jnp.array([0.05, -0.13, 0.01, -0.02])
+    exact = np.asarray(jax.jacfwd(short_dimensionless_force)(state))
+    err = []
+    for n in (64, 128, 256):
+        J = np.asarray(jax.jit(jax.jacfwd(lambda s, n=n: film_force(s, ld, (n, 2))))(state)) / ld**2
+        err.append(np.abs(J / exact - 1).max())
+    order = np.log2(np.array(err[:-1]) / np.array(err[1:]))
+    print("relative errors", err, "orders", order)
+    assert np.all((order > 1.85) & (order < 2.15)), order
+    assert err[-1] < 1e-3
+
+
 def test_finite_model_tends_to_the_short_bearing_as_l_over_d_goes_to_zero():
-    """L/D = 0.02 at eps = 0.14 on a 128 x 4 grid: equilibrium to 3e-4 and every coefficient to
-    1e-2 of the largest (measured: 5.3e-3 K, 5.4e-3 C; the Gumbel-clipped film's derivatives
-    converge at first order in the theta spacing, so this grid does not reach 1e-3: 256 points
-    halve it); the circumferential flow the short model drops is O((L/D)^2) = 4e-4."""
-    kw = dict(diameter=0.1, length=0.002, radial_clearance=80e-6, viscosity=0.035, load=1270.0 * 0.04**3, node=0)
+    """L/D = 0.005 at eps = 0.14 on a 128 x 4 grid: eps, phi and each of the eight coefficients
+    to 1e-3 relative (measured: eps 4e-4, phi 3e-5, the coefficients 3.5e-4 to 6.9e-4; the grid
+    error is second order, 3.1e-4 at 192 points; the circumferential flow the short model drops
+    is O((L/D)^2) = 2.5e-5)."""
+    kw = dict(diameter=0.1, length=0.0005, radial_clearance=80e-6, viscosity=0.035, node=0)
+    kw["load"] = 1.2358e-3  # N: eps = 0.14 at 3000 rpm
     s = rj.model.JournalBearing(**kw)
     f = rj.model.JournalBearing(**kw, model="finite", grid=(128, 4))
     rpm = np.array([3000.0])
-    assert float(f.equilibrium(rpm)[0][0]) == pytest.approx(float(s.equilibrium(rpm)[0][0]), rel=3e-4)
-    for a, b in ((f.K(rpm), s.K(rpm)), (f.C(rpm), s.C(rpm))):
-        a, b = np.asarray(a), np.asarray(b)
-        assert np.abs(a - b).max() / np.abs(b).max() < 1e-2
+    (es, ps), (ef, pf) = s.equilibrium(rpm), f.equilibrium(rpm)
+    print("eps", float(es[0]))
+    assert 0.13 < float(es[0]) < 0.15
+    assert float(ef[0]) == pytest.approx(float(es[0]), rel=1e-3)
+    assert float(pf[0]) == pytest.approx(float(ps[0]), rel=1e-3)
+    cs, cf = s.coefficients(rpm), f.coefficients(rpm)
+    rel = {k: abs(float(cf[k][0]) / float(cs[k][0]) - 1) for k in cs}
+    print(rel)
+    assert max(rel.values()) < 1e-3, rel
+
+
+def test_finite_model_derivatives_through_custom_root_match_central_differences():
+    """d(the eight coefficients at 2000 rpm)/d(clearance, viscosity, length, diameter, load) of
+    the finite model (L/D = 0.5, 48 x 4 grid): forward mode through jax.lax.custom_root (the
+    implicit function theorem at the equilibrium) and jax.jacfwd of the film force, against
+    central differences with a relative step of 1e-5 (the film force is continuously
+    differentiable in the state, `positive_part_weights`)."""
+    g0 = np.array([GEOMETRY[k] for k in PATHS])
+
+    def coeffs(x):
+        b = rj.model.JournalBearing(**dict(zip(PATHS, x)), node=0, model="finite", grid=(48, 4))
+        K, C = b.textbook_frame(2000.0)
+        return jnp.concatenate([K.ravel() / 1e8, C.ravel() / 1e5])
+
+    # one compiled function: the values and the five tangents (its values serve the differences)
+    f = jax.jit(lambda x: jax.vmap(lambda v: jax.jvp(coeffs, (x,), (v,)))(jnp.diag(jnp.asarray(g0))))
+    d = np.asarray(f(g0)[1]).T
+    fd = np.empty_like(d)
+    for i in range(len(PATHS)):
+        h = np.zeros_like(g0)
+        h[i] = 1e-5 * g0[i]
+        fd[:, i] = (np.asarray(f(g0 + h)[0][0]) - np.asarray(f(g0 - h)[0][0])) / 2e-5
+    print("largest difference / largest derivative", np.abs(d - fd).max() / np.abs(fd).max())
+    np.testing.assert_allclose(d, fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())

@@ -13,9 +13,12 @@ pb = 0 at zeta = 1). The film is axially uniform (aligned journal), so the axial
 operator's exact eigenvectors cos((k + 1/2) pi j / M) split the problem into M periodic systems in
 theta, solved densely (batched): the exact solution of the discrete problem.
 
-Cavitation: Gumbel / half-Sommerfeld. The full-Sommerfeld pressure is solved and its negative
-part set to zero before the force is integrated (Simpson's rule in zeta, the periodic trapezoid
-rule in theta). Not mass-conserving (no JFO / Elrod), as the short bearing's pi film.
+Cavitation: Gumbel / half-Sommerfeld. The full-Sommerfeld pressure is solved and only its
+positive part integrated (Simpson's rule in zeta; in theta the exact integral of the positive
+part of the pressure's linear interpolant, the zero crossing located within its cell:
+`positive_part_weights`), so the force is continuously differentiable in the state and it and
+its derivatives converge at second order in the theta spacing. Not mass-conserving (no JFO /
+Elrod), as the short bearing's pi film.
 
 The film force F = (mu Omega R^3 L / c^2) f(X, Y, X', Y'), f = -3 int int pb (cos, sin)
 dtheta dzeta. The equilibrium solves f(X, Y, 0, 0) = (0, w) (load along -v, the textbook's
@@ -25,6 +28,8 @@ K = -(W / c) J_q / w, C = -(W / (c Omega)) J_v / w with J = jax.jacfwd(f) at the
 """
 
 from __future__ import annotations
+
+import functools
 
 import jax
 import jax.numpy as jnp
@@ -64,18 +69,40 @@ def film_force(state, ld, grid):
     h3 = h(th) ** 3
     rhs = X * jnp.sin(th) - Y * jnp.cos(th) + 2 * (-Xd * jnp.cos(th) - Yd * jnp.sin(th))
     # periodic conservative second difference in theta
-    i = np.arange(N)
-    A = jnp.zeros((N, N))
-    A = A.at[i, (i + 1) % N].add(h3p / dth**2)
-    A = A.at[i, (i - 1) % N].add(h3m / dth**2)
-    A = A.at[i, i].add(-(h3p + h3m) / dth**2)
+    eye = np.eye(N)
+    up, down = np.roll(eye, 1, axis=1) - eye, np.roll(eye, -1, axis=1) - eye  # p_{i+-1} - p_i
+    A = (h3p[:, None] * up + h3m[:, None] * down) / dth**2
     lam, V, c, w = _axial(M)
     ops = A[None] - (1 / ld) ** 2 * jnp.asarray(lam)[:, None, None] * jnp.diag(h3)[None]
     pk = jnp.linalg.solve(ops, (jnp.asarray(c)[:, None] * rhs[None, :])[..., None])[..., 0]  # (M, N)
     p = jnp.asarray(V) @ pk  # (M axial nodes, N)
-    p = jnp.maximum(p, 0.0)  # Gumbel: the negative full-Sommerfeld pressures set to zero
-    pz = 2 * jnp.asarray(w) @ p  # over zeta in [-1, 1]
+    pz = 2 * jnp.asarray(w) @ positive_part_weights(p)  # over zeta in [-1, 1]
     return -3 * dth * jnp.stack([jnp.sum(pz * jnp.cos(th)), jnp.sum(pz * jnp.sin(th))])
+
+
+def _safe_ratio(num, den):
+    ok = den > 0
+    return jnp.where(ok, num / jnp.where(ok, den, 1.0), 0.0)
+
+
+def positive_part_weights(p):
+    """Nodal values q (..., N) with sum(q w) dtheta the integral over theta of the positive part
+    of the periodic p (..., N) times a weight w, the cavitation boundary located within its cell.
+
+    Each cell (p0, p1) gives the exact integral of the positive part of the linear interpolant of
+    p times the linear interpolant of w: with s0 = p0+ / (p0+ + p1-) and s1 = p1+ / (p1+ + p0-)
+    (x+ = max(x, 0), x- = max(-x, 0); 1 where p > 0 at both ends, the positive fraction of the
+    cell at a crossing), w0 gets p0+ (s0/2 - s0^2/6) + p1+ s1^2/6 and w1 the mirror image. The
+    integral is a continuously differentiable function of p (its derivative is the integral of
+    the derivative over the positive part) and second order in dtheta with the force's
+    derivatives; clipping the nodal values, jnp.maximum(p, 0), makes the derivatives first
+    order (the boundary jumps from node to node)."""
+    q, n = jnp.maximum(p, 0.0), jnp.maximum(-p, 0.0)
+    q1, n1 = jnp.roll(q, -1, axis=-1), jnp.roll(n, -1, axis=-1)  # at node i + 1
+    s0, s1 = _safe_ratio(q, q + n1), _safe_ratio(q1, q1 + n)  # cell (i, i + 1)
+    left = q * (s0 / 2 - s0 * s0 / 6) + q1 * s1 * s1 / 6  # the cell's weight on w_i
+    right = q * s0 * s0 / 6 + q1 * (s1 / 2 - s1 * s1 / 6)  # on w_{i + 1}
+    return left + jnp.roll(right, 1, axis=-1)
 
 
 def _equilibrium_one(w, ld, grid):
@@ -111,6 +138,7 @@ def _one(w, ld, grid):
     return q, -J[:, :2] / w, -J[:, 2:] / w
 
 
+@functools.partial(jax.jit, static_argnums=2)
 def _batched(w, ld, grid):
     w = jnp.asarray(w, dtype=float)
     ld = jnp.asarray(ld, dtype=float)
