@@ -301,6 +301,14 @@ def test_gradient_of_a_critical_speed_through_the_film(rotor):
         ({"type": "foil"}, r"bearing\[0\]\.type: must be one of journal, got 'foil'"),
         ({"kxx": 1e8}, r"bearing\[0\]: unknown key"),
         ({"min_rpm": 0.0}, r"bearing\[0\]\.min_rpm: must be > 0"),
+        ({"grooves": "three"}, r"bearing\[0\]\.grooves: must be one of none, two-axial"),
+        ({"cavitation": "jfo"}, r"bearing\[0\]\.cavitation: must be one of gumbel, swift-stieber"),
+        ({"cavitation": "swift-stieber"}, r"bearing\[0\]: grooves, groove_arc and cavitation are options of model"),
+        ({"model": "finite", "cavitation": "swift-stieber"}, r"bearing\[0\]\.cavitation: swift-stieber needs grooves"),
+        (
+            {"model": "finite", "grooves": "two-axial", "groove_arc": 25.0},
+            r"bearing\[0\]\.groove_arc: half the arc must be a positive whole number of theta cells",
+        ),
     ],
 )
 def test_bad_geometry_one_line(change, message):
@@ -437,3 +445,77 @@ def test_finite_model_derivatives_through_custom_root_match_central_differences(
         fd[:, i] = (np.asarray(f(g0 + h)[0][0]) - np.asarray(f(g0 - h)[0][0])) / 2e-5
     print("largest difference / largest derivative", np.abs(d - fd).max() / np.abs(fd).max())
     np.testing.assert_allclose(d, fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
+
+
+# Lund, J. W., & Thomsen, K. K. (1978). A calculation method and data for the dynamic
+# coefficients of oil-lubricated journal bearings. In Topics in Fluid Film Bearing and Rotor
+# Bearing System Design and Optimization (pp. 1-28). ASME. Two-axial-groove bearing: 160-degree
+# pads centred at the bottom and the top, 20-degree axial grooves at the horizontal split,
+# isoviscous, Swift-Stieber (Reynolds) cavitation. Rows (S, eps, phi deg, Kxx, Kxy, Kyx, Kyy, Bxx,
+# Bxy, Byy), S = mu N L D (R/c)^2 / W (N in rev/s), K = k c / W, B = c_ij c omega / W, in their
+# frame: x along the (downward) load, y horizontal, spin from x toward y. The rows as ROSS 3.1.0
+# copies them into its tests (ross/tests/test_fluid_film_literature.py, LT_TWO_AXIAL_GROOVE),
+# the only copy of the tables available here; ROSS asserts them at eps +- 0.01, phi +- 0.5 deg and
+# rtol = atol = 0.06 on the coefficients.
+LUND_THOMSEN_TWO_AXIAL_GROOVE = {
+    0.5: [
+        (1.656, 0.244, 65.85, 1.69, 5.06, -2.20, 1.95, 9.93, 2.15, 4.80),
+        (0.917, 0.372, 57.45, 2.12, 4.01, -1.30, 1.85, 7.70, 2.06, 3.23),
+        (0.580, 0.477, 51.01, 2.67, 3.70, -0.78, 1.75, 6.96, 1.94, 2.40),
+        (0.379, 0.570, 45.43, 3.33, 3.64, -0.43, 1.68, 6.76, 1.87, 1.89),
+        (0.244, 0.655, 40.25, 4.21, 3.74, -0.13, 1.64, 6.87, 1.82, 1.54),
+    ],
+    1.0: [
+        (0.991, 0.150, 70.58, 1.56, 7.29, -2.16, 1.52, 14.66, 1.58, 4.49),
+        (0.635, 0.224, 63.54, 1.62, 5.33, -1.57, 1.56, 10.80, 1.70, 3.41),
+        (0.235, 0.460, 49.27, 2.19, 3.57, -0.80, 1.55, 7.36, 1.89, 2.19),
+        (0.159, 0.559, 44.33, 2.73, 3.36, -0.48, 1.48, 6.94, 1.78, 1.74),
+        (0.108, 0.650, 39.72, 3.45, 3.34, -0.23, 1.44, 6.89, 1.72, 1.43),
+    ],
+}
+
+
+def lund_thomsen_frame(b, rpm):
+    """(eps, phi deg, Kxx, Kxy, Kyx, Kyy, Bxx, Bxy, Byy) of the bearing b (load along -y: the
+    textbook frame u, v = x, y) in Lund & Thomsen's frame: their x = -v, y = u (x along the load,
+    the spin from x toward y), so Kxx = a_vv, Kxy = -a_vu, Kyx = -a_uv, Kyy = a_uu."""
+    eps, phi = (np.asarray(v) for v in b.equilibrium(rpm))
+    K, C = (np.asarray(v) for v in b.textbook_frame(rpm))
+    omega = rpm * PI / 30
+    a = K * b.radial_clearance / b.load
+    bb = C * (b.radial_clearance * omega / b.load)[:, None, None]
+    return np.column_stack(
+        [eps, np.degrees(phi), a[:, 1, 1], -a[:, 1, 0], -a[:, 0, 1], a[:, 0, 0], bb[:, 1, 1], -bb[:, 1, 0], bb[:, 0, 0]]
+    )
+
+
+def test_finite_swift_stieber_two_axial_groove_against_lund_thomsen():
+    """The finite model with grooves = "two-axial" and cavitation = "swift-stieber" on a 72 x 6
+    grid (5-degree cells) against the ten rows of Lund & Thomsen's L/D = 0.5 and 1 tables, at
+    speeds that give their Sommerfeld numbers: eps within 0.0015 and phi within 0.1 degree of
+    the printed values, and every coefficient within ROSS's tolerances (rtol = atol = 0.06).
+    Measured: eps to 0.001, phi to 0.07 deg; K and B to 1 % in six rows, to 2-7 % in the others,
+    where the largest are the small cross terms (Kyx -15 % of -0.23 at L/D = 1, S = 0.108, an
+    absolute 0.035): the coefficients, derivatives with the cavitated nodes fixed, are first
+    order in the theta spacing (to 8 % at 144 points: not the tables' printed precision)."""
+    names = ("eps", "phi", "Kxx", "Kxy", "Kyx", "Kyy", "Bxx", "Bxy", "Byy")
+    for ld, rows in LUND_THOMSEN_TWO_AXIAL_GROOVE.items():
+        rows = np.array(rows)
+        g = dict(diameter=0.1, length=0.1 * ld, radial_clearance=100e-6, viscosity=0.02, load=5000.0)
+        b = rj.model.JournalBearing(
+            **g,
+            node=0,
+            load_direction=270.0,
+            model="finite",
+            grid=(72, 6),
+            grooves="two-axial",
+            cavitation="swift-stieber",
+        )
+        # S = mu N L D (R / c)^2 / W: the speed (rpm) of each row's S
+        rpm = 60 * rows[:, 0] * g["load"] / (g["viscosity"] * g["length"] * g["diameter"] * (0.05 / 100e-6) ** 2)
+        mine = lund_thomsen_frame(b, rpm)
+        for r, m in zip(rows, mine):
+            print(f"L/D {ld} S {r[0]}", " ".join(f"{n} {x - y:+.3f}" for n, x, y in zip(names, m, r[1:])))
+        np.testing.assert_allclose(mine[:, 0], rows[:, 1], atol=1.5e-3)
+        np.testing.assert_allclose(mine[:, 1], rows[:, 2], atol=0.1)
+        np.testing.assert_allclose(mine[:, 2:], rows[:, 3:], rtol=0.06, atol=0.06)

@@ -29,7 +29,10 @@ Models.
   (the full-Sommerfeld solution with its negative pressures set to zero, integrated over the
   positive region), the equilibrium by Newton's method on the film force, and K, C the
   Jacobians of the film force with respect to the journal's displacement and velocity by
-  `jax.jacfwd` (`rotorjax.model._reynolds`).
+  `jax.jacfwd` (`rotorjax.model._reynolds`). Options: `grooves = "two-axial"` (two axial grooves
+  of `groove_arc` degrees centred 90 degrees from the load, zero pressure over them) and
+  `cavitation = "swift-stieber"` (the Reynolds condition as a linear complementarity problem,
+  with grooves), checked against Lund & Thomsen (1978) in the tests.
 
 Equilibrium. The eccentricity (short) or journal position (finite) is found by a bounded
 iteration whose iterates carry no derivative: derivatives come from the implicit function
@@ -64,6 +67,11 @@ JOURNAL_FIELDS = (
     Field("load", "N", "static load on the journal", low=0.0, strict=True),
 )
 MODELS = ("short", "finite")
+#: cavitation conditions of the finite model
+CAVITATION = ("gumbel", "swift-stieber")
+#: groove layouts of the finite model: none (a plain 360-degree film), or two axial grooves at
+#: 90 degrees from the load (the horizontal split of a gravity-loaded bearing)
+GROOVES = ("none", "two-axial")
 _DIRECTIONS = {"x": 0.0, "y": 90.0, "-x": 180.0, "-y": 270.0}
 #: the default speed below which the coefficients are held (rpm)
 MIN_RPM = 60.0
@@ -164,6 +172,11 @@ class JournalBearing(SupportElement):
         speed_range: (low, high) rpm the rotor runs over (static): reduced bases and critical
             speed searches start from the coefficients at its middle.
         grid: (theta points, axial points over half the length) of the finite model (static).
+        grooves: "none" or "two-axial" (finite model, static): two axial grooves of
+            `groove_arc` degrees centred 90 degrees from the load, pressure zero over them.
+        groove_arc: the grooves' arc in degrees (static).
+        cavitation: "gumbel" or "swift-stieber" (finite model, static; Swift-Stieber needs
+            grooves).
         housing: name of the housing the bearing connects the shaft to; "" for the ground.
     """
 
@@ -179,6 +192,9 @@ class JournalBearing(SupportElement):
     min_rpm: float = static(default=MIN_RPM)
     speed_range: tuple = static(default=(MIN_RPM, 6000.0))
     grid: tuple = static(default=(96, 8))
+    grooves: str = static(default="none")
+    groove_arc: float = static(default=20.0)
+    cavitation: str = static(default="gumbel")
     housing: str = static(default="")
 
     table = "bearing"
@@ -226,7 +242,12 @@ class JournalBearing(SupportElement):
             return eps, short_attitude(eps)
         from ._reynolds import finite_equilibrium
 
-        return finite_equilibrium(self._dimensionless_load(rpm), self.length / self.diameter, self.grid)
+        return finite_equilibrium(self._dimensionless_load(rpm), self.length / self.diameter, self.grid, self._film)
+
+    @property
+    def _film(self):
+        """The finite model's (cavitation, groove arc in degrees or 0)."""
+        return (self.cavitation, float(self.groove_arc) if self.grooves == "two-axial" else 0.0)
 
     def _dimensionless_load(self, rpm):
         """W / (mu Omega R L (R / c)^2), the finite model's load scale."""
@@ -243,7 +264,9 @@ class JournalBearing(SupportElement):
         else:
             from ._reynolds import finite_dimensionless
 
-            a, b = finite_dimensionless(self._dimensionless_load(rpm), self.length / self.diameter, self.grid)
+            a, b = finite_dimensionless(
+                self._dimensionless_load(rpm), self.length / self.diameter, self.grid, self._film
+            )
         K = (w / c) * block(*a)
         C = (w / (c * omega))[..., None, None] * block(*b)
         return K, C
@@ -324,6 +347,9 @@ class JournalBearing(SupportElement):
             "min_rpm",
             "speed_range",
             "grid",
+            "grooves",
+            "groove_arc",
+            "cavitation",
             *(f.name for f in cls.fields),
         )
 
@@ -359,6 +385,24 @@ class JournalBearing(SupportElement):
             and grid[1] >= 2
         ):
             raise ModelError(f"{where}.grid: expected [theta points (even, >= 16), axial points (>= 2)], got {grid!r}")
+        grooves = table.get("grooves", "none")
+        if grooves not in GROOVES:
+            raise ModelError(f"{where}.grooves: must be one of {', '.join(GROOVES)}, got {grooves!r}")
+        cavitation = table.get("cavitation", "gumbel")
+        if cavitation not in CAVITATION:
+            raise ModelError(f"{where}.cavitation: must be one of {', '.join(CAVITATION)}, got {cavitation!r}")
+        arc = reader.number(table, "groove_arc", where, required=False, default=20.0)
+        if model != "finite" and ("grooves" in table or "cavitation" in table or "groove_arc" in table):
+            raise ModelError(f'{where}: grooves, groove_arc and cavitation are options of model = "finite"')
+        if cavitation == "swift-stieber" and grooves == "none":
+            raise ModelError(f'{where}.cavitation: swift-stieber needs grooves = "two-axial" (the pads\' edges)')
+        if grooves != "none":
+            cells = arc * grid[0] / 720.0  # theta cells over half a groove
+            if not (0 < arc < 180 and abs(cells - round(cells)) < 1e-9 and cells >= 1):
+                raise ModelError(
+                    f"{where}.groove_arc: half the arc must be a positive whole number of theta cells "
+                    f"(360 / {grid[0]} degrees) and the arc below 180, got {arc!r}"
+                )
         housing = table.get("housing", "")
         housing_names = [h.name for h in reader.built.get("housing", ())]
         if not isinstance(housing, str) or (housing and housing not in housing_names):
@@ -373,6 +417,9 @@ class JournalBearing(SupportElement):
             min_rpm=float(min_rpm),
             speed_range=(float(rng[0]), float(rng[1])),
             grid=tuple(grid),
+            grooves=grooves,
+            groove_arc=float(arc),
+            cavitation=cavitation,
             housing=housing,
         )
         b.check(where)
@@ -408,6 +455,8 @@ register_variant(JournalBearing)
 
 
 __all__ = [
+    "CAVITATION",
+    "GROOVES",
     "JOURNAL_FIELDS",
     "MAX_ECCENTRICITY",
     "MODELS",
