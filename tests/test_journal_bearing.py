@@ -390,7 +390,7 @@ def test_finite_film_force_converges_at_second_order_in_theta():
     from rotorjax.model._reynolds import film_force
 
     ld, state = 1e-3, jnp.array([0.05, -0.13, 0.01, -0.02])
-    exact = np.asarray(jax.jacfwd(short_dimensionless_force)(state))
+    exact = np.asarray(jax.jit(jax.jacfwd(short_dimensionless_force))(state))
     err = []
     for n in (64, 128, 256):
         J = np.asarray(jax.jit(jax.jacfwd(lambda s, n=n: film_force(s, ld, (n, 2))))(state)) / ld**2
