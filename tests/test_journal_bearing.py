@@ -490,14 +490,14 @@ def lund_thomsen_frame(b, rpm):
 
 
 def test_finite_swift_stieber_two_axial_groove_against_lund_thomsen():
-    """The finite model with grooves = "two-axial" and cavitation = "swift-stieber" on a 72 x 6
-    grid (5-degree cells) against the ten rows of Lund & Thomsen's L/D = 0.5 and 1 tables, at
-    speeds that give their Sommerfeld numbers: eps within 0.0015 and phi within 0.1 degree of
-    the printed values, and every coefficient within ROSS's tolerances (rtol = atol = 0.06).
-    Measured: eps to 0.001, phi to 0.07 deg; K and B to 1 % in six rows, to 2-7 % in the others,
-    where the largest are the small cross terms (Kyx -15 % of -0.23 at L/D = 1, S = 0.108, an
-    absolute 0.035): the coefficients, derivatives with the cavitated nodes fixed, are first
-    order in the theta spacing (to 8 % at 144 points: not the tables' printed precision)."""
+    """The finite model with grooves = "two-axial" and cavitation = "swift-stieber" on a 288 x 8
+    grid (1.25-degree cells) against the ten rows of Lund & Thomsen's L/D = 0.5 and 1 tables, at
+    speeds that give their Sommerfeld numbers: eps within 0.0015 and phi within 0.12 degree of
+    the printed values, and every coefficient within 6 % (ROSS's rtol, without its atol = 0.06).
+    Measured: eps to 0.001, phi to 0.09 deg; Kxx, Kxy, Kyy, Bxx to 1.5 %, Bxy and Byy to 3 %, Kyx
+    (the smallest) to 5.3 %, ours larger in magnitude in Kyx, Bxy and Byy in every row. Not the tables'
+    printed precision: the coefficients, derivatives with the cavitated nodes fixed, converge at
+    first order in the theta spacing (72 x 6: to 7 %, and 15 % of Kyx = -0.23)."""
     names = ("eps", "phi", "Kxx", "Kxy", "Kyx", "Kyy", "Bxx", "Bxy", "Byy")
     for ld, rows in LUND_THOMSEN_TWO_AXIAL_GROOVE.items():
         rows = np.array(rows)
@@ -507,7 +507,7 @@ def test_finite_swift_stieber_two_axial_groove_against_lund_thomsen():
             node=0,
             load_direction=270.0,
             model="finite",
-            grid=(72, 6),
+            grid=(288, 8),
             grooves="two-axial",
             cavitation="swift-stieber",
         )
@@ -517,8 +517,8 @@ def test_finite_swift_stieber_two_axial_groove_against_lund_thomsen():
         for r, m in zip(rows, mine):
             print(f"L/D {ld} S {r[0]}", " ".join(f"{n} {x - y:+.3f}" for n, x, y in zip(names, m, r[1:])))
         np.testing.assert_allclose(mine[:, 0], rows[:, 1], atol=1.5e-3)
-        np.testing.assert_allclose(mine[:, 1], rows[:, 2], atol=0.1)
-        np.testing.assert_allclose(mine[:, 2:], rows[:, 3:], rtol=0.06, atol=0.06)
+        np.testing.assert_allclose(mine[:, 1], rows[:, 2], atol=0.12)
+        np.testing.assert_allclose(mine[:, 2:], rows[:, 3:], rtol=0.06)
 
 
 def test_swift_stieber_film_force_derivative_with_the_cavitated_set_fixed():
