@@ -301,6 +301,14 @@ def test_gradient_of_a_critical_speed_through_the_film(rotor):
         ({"type": "foil"}, r"bearing\[0\]\.type: must be one of journal, got 'foil'"),
         ({"kxx": 1e8}, r"bearing\[0\]: unknown key"),
         ({"min_rpm": 0.0}, r"bearing\[0\]\.min_rpm: must be > 0"),
+        ({"grooves": "three"}, r"bearing\[0\]\.grooves: must be one of none, two-axial"),
+        ({"cavitation": "jfo"}, r"bearing\[0\]\.cavitation: must be one of gumbel, swift-stieber"),
+        ({"cavitation": "swift-stieber"}, r"bearing\[0\]: grooves, groove_arc and cavitation are options of model"),
+        ({"model": "finite", "cavitation": "swift-stieber"}, r"bearing\[0\]\.cavitation: swift-stieber needs grooves"),
+        (
+            {"model": "finite", "grooves": "two-axial", "groove_arc": 25.0},
+            r"bearing\[0\]\.groove_arc: half the arc must be a positive whole number of theta cells",
+        ),
     ],
 )
 def test_bad_geometry_one_line(change, message):
@@ -356,16 +364,174 @@ def test_identify_recovers_clearance_and_viscosity_from_runup_curves(tmp_path):
 
 
 # ---- the finite (Reynolds) model ---------------------------------------------------------------
+def short_dimensionless_force(state):
+    """The finite model's dimensionless film force f = -3 int int pb (cos, sin) in the limit
+    L/D -> 0, over (L/D)^2: (D/L)^2 hb^3 d2pb/dzeta2 = G(theta) = A sin(theta) + B cos(theta)
+    (A = X - 2 Y', B = -Y - 2 X'), pb = (L/D)^2 G (zeta^2 - 1) / (2 hb^3), int (1 - zeta^2) / 2 =
+    2/3, Gumbel: the film where G < 0, the half circle (pi - beta, 2 pi - beta), beta = atan2(B, A);
+    400-point Gauss-Legendre quadrature (the pressure vanishes at both ends of the half circle, so
+    its motion changes nothing to first order and jacfwd through the fixed ends is exact)."""
+    X, Y, Xd, Yd = state
+    A, B = X - 2 * Yd, -Y - 2 * Xd
+    t, w = np.polynomial.legendre.leggauss(400)
+    th = jax.lax.stop_gradient(PI - jnp.arctan2(B, A)) + 0.5 * PI * (t + 1)
+    G = A * jnp.sin(th) + B * jnp.cos(th)
+    h3 = (1 - X * jnp.cos(th) - Y * jnp.sin(th)) ** 3
+    return PI * jnp.stack([jnp.sum(w * G / h3 * jnp.cos(th)), jnp.sum(w * G / h3 * jnp.sin(th))])
+
+
+def test_finite_film_force_converges_at_second_order_in_theta():
+    """The finite model's film force and its derivatives (the coefficients) at L/D = 1e-3, where
+    the model error O((L/D)^2) is ~1e-6, against the short-bearing limit: each of the 2 x 4
+    Jacobian entries converges at second order in the theta spacing (the cavitation boundary
+    located within its cell, `positive_part_weights`; clipping the nodal pressures makes the
+    derivatives first order and erratic). Measured: the worst entry's relative error 1.1e-2,
+    2.7e-3, 7.2e-4 at 64, 128, 256 points (orders 1.96, 1.91)."""
+    from rotorjax.model._reynolds import film_force
+
+    ld, state = 1e-3, jnp.array([0.05, -0.13, 0.01, -0.02])
+    exact = np.asarray(jax.jit(jax.jacfwd(short_dimensionless_force))(state))
+    err = []
+    for n in (64, 128, 256):
+        J = np.asarray(jax.jit(jax.jacfwd(lambda s, n=n: film_force(s, ld, (n, 2))))(state)) / ld**2
+        err.append(np.abs(J / exact - 1).max())
+    order = np.log2(np.array(err[:-1]) / np.array(err[1:]))
+    print("relative errors", err, "orders", order)
+    assert np.all((order > 1.85) & (order < 2.15)), order
+    assert err[-1] < 1e-3
+
+
 def test_finite_model_tends_to_the_short_bearing_as_l_over_d_goes_to_zero():
-    """L/D = 0.02 at eps = 0.14 on a 128 x 4 grid: equilibrium to 3e-4 and every coefficient to
-    1e-2 of the largest (measured: 5.3e-3 K, 5.4e-3 C; the Gumbel-clipped film's derivatives
-    converge at first order in the theta spacing, so this grid does not reach 1e-3: 256 points
-    halve it); the circumferential flow the short model drops is O((L/D)^2) = 4e-4."""
-    kw = dict(diameter=0.1, length=0.002, radial_clearance=80e-6, viscosity=0.035, load=1270.0 * 0.04**3, node=0)
+    """L/D = 0.005 at eps = 0.14 on a 128 x 4 grid: eps, phi and each of the eight coefficients
+    to 1e-3 relative (measured: eps 4e-4, phi 3e-5, the coefficients 3.5e-4 to 6.9e-4; the grid
+    error is second order, 3.1e-4 at 192 points; the circumferential flow the short model drops
+    is O((L/D)^2) = 2.5e-5)."""
+    kw = dict(diameter=0.1, length=0.0005, radial_clearance=80e-6, viscosity=0.035, node=0)
+    kw["load"] = 1.2358e-3  # N: eps = 0.14 at 3000 rpm
     s = rj.model.JournalBearing(**kw)
     f = rj.model.JournalBearing(**kw, model="finite", grid=(128, 4))
     rpm = np.array([3000.0])
-    assert float(f.equilibrium(rpm)[0][0]) == pytest.approx(float(s.equilibrium(rpm)[0][0]), rel=3e-4)
-    for a, b in ((f.K(rpm), s.K(rpm)), (f.C(rpm), s.C(rpm))):
-        a, b = np.asarray(a), np.asarray(b)
-        assert np.abs(a - b).max() / np.abs(b).max() < 1e-2
+    (es, ps), (ef, pf) = s.equilibrium(rpm), f.equilibrium(rpm)
+    print("eps", float(es[0]))
+    assert 0.13 < float(es[0]) < 0.15
+    assert float(ef[0]) == pytest.approx(float(es[0]), rel=1e-3)
+    assert float(pf[0]) == pytest.approx(float(ps[0]), rel=1e-3)
+    cs, cf = s.coefficients(rpm), f.coefficients(rpm)
+    rel = {k: abs(float(cf[k][0]) / float(cs[k][0]) - 1) for k in cs}
+    print(rel)
+    assert max(rel.values()) < 1e-3, rel
+
+
+def test_finite_model_derivatives_through_custom_root_match_central_differences():
+    """d(the eight coefficients at 2000 rpm)/d(clearance, viscosity, length, diameter, load) of
+    the finite model (L/D = 0.5, 48 x 4 grid): forward mode through jax.lax.custom_root (the
+    implicit function theorem at the equilibrium) and jax.jacfwd of the film force, against
+    central differences with a relative step of 1e-5 (the film force is continuously
+    differentiable in the state, `positive_part_weights`)."""
+    g0 = np.array([GEOMETRY[k] for k in PATHS])
+
+    def coeffs(x):
+        b = rj.model.JournalBearing(**dict(zip(PATHS, x)), node=0, model="finite", grid=(48, 4))
+        K, C = b.textbook_frame(2000.0)
+        return jnp.concatenate([K.ravel() / 1e8, C.ravel() / 1e5])
+
+    # one compiled function: the values and the five tangents (its values serve the differences)
+    f = jax.jit(lambda x: jax.vmap(lambda v: jax.jvp(coeffs, (x,), (v,)))(jnp.diag(jnp.asarray(g0))))
+    d = np.asarray(f(g0)[1]).T
+    fd = np.empty_like(d)
+    for i in range(len(PATHS)):
+        h = np.zeros_like(g0)
+        h[i] = 1e-5 * g0[i]
+        fd[:, i] = (np.asarray(f(g0 + h)[0][0]) - np.asarray(f(g0 - h)[0][0])) / 2e-5
+    print("largest difference / largest derivative", np.abs(d - fd).max() / np.abs(fd).max())
+    np.testing.assert_allclose(d, fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
+
+
+# Lund, J. W., & Thomsen, K. K. (1978). A calculation method and data for the dynamic
+# coefficients of oil-lubricated journal bearings. In Topics in Fluid Film Bearing and Rotor
+# Bearing System Design and Optimization (pp. 1-28). ASME. Two-axial-groove bearing: 160-degree
+# pads centred at the bottom and the top, 20-degree axial grooves at the horizontal split,
+# isoviscous, Swift-Stieber (Reynolds) cavitation. Rows (S, eps, phi deg, Kxx, Kxy, Kyx, Kyy, Bxx,
+# Bxy, Byy), S = mu N L D (R/c)^2 / W (N in rev/s), K = k c / W, B = c_ij c omega / W, in their
+# frame: x along the (downward) load, y horizontal, spin from x toward y. The rows as ROSS 3.1.0
+# copies them into its tests (ross/tests/test_fluid_film_literature.py, LT_TWO_AXIAL_GROOVE),
+# the only copy of the tables available here; ROSS asserts them at eps +- 0.01, phi +- 0.5 deg and
+# rtol = atol = 0.06 on the coefficients.
+LUND_THOMSEN_TWO_AXIAL_GROOVE = {
+    0.5: [
+        (1.656, 0.244, 65.85, 1.69, 5.06, -2.20, 1.95, 9.93, 2.15, 4.80),
+        (0.917, 0.372, 57.45, 2.12, 4.01, -1.30, 1.85, 7.70, 2.06, 3.23),
+        (0.580, 0.477, 51.01, 2.67, 3.70, -0.78, 1.75, 6.96, 1.94, 2.40),
+        (0.379, 0.570, 45.43, 3.33, 3.64, -0.43, 1.68, 6.76, 1.87, 1.89),
+        (0.244, 0.655, 40.25, 4.21, 3.74, -0.13, 1.64, 6.87, 1.82, 1.54),
+    ],
+    1.0: [
+        (0.991, 0.150, 70.58, 1.56, 7.29, -2.16, 1.52, 14.66, 1.58, 4.49),
+        (0.635, 0.224, 63.54, 1.62, 5.33, -1.57, 1.56, 10.80, 1.70, 3.41),
+        (0.235, 0.460, 49.27, 2.19, 3.57, -0.80, 1.55, 7.36, 1.89, 2.19),
+        (0.159, 0.559, 44.33, 2.73, 3.36, -0.48, 1.48, 6.94, 1.78, 1.74),
+        (0.108, 0.650, 39.72, 3.45, 3.34, -0.23, 1.44, 6.89, 1.72, 1.43),
+    ],
+}
+
+
+def lund_thomsen_frame(b, rpm):
+    """(eps, phi deg, Kxx, Kxy, Kyx, Kyy, Bxx, Bxy, Byy) of the bearing b (load along -y: the
+    textbook frame u, v = x, y) in Lund & Thomsen's frame: their x = -v, y = u (x along the load,
+    the spin from x toward y), so Kxx = a_vv, Kxy = -a_vu, Kyx = -a_uv, Kyy = a_uu."""
+    eps, phi = (np.asarray(v) for v in b.equilibrium(rpm))
+    K, C = (np.asarray(v) for v in b.textbook_frame(rpm))
+    omega = rpm * PI / 30
+    a = K * b.radial_clearance / b.load
+    bb = C * (b.radial_clearance * omega / b.load)[:, None, None]
+    return np.column_stack(
+        [eps, np.degrees(phi), a[:, 1, 1], -a[:, 1, 0], -a[:, 0, 1], a[:, 0, 0], bb[:, 1, 1], -bb[:, 1, 0], bb[:, 0, 0]]
+    )
+
+
+def test_finite_swift_stieber_two_axial_groove_against_lund_thomsen():
+    """The finite model with grooves = "two-axial" and cavitation = "swift-stieber" on a 288 x 8
+    grid (1.25-degree cells) against the ten rows of Lund & Thomsen's L/D = 0.5 and 1 tables, at
+    speeds that give their Sommerfeld numbers: eps within 0.0015 and phi within 0.12 degree of
+    the printed values, and every coefficient within 6 % (ROSS's rtol, without its atol = 0.06).
+    Measured: eps to 0.001, phi to 0.09 deg; Kxx, Kxy, Kyy, Bxx to 1.5 %, Bxy and Byy to 3 %, Kyx
+    (the smallest) to 5.3 %, ours larger in magnitude in Kyx, Bxy and Byy in every row. Not the tables'
+    printed precision: the coefficients, derivatives with the cavitated nodes fixed, converge at
+    first order in the theta spacing (72 x 6: to 7 %, and 15 % of Kyx = -0.23)."""
+    names = ("eps", "phi", "Kxx", "Kxy", "Kyx", "Kyy", "Bxx", "Bxy", "Byy")
+    for ld, rows in LUND_THOMSEN_TWO_AXIAL_GROOVE.items():
+        rows = np.array(rows)
+        g = dict(diameter=0.1, length=0.1 * ld, radial_clearance=100e-6, viscosity=0.02, load=5000.0)
+        b = rj.model.JournalBearing(
+            **g,
+            node=0,
+            load_direction=270.0,
+            model="finite",
+            grid=(288, 8),
+            grooves="two-axial",
+            cavitation="swift-stieber",
+        )
+        # S = mu N L D (R / c)^2 / W: the speed (rpm) of each row's S
+        rpm = 60 * rows[:, 0] * g["load"] / (g["viscosity"] * g["length"] * g["diameter"] * (0.05 / 100e-6) ** 2)
+        mine = lund_thomsen_frame(b, rpm)
+        for r, m in zip(rows, mine):
+            print(f"L/D {ld} S {r[0]}", " ".join(f"{n} {x - y:+.3f}" for n, x, y in zip(names, m, r[1:])))
+        np.testing.assert_allclose(mine[:, 0], rows[:, 1], atol=1.5e-3)
+        np.testing.assert_allclose(mine[:, 1], rows[:, 2], atol=0.12)
+        np.testing.assert_allclose(mine[:, 2:], rows[:, 3:], rtol=0.06)
+
+
+def test_swift_stieber_film_force_derivative_with_the_cavitated_set_fixed():
+    """The Swift-Stieber film's K and C are jax.jacfwd of the force with the cavitated nodes of
+    the solution fixed: that is the derivative of the force (central differences over the
+    state, relative step 1e-6, the set unchanged within it). Through the equilibrium
+    (custom_root, the geometry paths) it agrees with central differences to 2e-10 (measured at
+    eps = 0.65, L/D = 0.5, 72 x 6; the machinery is the Gumbel film's, tested above)."""
+    from rotorjax.model._reynolds import film_force
+
+    film = ("swift-stieber", 20.0)
+    f = jax.jit(lambda s: film_force(s, 0.5, (72, 6), film))
+    s0 = jnp.array([0.4, -0.5, 0.02, -0.03])
+    J = np.asarray(jax.jit(jax.jacfwd(lambda s: film_force(s, 0.5, (72, 6), film)))(s0))
+    fd = np.column_stack([(np.asarray(f(s0 + 1e-6 * e)) - np.asarray(f(s0 - 1e-6 * e))) / 2e-6 for e in np.eye(4)])
+    np.testing.assert_allclose(J, fd, rtol=1e-6, atol=1e-7 * np.abs(fd).max())
