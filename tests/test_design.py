@@ -95,7 +95,11 @@ def test_greedy_against_brute_force(fitted, chosen):
     base = d.existing_information + d.prior_information
     f = lambda ks: float(rid.log_det(base + d.information[list(ks)].sum(0), S)) - float(rid.log_det(base, S))
     for budget in (1, 2, 3):
-        g = rid.design(fitted[0], d.candidates, budget=budget, identification=fitted[1])
+        g = rid.with_budget(d, budget)  # the same information, no new Jacobian
+        if budget == 2:
+            h = rid.design(fitted[0], d.candidates, budget=budget, identification=fitted[1])
+            assert h.chosen == g.chosen and h.cost == g.cost
+            np.testing.assert_allclose(h.information, d.information, rtol=1e-12, atol=0)
         assert g.cost <= budget
         best = max(f(ks) for n in range(budget + 1) for ks in itertools.combinations(range(len(d.candidates)), n))
         assert f(g.chosen) >= (1 - 1 / math.e) * best - 1e-9
@@ -245,3 +249,4 @@ def test_main_job_docs_block_is_rendered_from_the_results_file():
     assert block == mod.docs_block(doc), "re-render with: python3 identify/acww1000_design.py --docs"
     assert set(doc["design"]) >= {"chosen", "cost", "determined", "std_before", "std_after", "interval_90_after"}
     assert doc["design"]["verify"]["runs"] == 20
+

@@ -36,7 +36,7 @@ from .._float64 import export as _export
 from ._band import band_check
 from ._candidates import CANDIDATE_KINDS, Candidate, candidates_from_dict, load_candidates
 from ._config import ConfigError, Study, load_study, study_from_dict
-from ._design import Design, Step, design, determined_by, log_det, verify
+from ._design import Design, Step, design, determined_by, log_det, verify, with_budget
 from ._fit import (
     ABANDON_AFTER,
     ABANDON_PACE,
@@ -188,6 +188,7 @@ __all__ = [
     "text",
     "to_json",
     "verify",
+    "with_budget",
 ]
 
 _export(globals(), __all__)  # float64 whatever jax_enable_x64 (rotorjax._float64)

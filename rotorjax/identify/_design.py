@@ -20,6 +20,15 @@ Fisher 1978), for equal costs; greedy per unit cost is the usual heuristic for u
 It is cheap (one batched log det over the candidates per step) and reports each step's gain,
 which a convex relaxation does not.
 
+Greedy with a check. log det counts information in every direction, also below the singular
+value 1 that decides "determined": a candidate that lifts a large eigenvalue further can beat
+one that completes a direction, so the D-optimal greedy set of a small budget may determine
+fewer parameters than another set of that cost (seen on synthetic studies:
+benchmarks/design_vs_random.py). A second greedy pass takes, at each step, the candidate that
+adds most determined parameters per unit cost, the log det gain per unit cost deciding among
+equals; of the two sets the one that determines more is chosen (then the cheaper, then the one
+with the larger log det).
+
 Determined: as in the identification report (`rotorjax.identify.analyse`): a parameter is
 determined when its std is finite and it loads no direction of the dimensionless data
 sensitivity whose singular value is below 1.
@@ -162,23 +171,32 @@ class _Rows:
         return np.where(log, self.values * std_z, std_z)
 
 
-def _greedy(info_s, base_s, costs, budget, done, eps=EPS):
-    """Greedy D-optimal choice: indices, best log det gain per unit cost first, until `done`
-    (chosen -> bool), the budget or no gain; info_s (K, P, P) and base_s dimensionless."""
+def _greedy(info_s, base_s, costs, budget, done, count=None, eps=EPS):
+    """Greedy choice: indices, until `done` (chosen -> bool), the budget or no gain; info_s
+    (K, P, P) and base_s dimensionless. Each step takes the candidate with the largest log det
+    gain per unit cost (D-optimal); with `count` (chosen -> number of determined parameters),
+    the largest gain in that number per unit cost first, the log det gain per unit cost among
+    equals."""
     K, P = info_s.shape[0], base_s.shape[0]
     chosen, spent, current = [], 0.0, base_s + eps * np.eye(P)
+    n_now = count(chosen) if count is not None else 0
     while not done(chosen):
         free = np.array([k not in chosen and spent + costs[k] <= budget * (1 + 1e-12) for k in range(K)])
         if not free.any():
             break
         ld0 = np.linalg.slogdet(current)[1]
         gain = np.where(free, np.linalg.slogdet(current[None] + info_s)[1] - ld0, -np.inf)
-        k = int(np.argmax(gain / costs))
-        if not gain[k] > MIN_GAIN:
+        more = np.zeros(K)
+        if count is not None:
+            more = np.array([count([*chosen, k]) - n_now if free[k] else 0 for k in range(K)], dtype=float)
+        order = np.lexsort((-(gain / costs), -(more / costs)))  # the count first, then the information
+        k = int(order[0])
+        if not (gain[k] > MIN_GAIN or more[k] > 0):
             break
         chosen.append(k)
         spent += costs[k]
         current = current + info_s[k]
+        n_now += int(more[k])
     return chosen
 
 
@@ -228,21 +246,65 @@ def design(
     e = problem.evaluate_and_jacobian_z(jnp.asarray(z), data)
     J, hz = np.asarray(e.jacobian)[: problem.n_data], np.asarray(e.predicted)
     slices = problem.plan.slices
-    S = param.column_scales
     rows = _Rows(J0[: existing.n_data], J0[existing.n_data :], J, slices, param, np.asarray(ident.values, dtype=float))
     K, P = len(candidates), param.size
     info = np.stack([rows.candidate(k).T @ rows.candidate(k) for k in range(K)]) if K else np.zeros((0, P, P))
-    F0 = rows.existing.T @ rows.existing
-    Fp = rows.prior.T @ rows.prior
+    common = dict(
+        paths=tuple(param.paths),
+        values=np.asarray(ident.values, dtype=float),
+        candidates=candidates,
+        information=info,
+        existing_information=rows.existing.T @ rows.existing,
+        prior_information=rows.prior.T @ rows.prior,
+        predicted=tuple(hz[slices[k]] for k in range(K)),
+        problem=problem,
+        z=z,
+        data=data,
+        existing=existing,
+        existing_jacobian=J0,
+        pairing=ident.pairing,
+        jacobian=J,
+    )
+    return _choose(common, rows, budget)
+
+
+def with_budget(d: Design, budget: float | None) -> Design:
+    """The design of `d`'s candidates for another budget (None: the smallest set that
+    determines every determinable parameter), from `d`'s information: no new Jacobian."""
+    if budget is not None and not (isinstance(budget, (int, float)) and budget > 0 and math.isfinite(budget)):
+        raise ConfigError(f"budget: must be a finite number > 0, got {budget!r}")
+    common = {f.name: getattr(d, f.name) for f in dataclasses.fields(Design) if f.name in _COMMON}
+    return _choose(common, _rows_of(d), budget)
+
+
+#: the fields of a `Design` that do not depend on the budget
+_COMMON = (
+    "paths", "values", "candidates", "information", "existing_information", "prior_information", "predicted",
+    "problem", "z", "data", "existing", "existing_jacobian", "pairing", "jacobian",
+)  # fmt: skip
+
+
+def _rows_of(d):
+    n0 = d.existing.n_data
+    J0 = d.existing_jacobian
+    return _Rows(J0[:n0], J0[n0:], d.jacobian, d.problem.plan.slices, d.existing.parameterisation, d.values)
+
+
+def _choose(common, rows, budget):
+    """The greedy choice for `budget` and its report (a `Design`)."""
+    candidates, info, paths = common["candidates"], common["information"], common["paths"]
+    F0, Fp = common["existing_information"], common["prior_information"]
+    param = rows.param
+    S = rows.S
+    K, P = len(candidates), param.size
     costs = np.array([c.cost for c in candidates], dtype=float)
     scale2 = S[:, None] * S[None, :]
     info_s, base_s = info * scale2, (F0 + Fp) * scale2
 
-    paths = tuple(param.paths)
     std0, det0, _ = rows.status([])
     _, det_all, _ = rows.status(list(range(K)))
     undeterminable = []
-    seen = np.max(np.abs(np.concatenate([rows.existing, J])), axis=0)
+    seen = np.max(np.abs(np.concatenate([rows.existing, rows.J])), axis=0)
     for i in np.nonzero(~det_all)[0]:
         if not seen[i] > RTOL * max(float(seen.max(initial=0.0)), 1e-300):
             why = f"{paths[i]} does not enter any candidate (nor the existing measurements)"
@@ -250,16 +312,23 @@ def design(
             why = f"all candidates together leave {paths[i]} poorly determined (a singular value below 1)"
         undeterminable.append((paths[i], why))
 
-    if budget is None:
-        target = det_all
-        done = lambda ch: bool(np.all(rows.status(ch)[1][target]))
-        chosen = _greedy(info_s, base_s, costs, math.inf, done)
-        for k in list(reversed(chosen))[1:]:  # drop what the later choices made unnecessary
-            rest = [j for j in chosen if j != k]
-            if done(rest):
-                chosen = rest
-    else:
-        chosen = _greedy(info_s, base_s, costs, float(budget), lambda ch: False)
+    # greedy with a check: the D-optimal greedy set and the one that counts determined parameters
+    # first; the set that determines more is taken (then the cheaper, then the larger log det)
+    count = lambda ch: int(rows.status(ch)[1].sum())
+    done = lambda ch: bool(np.all(rows.status(ch)[1][det_all]))
+    sets = []
+    for counted in (None, count):
+        if budget is None:
+            ch = _greedy(info_s, base_s, costs, math.inf, done, counted)
+            for k in list(reversed(ch))[1:]:  # drop what the later choices made unnecessary
+                rest = [j for j in ch if j != k]
+                if done(rest):
+                    ch = rest
+        else:
+            ch = _greedy(info_s, base_s, costs, float(budget), lambda ch: False, counted)
+        ld = float(log_det(F0 + Fp + info[ch].sum(0), S)) if ch else float(log_det(F0 + Fp, S))
+        sets.append((-count(ch), float(costs[ch].sum()) if budget is None else 0.0, -ld, ch))
+    chosen = min(sets, key=lambda t: t[:3])[3]
 
     steps, total = [], 0.0
     std_prev, det_prev = std0, det0
@@ -294,9 +363,7 @@ def design(
         miss = ", ".join(p for p, d in zip(paths, det1) if not d)
         message = f"within the budget {budget:g}: {what} {verb} {n_det} of {P} parameters; undetermined: {miss}"
     return Design(
-        paths=paths,
-        values=x,
-        candidates=candidates,
+        **common,
         chosen=tuple(chosen),
         steps=tuple(steps),
         cost=cost,
@@ -308,27 +375,13 @@ def design(
         determined=det1,
         undeterminable=tuple(undeterminable),
         message=message,
-        information=info,
-        existing_information=F0,
-        prior_information=Fp,
-        predicted=tuple(hz[slices[k]] for k in range(K)),
-        problem=problem,
-        z=z,
-        data=data,
-        existing=existing,
-        existing_jacobian=J0,
-        pairing=ident.pairing,
-        jacobian=J,
     )
 
 
 def determined_by(d: Design, chosen: Sequence[int]) -> np.ndarray:
     """(P,) bool: the parameters the existing measurements and the candidates `chosen`
     (indices) determine (the same test as `Design.determined`)."""
-    n0 = d.existing.n_data
-    J0 = d.existing_jacobian
-    rows = _Rows(J0[:n0], J0[n0:], d.jacobian, d.problem.plan.slices, d.existing.parameterisation, d.values)
-    return rows.status(list(chosen))[1]
+    return _rows_of(d).status(list(chosen))[1]
 
 
 def verify(d: Design, n: int, *, seed: int = 0, start: str = "estimate", max_iterations: int = 100) -> dict:
@@ -399,4 +452,4 @@ def verify(d: Design, n: int, *, seed: int = 0, start: str = "estimate", max_ite
     }
 
 
-__all__ = ["EPS", "Design", "Step", "design", "determined_by", "log_det", "verify"]
+__all__ = ["EPS", "Design", "Step", "design", "determined_by", "log_det", "verify", "with_budget"]
