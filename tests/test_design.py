@@ -250,3 +250,29 @@ def test_main_job_docs_block_is_rendered_from_the_results_file():
     assert set(doc["design"]) >= {"chosen", "cost", "determined", "std_before", "std_after", "interval_90_after"}
     assert doc["design"]["verify"]["runs"] == 20
 
+
+def test_plot_curves_and_cli_plot_no_overwrite(tmp_path, capsys, monkeypatch, chosen):
+    from rotorjax.identify._design_plot import design_curves
+
+    d = chosen
+    cost, std, det = design_curves(d)
+    assert cost[0] == 0.0 and cost[-1] == pytest.approx(d.cost) and np.all(np.diff(cost) > 0)
+    assert np.isinf(std[0]).all() and not det[0].any() and det[-1].all()
+    # log scale: the dimensionless std is the std of ln x, std / x to first order
+    np.testing.assert_allclose(std[-1], d.std_after / d.values, rtol=1e-12)
+    assert np.all(std[-1] < 1.0)  # determined: below the singular-value-1 line
+    assert np.all(np.diff(np.where(np.isinf(std), 1e300, std), axis=0) <= 1e-12 * std[1:])  # data never widen
+    monkeypatch.setattr(rid, "design", lambda *a, **k: chosen)
+    (tmp_path / "study.toml").write_text(STUDY)
+    (tmp_path / "c.toml").write_text('[[candidate]]\nkind = "natural_frequency"\nmode = [1, 2]\nsigma_hz = 0.05\n')
+    png = tmp_path / "design.png"
+    args = ["design", str(tmp_path / "study.toml"), "--candidates", str(tmp_path / "c.toml"), "--plot", str(png)]
+    assert main([*args, "--quiet"]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    capsys.readouterr()
+    png.write_bytes(b"keep")
+    assert main([*args, "--quiet"]) == 2  # not overwritten without --force
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "--plot" in err and "--force" in err, err
+    assert png.read_bytes() == b"keep"
+    assert main([*args, "--quiet", "--force"]) == 0 and png.read_bytes()[:4] == b"\x89PNG"

@@ -1,4 +1,5 @@
-"""`rotorjax design STUDY --candidates FILE [--budget N] [--json FILE] [--verify N] [--quiet] [--force]`.
+"""`rotorjax design STUDY --candidates FILE [--budget N] [--json FILE] [--plot FILE.png] [--verify N] [--quiet]
+[--force]`.
 
 Exit codes: 0 the chosen measurements determine every fitted parameter; 1 they do not (within
 the budget, or no candidate set does: the report says which and why); 2 bad input (one line
@@ -31,6 +32,11 @@ def register(sub):
         help="total cost allowed (default: the smallest greedy set that determines every parameter)",
     )
     p.add_argument("--json", metavar="FILE", help="write the design as JSON ('-' for stdout)")
+    p.add_argument(
+        "--plot",
+        metavar="FILE.png",
+        help="plot every parameter's predicted std against the cumulative cost of the chosen measurements",
+    )
     p.add_argument(
         "--verify",
         metavar="N",
@@ -119,12 +125,17 @@ def run_design(args):
     from ..identify import design, load_candidates, load_study, verify
 
     check_writable(args.json, args.force, "--json")
+    check_writable(args.plot, args.force, "--plot")
     study = load_study(args.config)
     candidates = load_candidates(args.candidates, study)
     d = design(study, candidates, budget=args.budget, quiet=args.quiet)
     checked = verify(d, args.verify) if args.verify else None
     if args.json:
         write_json(to_json(d, checked), args.json)
+    if args.plot:
+        from ..identify._design_plot import plot_design
+
+        plot_design(d, args.plot)
     if args.json != "-":
         out(text(d, checked))
     return 0 if bool(np.all(d.determined)) else 1

@@ -37,6 +37,7 @@ from ._band import band_check
 from ._candidates import CANDIDATE_KINDS, Candidate, candidates_from_dict, load_candidates
 from ._config import ConfigError, Study, load_study, study_from_dict
 from ._design import Design, Step, design, determined_by, log_det, verify, with_budget
+from ._design_plot import plot_design
 from ._fit import (
     ABANDON_AFTER,
     ABANDON_PACE,
@@ -173,6 +174,7 @@ __all__ = [
     "parameterise",
     "peak_amplitude",
     "peak_speed",
+    "plot_design",
     "plot_files",
     "plots",
     "posterior",
