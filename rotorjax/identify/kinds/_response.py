@@ -8,6 +8,10 @@ returns the H_u of every curve; `rows` turns P into the residual rows of a curve
 `rotorjax.identify.kinds.response_curve`); `linear_unbalance` solves for the c_u that best
 explain the phased curves given the model (variable projection: the linearised residuals
 (P - Y) / Y are linear in c).
+
+A curve measured in a run with a trial weight (`Curve.trial`) sees the study's unbalances plus
+that known one: P = sum_u H_u c_u + H_t c_t. When any curve has one, every curve's bases get a
+last column, H_t c_t (zero for a curve without), and the unbalance vector a last entry 1.
 """
 
 from __future__ import annotations
@@ -45,6 +49,12 @@ class ResponsePlan:
     banded: bool
     plane_size: int  # DOFs per bending plane (`rotor.plane_size`: shaft nodes and housings)
     frf_dofs: tuple = ()  # per transfer function: (input DOF, output DOF)
+    trial_node: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=int))  # distinct nodes
+    trial: tuple = ()  # per curve: (index into trial_node, complex c_t) or None
+
+    @property
+    def has_trial(self) -> bool:
+        return any(t is not None for t in self.trial)
 
     @property
     def phased(self) -> tuple:
@@ -62,6 +72,16 @@ def plan(measurements, rotor, unbalances) -> ResponsePlan:
     for c in curves:
         index.append(inverse[start : start + c.points])
         start += c.points
+    nodes, trial = [], []
+    for c in curves:
+        t = getattr(c, "trial", None)
+        if t is None:
+            trial.append(None)
+            continue
+        node = int(np.argmin(np.abs(pos - t[0])))
+        if node not in nodes:
+            nodes.append(node)
+        trial.append((nodes.index(node), complex(t[1] * np.exp(1j * np.radians(t[2])))))
     return ResponsePlan(
         curves=tuple(curves),
         frfs=tuple(frfs),
@@ -72,6 +92,8 @@ def plan(measurements, rotor, unbalances) -> ResponsePlan:
         banded=is_bordered(rotor),
         plane_size=rotor.plane_size,
         frf_dofs=tuple((lateral_dof(rotor, *f.input), lateral_dof(rotor, *f.output)) for f in frfs),
+        trial_node=np.array(nodes, dtype=int),
+        trial=tuple(trial),
     )
 
 
@@ -84,21 +106,33 @@ def lateral_dof(rotor, at, direction):
 
 def bases(rotor, p: ResponsePlan):
     """Per curve: (HX, HY), the x and y response of the quantity per unit complex unbalance,
-    each (points, U) complex."""
+    each (points, U) complex; (points, U + 1) when a curve of the plan has a trial weight (the
+    last column: the response to the curve's own trial weight, zero without one)."""
     if not p.curves:
         return []
     w = jnp.asarray(p.omega)
     n1 = p.plane_size
     U = len(p.unbalance_node)
-    cols = np.arange(U)
-    unit = jnp.zeros((rotor.n_dof, U), complex).at[2 * p.unbalance_node, cols].set(1.0)
-    unit = unit.at[n1 + 2 * p.unbalance_node, cols].set(-1j)
+    at = np.concatenate([p.unbalance_node, p.trial_node]).astype(int) if p.has_trial else p.unbalance_node
+    cols = np.arange(at.shape[0])
+    unit = jnp.zeros((rotor.n_dof, at.shape[0]), complex).at[2 * at, cols].set(1.0)
+    unit = unit.at[n1 + 2 * at, cols].set(-1j)
     F = (w**2)[:, None, None] * unit[None]
-    Q = solve(rotor, w, w, F, banded=p.banded)  # (S, N, U)
+    Q = solve(rotor, w, w, F, banded=p.banded)  # (S, N, U [+ trial nodes])
     out = []
-    for c, idx, node in zip(p.curves, p.index, p.probe_node):
+    for k, (c, idx, node) in enumerate(zip(p.curves, p.index, p.probe_node)):
         f = (1j * w[idx]) ** c.power
-        out.append((f[:, None] * Q[idx, 2 * node, :], f[:, None] * Q[idx, n1 + 2 * node, :]))
+        HX, HY = f[:, None] * Q[idx, 2 * node, :U], f[:, None] * Q[idx, n1 + 2 * node, :U]
+        if p.has_trial:
+            t = p.trial[k]
+            if t is None:
+                tx = ty = jnp.zeros((len(idx), 1), complex)
+            else:
+                j, ct = t
+                tx = (ct * f * Q[idx, 2 * node, U + j])[:, None]
+                ty = (ct * f * Q[idx, n1 + 2 * node, U + j])[:, None]
+            HX, HY = jnp.concatenate([HX, tx], axis=1), jnp.concatenate([HY, ty], axis=1)
+        out.append((HX, HY))
     return out
 
 
@@ -118,6 +152,8 @@ def predict_rows(p: ResponsePlan, rotor, unbalance, out, slices, *, bs=None):
     k = 0
     if p.curves:
         c = complex_unbalance(*unbalance)
+        if p.has_trial:  # the last column of the bases is the trial weight's response, c_t included
+            c = jnp.concatenate([jnp.atleast_1d(c), jnp.ones(1, complex)])
         for curve, (HX, HY) in zip(p.curves, bases(rotor, p) if bs is None else bs):
             out = out.at[slices[k]].set(rows(curve, predicted(curve, HX, HY, c)))
             k += 1
@@ -156,6 +192,7 @@ def linear_unbalance(p: ResponsePlan, bs, measured_rows, sigma_rows, slices):
     curves, sum |Re e| / sigma_log)^2 + (Im e / sigma_phase)^2 with e = (P - Y) / Y, given the
     model (`bs` from `bases`); least squares in (Re c, Im c), differentiable."""
     A_rows, b_rows = [], []
+    U = len(p.unbalance_node)
     for k in p.phased:
         curve = p.curves[k]
         HX, HY = bs[k]
@@ -166,11 +203,12 @@ def linear_unbalance(p: ResponsePlan, bs, measured_rows, sigma_rows, slices):
         ph = measured_rows[s][n:]
         y = jnp.exp(lnA + 1j * ph)
         sl, sp = sigma_rows[s][:n], sigma_rows[s][n:]
-        a = H / y[:, None]  # e = a c - 1
-        for part, sig, target in ((jnp.real, sl, 1.0), (jnp.imag, sp, 0.0)):
+        a = H[:, :U] / y[:, None]  # e = a c + o - 1, o = the known trial weight's part
+        o = H[:, U] / y if H.shape[1] > U else jnp.zeros(n, complex)
+        for part, sig, target in ((jnp.real, sl, 1.0 - jnp.real(o)), (jnp.imag, sp, -jnp.imag(o))):
             # part(a c) = part(a) Re c + part(i a) Im c
             A_rows.append(jnp.concatenate([part(a), part(1j * a)], axis=1) / sig[:, None])
-            b_rows.append(jnp.full(n, target) / sig)
+            b_rows.append(jnp.broadcast_to(target, (n,)) / sig)
     A = jnp.concatenate(A_rows, axis=0)
     b = jnp.concatenate(b_rows)
     # normal equations on a column-scaled system (2U unknowns: tiny)
@@ -178,7 +216,6 @@ def linear_unbalance(p: ResponsePlan, bs, measured_rows, sigma_rows, slices):
     scale = jnp.where(scale > 0, scale, 1.0)
     As = A / scale
     x = jnp.linalg.solve(As.T @ As, As.T @ b) / scale
-    U = A.shape[1] // 2
     return x[:U] + 1j * x[U:]
 
 

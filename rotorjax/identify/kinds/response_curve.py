@@ -27,6 +27,10 @@ its imaginary part (the phase difference, wrapped into (-pi, pi]) divided by `si
 An absolute amplitude error `sigma` (in the quantity's unit) becomes sigma / |Y| per point.
 Direction "major" (the orbit's major semi-axis) has no phase. The curve is predicted with
 every `[[unbalance]]` of the study acting at once.
+
+A run with a trial weight (influence-coefficient practice): `trial_weight = {at = m, kg_m = kg m,
+phase_deg = deg}` adds that known unbalance to the study's unbalances for this measurement only
+(the run was made with the weight attached); its amount and phase are not fitted.
 """
 
 from __future__ import annotations
@@ -58,6 +62,8 @@ class Curve(CurveRows):
             of the quantity), (S,); phase_deg: measured phases (degrees) or None.
         sigma_log: std of ln(amplitude) per point (sigma_rel, or sigma / amplitude).
         sigma_phase_deg: std of the phase (degrees).
+        trial: (at m, kg_m kg m, phase_deg) of a trial weight added to the study's unbalances
+            in this run, or None.
     """
 
     kind: str
@@ -72,6 +78,7 @@ class Curve(CurveRows):
     sigma_log: np.ndarray
     sigma_phase_deg: float
     sigma_text: str = ""
+    trial: tuple | None = None  # (at m, kg_m, phase_deg) of the run's trial weight, or None
 
     excitation = "unbalance"
     QUANTITIES = QUANTITIES
@@ -88,7 +95,9 @@ class Curve(CurveRows):
 class ResponseCurve(Kind):
     name = "response_curve"
     unit = "ln ratio"
-    keys = ("file", "probe", "direction", "quantity", "sigma_rel", "sigma", "sigma_phase_deg", "rpm_range")
+    keys = (
+        "file", "probe", "direction", "quantity", "sigma_rel", "sigma", "sigma_phase_deg", "rpm_range", "trial_weight",
+    )  # fmt: skip
     family = "response"
 
     def from_table(self, table, where, ctx):
@@ -134,6 +143,7 @@ class ResponseCurve(Kind):
             raise ConfigError(f"{where}.sigma_phase_deg: {name!r} has no phase_deg column, got {sph:g}")
         if phase is not None:
             text += f", {sph:g} deg"
+        trial = trial_weight(table, where, ctx)
         return [
             Curve(
                 self.name,
@@ -148,12 +158,37 @@ class ResponseCurve(Kind):
                 sigma_log,
                 sph,
                 text,
+                trial,
             )
         ]
 
     def describe(self, m):
         ph = " and phase" if m.phase_deg is not None else ""
-        return f"run-up {m.quantity} {m.direction}{ph} at z = {m.probe:g} m, {m.points} points"
+        t = m.trial
+        tw = "" if t is None else f", trial weight {t[1]:g} kg m at z = {t[0]:g} m, {t[2]:g} deg"
+        return f"run-up {m.quantity} {m.direction}{ph} at z = {m.probe:g} m, {m.points} points{tw}"
+
+
+#: the keys of a trial weight's table
+TRIAL_KEYS = ("at", "kg_m", "phase_deg")
+
+
+def trial_weight(table, where, ctx):
+    """(at, kg_m, phase_deg) of `table`'s `trial_weight = {at, kg_m, phase_deg}`, or None."""
+    if "trial_weight" not in table:
+        return None
+    t = table["trial_weight"]
+    w = f"{where}.trial_weight"
+    if not isinstance(t, dict):
+        raise ConfigError(f"{w}: expected a table {{at = m, kg_m = kg m, phase_deg = deg}}, got {t!r}")
+    extra = sorted(set(t) - set(TRIAL_KEYS))
+    if extra:
+        raise ConfigError(f"{w}.{extra[0]}: unknown key (a trial weight has {', '.join(TRIAL_KEYS)}), got {extra[0]!r}")
+    at = num(t, "at", w, required=True)
+    on_node(ctx.rotor.node_positions(), at, f"{w}.at")
+    kg = num(t, "kg_m", w, required=True, positive=True)
+    phase = num(t, "phase_deg", w, default=0.0)
+    return (float(at), float(kg), float(phase))
 
 
 KIND = ResponseCurve()
