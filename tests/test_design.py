@@ -152,7 +152,7 @@ BAD = [
         "candidate[1].mode",
         "mode 1 at 0 rpm is already a candidate (c.toml.candidate[0])",
     ),
-    ({"trial_weight": [{"at": 1.2, "kg_m": 0.005}]}, "trial_weight", "not supported"),
+    ({"trial_weight": [{"at": 1.2, "kg_m": 0.005}]}, "c.toml.candidate", "missing"),
 ]
 
 

@@ -7,6 +7,11 @@ relative cost of each expanded candidate. Kinds: "natural_frequency" (a rap test
 frequency at speed; `mode` is required: a candidate is paired by its position, there is no
 measured value to pair by) and "response_curve" (`rpm` = "START:STOP:NUM" or a list of speeds;
 the phase is measured when `sigma_phase_deg` is given; a relative amplitude error `sigma_rel`).
+`[[trial_weight]]` (`at` m, `kg_m` kg m, `phase_deg` deg, default 0; list-valued keys expand; optional
+`cost`, default 1): a run with that known unbalance added to the study's; every response_curve
+candidate gets a twin measured in that run (`trial_weight = {at, kg_m, phase_deg}` in its
+[[measurement]] table), at the curve's cost plus the trial weight's (each twin pays for its
+weight: costs add per candidate, a run shared by several pickups is not discounted).
 Every problem is one line naming the field and value (`ConfigError`, exit code 2 in the CLI).
 """
 
@@ -23,7 +28,7 @@ import numpy as np
 from ._peaks import QUANTITIES
 from ._tables import ConfigError, Context, keys, num, on_node, read_toml, string
 from .kinds import COMMON_KEYS, REGISTRY, check_table_keys
-from .kinds.response_curve import DIRECTIONS, Curve, phase_sigma, relative_sigma
+from .kinds.response_curve import DIRECTIONS, TRIAL_KEYS, Curve, phase_sigma, relative_sigma, trial_weight
 
 #: the kinds a candidate may be
 CANDIDATE_KINDS = ("natural_frequency", "response_curve")
@@ -109,7 +114,30 @@ def _curve(table, where, ctx):
         np.full(n, rel),
         sph,
         text,
+        trial_weight(table, where, ctx),
     )
+
+
+def _trial_weights(data, source, ctx):
+    """The expanded [[trial_weight]] entries: [(table {at, kg_m, phase_deg}, cost, where)]."""
+    tables = data.get("trial_weight", [])
+    if not isinstance(tables, list) or not all(isinstance(t, dict) for t in tables):
+        raise ConfigError(f"{source}.trial_weight: expected an array of tables [[trial_weight]], got {tables!r}")
+    out = []
+    for i, t in enumerate(tables):
+        where = f"{source}.trial_weight[{i}]"
+        keys(t, (*TRIAL_KEYS, "cost"), where)
+        cost = num(t, "cost", where, default=1.0, positive=True)
+        for key in TRIAL_KEYS:
+            if isinstance(t.get(key), list) and not t[key]:
+                raise ConfigError(f"{where}.{key}: an empty list expands to no trial weight, got []")
+        listed = [k for k in TRIAL_KEYS if isinstance(t.get(k), list)]
+        for combo in itertools.product(*(t[k] for k in listed)):
+            one = {k: t[k] for k in TRIAL_KEYS if k in t and k not in listed}
+            one.update(zip(listed, combo))
+            trial_weight({"trial_weight": one}, where, ctx)  # checked: one line naming the field
+            out.append(({"at": one["at"], "kg_m": one["kg_m"], "phase_deg": one.get("phase_deg", 0.0)}, cost, where))
+    return out
 
 
 def _one(table, where, ctx):
@@ -139,17 +167,18 @@ def _expand(table, kind, where):
 def candidates_from_dict(data: dict, study: Any, *, source: str = "candidates", base: Path | None = None) -> tuple:
     """The expanded candidates (`Candidate`) of a parsed candidate file, read against `study`."""
     keys(data, _TOP, source)
-    if "trial_weight" in data:
-        raise ConfigError(
-            f"{source}.trial_weight: trial-weight runs are not supported yet (the design considers "
-            f"{', '.join(CANDIDATE_KINDS)} candidates), got {data['trial_weight']!r}"
-        )
     tables = data.get("candidate")
     if not tables:
         raise ConfigError(f"{source}.candidate: missing required array of tables [[candidate]] (at least one)")
     if not isinstance(tables, list) or not all(isinstance(t, dict) for t in tables):
         raise ConfigError(f"{source}.candidate: expected an array of tables [[candidate]], got {tables!r}")
     ctx = Context(rotor=study.rotor, base=base, unbalances=tuple(getattr(study, "unbalances", ())))
+    trials = _trial_weights(data, source, ctx)
+    if trials and not any(t.get("kind") == "response_curve" for t in tables):
+        raise ConfigError(
+            f"{source}.trial_weight: a trial weight acts on response_curve candidates (a run's 1X response); "
+            f"none is given, got {data['trial_weight']!r}"
+        )
     out = []
     for i, t in enumerate(tables):
         where = f"{source}.candidate[{i}]"
@@ -171,6 +200,11 @@ def candidates_from_dict(data: dict, study: Any, *, source: str = "candidates", 
                 name = f"{name} {j + 1}"
             table = dict(table, name=name)
             out.append(Candidate(table, _one(table, where, ctx), float(cost), where))
+            if kind != "response_curve" or "trial_weight" in table:
+                continue
+            for n, (tw, tcost, twhere) in enumerate(trials):
+                twin = dict(table, name=f"{name} + trial weight {n + 1}", trial_weight=dict(tw))
+                out.append(Candidate(twin, _one(twin, twhere, ctx), float(cost + tcost), f"{where} with {twhere}"))
     seen = {}
     for c in out:  # one measurement per mode and speed: the candidates are paired one-to-one
         m = c.measurement
