@@ -276,3 +276,44 @@ def test_plot_curves_and_cli_plot_no_overwrite(tmp_path, capsys, monkeypatch, ch
     assert len(err.strip().splitlines()) == 1 and "--plot" in err and "--force" in err, err
     assert png.read_bytes() == b"keep"
     assert main([*args, "--quiet", "--force"]) == 0 and png.read_bytes()[:4] == b"\x89PNG"
+
+
+def _benchmark():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "design_vs_random.py"
+    spec = importlib.util.spec_from_file_location("design_vs_random", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_benchmark_comparison_logic(chosen):
+    # the comparison of benchmarks/design_vs_random.py on this file's design, at three budgets
+    b = _benchmark()
+    rng = np.random.default_rng(0)
+    for budget in (None, 1, 2):
+        d = chosen if budget is None else rid.with_budget(chosen, budget)
+        c = b.compare(d, 20, rng)
+        assert len(c["random_costs"]) == 20 and max(c["random_costs"]) <= d.cost * (1 + 1e-12)
+        assert c["best_random_determined"] == max(c["random_determined"])
+        assert c["determined"] == int(d.determined.sum()) and c["at_least_as_many"]
+    # one candidate (cost 1) determines both parameters only for some candidates: random designs
+    # of cost 1 differ, and a design that determines nothing loses the comparison
+    c = b.compare(rid.with_budget(chosen, 1), 20, np.random.default_rng(1))
+    assert min(c["random_determined"]) < 2 <= c["best_random_determined"]
+    worse = __import__("dataclasses").replace(rid.with_budget(chosen, 1), determined=np.zeros(2, dtype=bool))
+    assert not b.compare(worse, 20, np.random.default_rng(1))["at_least_as_many"]
+
+
+def test_benchmark_readme_block_is_rendered_from_the_results_file():
+    b = _benchmark()
+    doc = json.loads(b.OUT.read_text())
+    text = b.README.read_text()
+    assert text.count(b.BEGIN) == 1 and text.count(b.END) == 1
+    block = text.split(b.BEGIN, 1)[1].split(b.END, 1)[0].strip("\n")
+    assert block == b.markdown(doc), "re-render with: python benchmarks/design_vs_random.py --readme"
+    s = doc["summary"]
+    assert s["studies"] >= 20 and s["at_least_as_many"] == sum(c["at_least_as_many"] for r in doc["studies"]
+                                                                for c in r["cases"])  # fmt: skip
