@@ -34,6 +34,7 @@ import datetime
 import json
 import os
 import platform
+import resource
 import subprocess
 import sys
 import tempfile
@@ -206,21 +207,27 @@ def speed_child() -> dict:
 
     study = rid.load_study(ROOT / SPEED_STUDY)
     cands = rid.load_candidates(ROOT / SPEED_CANDIDATES, study)
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     ident = rid.identify(dataclasses.replace(study, family=False), quiet=True)
-    t2 = time.perf_counter()
+    t2, c2 = time.perf_counter(), time.process_time()
     d = rid.design(study, cands, identification=ident)
-    t3 = time.perf_counter()
+    t3, c3 = time.perf_counter(), time.process_time()
     return {
         "candidates": len(cands),
         "parameters": len(d.paths),
         "message": d.message,
-        "chosen": [d.candidates[k].entry["name"] for k in d.chosen],
+        "chosen": [f"{d.candidates[k].entry['name']}: {d.candidates[k].measurement.describe()}" for k in d.chosen],
         "load_s": round(t1 - t0, 2),
         "identify_s": round(t2 - t1, 2),
         "design_from_identification_s": round(t3 - t2, 2),
         "design_call_s": round(t3 - t1, 2),
+        "cpu_s": {"identify": round(c2 - c1, 2), "design_from_identification": round(c3 - c2, 2)},
     }
+
+
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
 
 
 def speed() -> dict:
@@ -231,24 +238,27 @@ def speed() -> dict:
         cmd = [sys.executable, "-m", "rotorjax.cli", "design", SPEED_STUDY, "--candidates", SPEED_CANDIDATES,
                "--json", str(Path(tmp) / "d.json"), "--quiet"]  # fmt: skip
         load = os.getloadavg()[0]
+        cpu0 = _children_cpu()
         t = time.perf_counter()
         rc = subprocess.run(cmd, cwd=ROOT, env=dict(env, ROTORJAX_CACHE_DIR=str(Path(tmp) / "cache")),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)  # fmt: skip
         out["process"] = {
             "command": " ".join(["rotorjax", *cmd[3:-3], "--json", "FILE", "--quiet"]),
             "wall_s": round(time.perf_counter() - t, 2),
+            "cpu_s": round(_children_cpu() - cpu0, 2),
             "exit_code": rc.returncode,
             "stderr_tail": rc.stderr[-300:],
             "load_1min": [round(load, 2), round(os.getloadavg()[0], 2)],
         }
         load = os.getloadavg()[0]
+        cpu0 = _children_cpu()
         t = time.perf_counter()
         child = subprocess.run([sys.executable, __file__, "--speed-child"], cwd=ROOT, capture_output=True, text=True,
                                env=dict(env, ROTORJAX_CACHE_DIR="off"))  # fmt: skip
         wall = time.perf_counter() - t
         lines = child.stdout.strip().splitlines()
         inside = json.loads(lines[-1]) if child.returncode == 0 and lines else {"error": child.stderr[-500:]}
-        out["in_process"] = dict(inside, process_wall_s=round(wall, 2),
+        out["in_process"] = dict(inside, process_wall_s=round(wall, 2), process_cpu_s=round(_children_cpu() - cpu0, 2),
                                  load_1min=[round(load, 2), round(os.getloadavg()[0], 2)])  # fmt: skip
     out["met"] = bool(out["in_process"].get("design_call_s", np.inf) < out["target_s"])
     return out
@@ -294,15 +304,22 @@ def markdown(doc: dict) -> str:
     sp = doc.get("speed")
     if sp:
         pr, ip = sp["process"], sp["in_process"]
+        cpu = ip.get("cpu_s")
+        pcpu = f" ({pr['cpu_s']:.0f} s CPU)" if "cpu_s" in pr else ""
+        split = "" if cpu is None else (
+            f"; CPU {cpu['identify']:.0f} s + {cpu['design_from_identification']:.0f} s, process "
+            f"{ip['process_cpu_s']:.0f} s CPU"
+        )  # fmt: skip
         lines += [
             "",
             f"Speed ({sp['date']}): `{pr['command']}` ({ip.get('candidates', '?')} candidates, "
             f"{ip.get('parameters', '?')} parameters), cold (empty compilation cache): whole process "
-            f"{_f(pr['wall_s'])} (exit {pr['exit_code']}, load {pr['load_1min'][0]:.1f}-{pr['load_1min'][1]:.1f}); "
+            f"{_f(pr['wall_s'])}{pcpu} "
+            f"(exit {pr['exit_code']}, load {pr['load_1min'][0]:.1f}-{pr['load_1min'][1]:.1f}); "
             f"in a fresh process, the design call {_f(ip.get('design_call_s'))} = the study's fit "
-            f"{_f(ip.get('identify_s'))} + the design from it {_f(ip.get('design_from_identification_s'))} "
-            f"(process {_f(ip.get('process_wall_s'))}, load {ip['load_1min'][0]:.1f}-{ip['load_1min'][1]:.1f}). "
-            f"Target < {sp['target_s']:g} s: **{'met' if sp['met'] else 'not met'}**.",
+            f"{_f(ip.get('identify_s'))} + the design from it {_f(ip.get('design_from_identification_s'))}{split} "
+            f"(load {ip['load_1min'][0]:.1f}-{ip['load_1min'][1]:.1f}). Chosen: {', '.join(ip.get('chosen', []))} "
+            f"({ip.get('message', '')}). Target < {sp['target_s']:g} s: **{'met' if sp['met'] else 'not met'}**.",
         ]
     return "\n".join(lines)
 

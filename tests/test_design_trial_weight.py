@@ -173,7 +173,7 @@ def test_trial_weight_candidates_information_and_prediction(study, fitted):
     ]  # fmt: skip
     assert [c.cost for c in cands] == [1.0, 1.5, 1.5, 0.5, 0.5]
     assert cands[2].entry["trial_weight"] == {"at": 1.2, "kg_m": 0.005, "phase_deg": 90.0}
-    d = rid.design(s, cands, identification=fitted)
+    d = rid.design(s, cands[:3], identification=fitted)  # the curve and its twins (one program to compile)
     # the twins' predictions are the response to both unbalances (an independent code path)
     model = rj.replace_values(s.rotor, {q: v for p, v in zip(d.paths, d.values)
                                         for q in (p, p.replace("kxx", "kyy"))})  # fmt: skip
