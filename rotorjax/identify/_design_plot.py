@@ -49,7 +49,7 @@ def plot_design(d: Any, path: str | None = None, *, title: str = ""):
     end = cost[-1] + max(0.25 * cost[-1], 0.5)
     fig, ax = plt.subplots(figsize=(8.5, 5.0), dpi=110)
     ax.axhspan(top / np.sqrt(CEILING), top * np.sqrt(CEILING), color="0.9", zorder=0)
-    ax.text(0.0, top, " undetermined (infinite std)", va="center", fontsize=8, color="0.35")
+    ax.text(end, top, "undetermined (infinite std) ", ha="right", va="center", fontsize=8, color="0.35")
     ax.axhline(1.0, color="k", ls="--", lw=0.9)
     ax.text(end, 1.0, "determined below (singular value 1) ", ha="right", va="bottom", fontsize=8)
     for i, p in enumerate(d.paths):
@@ -66,7 +66,7 @@ def plot_design(d: Any, path: str | None = None, *, title: str = ""):
     ax.set_xlabel("cumulative cost of the chosen measurements (step n: the n-th choice)")
     ax.set_ylabel("predicted std (log scale: of ln x; linear: / bound width)")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8, loc="upper right", bbox_to_anchor=(1.0, 0.93))
+    ax.legend(fontsize=8, loc="upper right", bbox_to_anchor=(1.0, 0.86))
     ax.set_title(textwrap.fill(title or f"test design: {d.message}", 110), fontsize=9)
     fig.tight_layout()
     if path:
