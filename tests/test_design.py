@@ -95,7 +95,11 @@ def test_greedy_against_brute_force(fitted, chosen):
     base = d.existing_information + d.prior_information
     f = lambda ks: float(rid.log_det(base + d.information[list(ks)].sum(0), S)) - float(rid.log_det(base, S))
     for budget in (1, 2, 3):
-        g = rid.design(fitted[0], d.candidates, budget=budget, identification=fitted[1])
+        g = rid.with_budget(d, budget)  # the same information, no new Jacobian
+        if budget == 2:
+            h = rid.design(fitted[0], d.candidates, budget=budget, identification=fitted[1])
+            assert h.chosen == g.chosen and h.cost == g.cost
+            np.testing.assert_allclose(h.information, d.information, rtol=1e-12, atol=0)
         assert g.cost <= budget
         best = max(f(ks) for n in range(budget + 1) for ks in itertools.combinations(range(len(d.candidates)), n))
         assert f(g.chosen) >= (1 - 1 / math.e) * best - 1e-9
@@ -148,7 +152,7 @@ BAD = [
         "candidate[1].mode",
         "mode 1 at 0 rpm is already a candidate (c.toml.candidate[0])",
     ),
-    ({"trial_weight": [{"at": 1.2, "kg_m": 0.005}]}, "trial_weight", "not supported"),
+    ({"trial_weight": [{"at": 1.2, "kg_m": 0.005}]}, "c.toml.candidate", "missing"),
 ]
 
 
@@ -245,3 +249,71 @@ def test_main_job_docs_block_is_rendered_from_the_results_file():
     assert block == mod.docs_block(doc), "re-render with: python3 identify/acww1000_design.py --docs"
     assert set(doc["design"]) >= {"chosen", "cost", "determined", "std_before", "std_after", "interval_90_after"}
     assert doc["design"]["verify"]["runs"] == 20
+
+
+def test_plot_curves_and_cli_plot_no_overwrite(tmp_path, capsys, monkeypatch, chosen):
+    from rotorjax.identify._design_plot import design_curves
+
+    d = chosen
+    cost, std, det = design_curves(d)
+    assert cost[0] == 0.0 and cost[-1] == pytest.approx(d.cost) and np.all(np.diff(cost) > 0)
+    assert np.isinf(std[0]).all() and not det[0].any() and det[-1].all()
+    # log scale: the dimensionless std is the std of ln x, std / x to first order
+    np.testing.assert_allclose(std[-1], d.std_after / d.values, rtol=1e-12)
+    assert np.all(std[-1] < 1.0)  # determined: below the singular-value-1 line
+    assert np.all(np.diff(np.where(np.isinf(std), 1e300, std), axis=0) <= 1e-12 * std[1:])  # data never widen
+    monkeypatch.setattr(rid, "design", lambda *a, **k: chosen)
+    (tmp_path / "study.toml").write_text(STUDY)
+    (tmp_path / "c.toml").write_text('[[candidate]]\nkind = "natural_frequency"\nmode = [1, 2]\nsigma_hz = 0.05\n')
+    png = tmp_path / "design.png"
+    args = ["design", str(tmp_path / "study.toml"), "--candidates", str(tmp_path / "c.toml"), "--plot", str(png)]
+    assert main([*args, "--quiet"]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    capsys.readouterr()
+    png.write_bytes(b"keep")
+    assert main([*args, "--quiet"]) == 2  # not overwritten without --force
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "--plot" in err and "--force" in err, err
+    assert png.read_bytes() == b"keep"
+    assert main([*args, "--quiet", "--force"]) == 0 and png.read_bytes()[:4] == b"\x89PNG"
+
+
+def _benchmark():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "design_vs_random.py"
+    spec = importlib.util.spec_from_file_location("design_vs_random", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_benchmark_comparison_logic(chosen):
+    # the comparison of benchmarks/design_vs_random.py on this file's design, at three budgets
+    b = _benchmark()
+    rng = np.random.default_rng(0)
+    for budget in (None, 1, 2):
+        d = chosen if budget is None else rid.with_budget(chosen, budget)
+        c = b.compare(d, 20, rng)
+        assert len(c["random_costs"]) == 20 and max(c["random_costs"]) <= d.cost * (1 + 1e-12)
+        assert c["best_random_determined"] == max(c["random_determined"])
+        assert c["determined"] == int(d.determined.sum()) and c["at_least_as_many"]
+    # one candidate (cost 1) determines both parameters only for some candidates: random designs
+    # of cost 1 differ, and a design that determines nothing loses the comparison
+    c = b.compare(rid.with_budget(chosen, 1), 20, np.random.default_rng(1))
+    assert min(c["random_determined"]) < 2 <= c["best_random_determined"]
+    worse = __import__("dataclasses").replace(rid.with_budget(chosen, 1), determined=np.zeros(2, dtype=bool))
+    assert not b.compare(worse, 20, np.random.default_rng(1))["at_least_as_many"]
+
+
+def test_benchmark_readme_block_is_rendered_from_the_results_file():
+    b = _benchmark()
+    doc = json.loads(b.OUT.read_text())
+    text = b.README.read_text()
+    assert text.count(b.BEGIN) == 1 and text.count(b.END) == 1
+    block = text.split(b.BEGIN, 1)[1].split(b.END, 1)[0].strip("\n")
+    assert block == b.markdown(doc), "re-render with: python benchmarks/design_vs_random.py --readme"
+    s = doc["summary"]
+    assert s["studies"] >= 20 and s["at_least_as_many"] == sum(c["at_least_as_many"] for r in doc["studies"]
+                                                                for c in r["cases"])  # fmt: skip
