@@ -133,7 +133,7 @@ def run_design(args):
     if args.json:
         write_json(to_json(d, checked), args.json)
     if args.plot:
-        from ..identify._design_plot import plot_design
+        from ..identify import plot_design
 
         plot_design(d, args.plot)
     if args.json != "-":

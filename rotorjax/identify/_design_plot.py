@@ -35,7 +35,7 @@ def design_curves(d: Any) -> tuple:
     return np.asarray(cost), np.stack(std), np.stack(det)
 
 
-def plot_design(d: Any, path: str | None = None, *, title: str = ""):
+def plot_design(d: Any, path: str | None = None, *, title: str = "") -> Any:
     """Step plot against the cumulative cost: every fitted parameter's predicted std (the
     report's dimensionless units, log axis) before and after each greedy choice; the line at 1
     is the singular value that decides "determined", a filled marker where a parameter becomes
