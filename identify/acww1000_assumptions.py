@@ -3,6 +3,7 @@
 
     python3 identify/acww1000_assumptions.py [--out FILE] [--only NAME ...]
     python3 identify/acww1000_assumptions.py --docs     # re-render the docs' block from the file
+    python3 identify/acww1000_assumptions.py --only NAME --merge   # rerun NAME, keep the other runs
 
 Runs `identify/acww1000.toml` as written and once more for each assumption changed, one at a
 time, and writes identify/results/acww1000_assumptions.json (the source of every number about
@@ -17,6 +18,12 @@ table from it):
 * ``damping 300`` / ``damping 1000``: 300 and 1000 N s/m in x and y at both bearings instead of
   100 (rubber-like supports of 3e5..1.6e6 N/m at 20 Hz: loss factors 0.02..0.1 / 0.08..0.4).
 * ``pickup in y``: the velocity pickup in y instead of x (the paper does not say which).
+* ``rubber mounts, loss factor 0.1`` / ``0.25``: the supports as elastomer mounts with
+  hysteretic damping instead of the viscous 100 N s/m: each bearing rigid (1e9 N/m, undamped)
+  in a housing of 1 kg on a mount whose storage stiffness is fitted in place of the bearing's
+  (`housing.<bearing>_mount.kxx`, `.kyy`, the same bounds) with the loss factor (0.1, 0.25:
+  rubber). The 1 kg keeps the housings' own modes above 50 Hz, out of the band, so only the
+  damping model changes (100 N s/m at 20 Hz on 3e5 N/m is a loss factor of 0.04).
 
 Each run is a whole identification (the global search, the band condition); the variants run
 without the family walk (their verdict is whether any acceptable member was found). The file
@@ -75,6 +82,36 @@ def _pickup_y(study):
     return dataclasses.replace(study, measurements=ms)
 
 
+MOUNT_MASS = 1.0  # kg
+RIGID_BEARING = 1e9  # N/m
+
+
+def _rubber_mounts(study, eta):
+    """The study with each bearing rigid in a light housing on an elastomer mount of loss factor
+    `eta`, the mount's storage stiffness fitted where the bearing's was."""
+    import tomllib
+
+    from rotorjax.model import rotor_from_dict
+
+    model = tomllib.loads((STUDY.parent / study.model).read_text())
+    mounts = []
+    for b in model["bearing"]:
+        name = f"{b['name']}_mount"
+        mounts.append({"name": name, "mass": MOUNT_MASS, "kxx": b["kxx"], "kyy": b["kyy"], "loss_factor": eta})
+        for k in ("cxx", "cyy", "cxy", "cyx", "kxy", "kyx"):
+            b.pop(k, None)
+        b.update(kxx=RIGID_BEARING, kyy=RIGID_BEARING, housing=name)
+    model["housing"] = mounts
+    rotor = rotor_from_dict(model, source=f"{study.model} on rubber mounts")
+    params = tuple(
+        dataclasses.replace(p, path=p.path.replace("bearing.", "housing.").replace(".k", "_mount.k", 1))
+        if p.path.startswith("bearing.")
+        else p
+        for p in study.parameters
+    )
+    return dataclasses.replace(study, rotor=rotor, parameters=params)
+
+
 def _no_family(study):
     return dataclasses.replace(study, family=False)
 
@@ -85,6 +122,8 @@ VARIANTS = {
     "damping 300": lambda s: _no_family(_with_damping(s, 300.0)),
     "damping 1000": lambda s: _no_family(_with_damping(s, 1000.0)),
     "pickup in y": lambda s: _no_family(_pickup_y(s)),
+    "rubber mounts, loss factor 0.1": lambda s: _no_family(_rubber_mounts(s, 0.1)),
+    "rubber mounts, loss factor 0.25": lambda s: _no_family(_rubber_mounts(s, 0.25)),
 }
 
 
@@ -138,6 +177,11 @@ def main(argv=None) -> None:
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--only", nargs="*", choices=list(VARIANTS), help="run these variants only (default: all)")
     ap.add_argument("--docs", action="store_true", help="only render docs/acww1000-study.md's block from --out")
+    ap.add_argument(
+        "--merge",
+        action="store_true",
+        help="keep the other runs of --out and replace (or add) only these; each run keeps its own date and load",
+    )
     args = ap.parse_args(argv)
     if args.docs:
         write_docs(json.loads(args.out.read_text()))
@@ -145,13 +189,28 @@ def main(argv=None) -> None:
         return
     names = args.only or list(VARIANTS)
     runs = [run(n) for n in names]
+    only = " --only " + " ".join(f'"{n}"' for n in names) + (" --merge" if args.merge else "") if args.only else ""
+    command = "python3 identify/acww1000_assumptions.py" + only
+    stamp = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "load_1min": round(os.getloadavg()[0], 1)}
+    for r in runs:
+        r.update(stamp, command=command)
     doc = {
-        "command": "python3 identify/acww1000_assumptions.py" + (" --only " + " ".join(names) if args.only else ""),
-        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        "command": command,
+        "date": stamp["date"],
         "machine": {"cpu": platform.machine(), "cores": os.cpu_count(), "python": platform.python_version()},
         "jax": jax.__version__,
         "runs": runs,
     }
+    if args.merge and args.out.exists():
+        old = json.loads(args.out.read_text())
+        for r in old["runs"]:
+            r.setdefault("date", old["date"])
+            r.setdefault("command", old["command"])
+        fresh = {r["name"]: r for r in runs}
+        kept = [fresh.pop(r["name"], r) for r in old["runs"]]
+        doc["runs"] = [*kept, *fresh.values()]
+        doc["command"] = "; ".join(dict.fromkeys(r["command"] for r in doc["runs"]))
+        doc["date"] = ", ".join(dict.fromkeys(r["date"] for r in doc["runs"]))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(doc, indent=1) + "\n")
     print(f"wrote {args.out}")
@@ -166,7 +225,9 @@ def docs_block(doc: dict) -> str:
     """The generated part of docs/acww1000-study.md: the verdict under each assumption and the
     family of the study as written, rendered from the results file (no number typed by hand)."""
     lines = [
-        f"Run: `{doc['command']}`, {doc['date']}, jax {doc['jax']}, {doc['machine']['cores']} cores.",
+        f"Run: `{doc['command']}`, {doc['date']}, jax {doc['jax']}, {doc['machine']['cores']} cores"
+        " (wall times of whole identifications on a 2-core machine shared with other jobs: the load is given"
+        " where it was recorded).",
         "",
         "| assumption changed (one at a time) | verdict | the band's peaks at the member found | wall |",
         "| --- | --- | --- | --- |",
@@ -181,7 +242,8 @@ def docs_block(doc: dict) -> str:
             )
         shown = lambda b: ", ".join(f"{p['hz']:.2f} Hz ({1e3 * p['amplitude']:.3g} mm/s)" for p in b["peaks"])
         peaks = "; ".join(shown(b) for b in r["band_check"])
-        lines.append(f"| {r['name']} | {verdict} | {peaks or '-'} | {r['wall_s']:.0f} s |")
+        load = f" (load {r['load_1min']:g})" if "load_1min" in r else ""
+        lines.append(f"| {r['name']} | {verdict} | {peaks or '-'} | {r['wall_s']:.0f} s{load} |")
     base = next((r for r in doc["runs"] if r["name"] == "as written"), None)
     fam = base.get("family") if base else None
     if fam:
