@@ -39,6 +39,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._short_bearing import short_attitude, short_eccentricity
+
 #: Newton steps of the finite bearing's equilibrium (from the short bearing's, damped)
 NEWTON_STEPS = 30
 
@@ -256,8 +258,6 @@ def positive_part_weights(p):
 
 def _equilibrium_one(w, ld, grid, film):
     """(X, Y) of the journal centre at the dimensionless load w (scalar)."""
-    from ._journal import short_attitude, short_eccentricity
-
     eps0 = short_eccentricity(jnp.log(w) - 2 * jnp.log(ld))  # 1 / Ss = w / (L/D)^2
     phi0 = short_attitude(eps0)
     guess = jax.lax.stop_gradient(jnp.stack([eps0 * jnp.sin(phi0), -eps0 * jnp.cos(phi0)]))
