@@ -56,7 +56,7 @@ from .._pytree import pytree_dataclass, static
 from ._fields import Field
 from ._short_bearing import modified_sommerfeld, short_attitude, short_dimensionless, short_eccentricity
 from ._support_base import Reader, SupportElement, block, concrete, register_variant
-from ._supports import Bearing, _link
+from ._supports import Bearing, NodeBearingBlocks
 
 #: the journal bearing's numeric fields (value paths)
 JOURNAL_FIELDS = (
@@ -90,7 +90,7 @@ def _rotate(a, alpha):
 
 # ---- the support element ------------------------------------------------------------------
 @pytree_dataclass
-class JournalBearing(SupportElement):
+class JournalBearing(NodeBearingBlocks, SupportElement):
     """A plain fluid-film journal bearing at a shaft node, from its geometry.
 
     Arguments:
@@ -227,27 +227,6 @@ class JournalBearing(SupportElement):
     def at_speed(self, rpm):
         """The constant `Bearing` with this bearing's coefficients at the speed `rpm` (scalar)."""
         return Bearing(**self.coefficients(rpm), node=self.node, name=self.name, housing=self.housing)
-
-    # ---- support element interface --------------------------------------------------------
-    def dofs(self, rotor) -> tuple:
-        n1 = rotor.plane_size
-        if not self.housing:
-            return (2 * self.node, n1 + 2 * self.node)
-        hx, hy = rotor.housing_dofs(self.housing)
-        return (2 * self.node, hx, n1 + 2 * self.node, hy)
-
-    def _blocked(self, k2):
-        return _link(k2) if self.housing else k2
-
-    def stiffness(self, rpm=None, frequency=None):
-        return self._blocked(self.K(rpm))
-
-    def damping(self, rpm=None, frequency=None):
-        return self._blocked(self.C(rpm))
-
-    def mass(self):
-        d = 4 if self.housing else 2
-        return jnp.zeros((d, d))
 
     def supported_nodes(self, axis: str, built: dict) -> tuple:
         """Its node in both axes (a film has direct stiffness at every speed > 0)."""

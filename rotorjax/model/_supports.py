@@ -188,8 +188,37 @@ def _coefficient(table, f, where, speeds, reader):
     return reader.field(table, f, where, required=False, default=0.0)
 
 
+class NodeBearingBlocks:
+    """The blocks of a bearing at a shaft `node`, to the ground or to its `housing`, from its
+    2x2 `K(rpm)` and `C(rpm)`: shared by `Bearing` and the bearing variants (a journal bearing)."""
+
+    def dofs(self, rotor) -> tuple:
+        """Global DOFs: (x, y) of the shaft node, or (x_node, x_housing, y_node, y_housing)."""
+        n1 = rotor.plane_size
+        if not self.housing:
+            return (2 * self.node, n1 + 2 * self.node)
+        hx, hy = rotor.housing_dofs(self.housing)
+        return (2 * self.node, hx, n1 + 2 * self.node, hy)
+
+    def _blocked(self, k2):
+        return _link(k2) if self.housing else k2
+
+    def stiffness(self, rpm=None, frequency=None):
+        """Stiffness block on `dofs` at the speed `rpm` (N/m); independent of `frequency`."""
+        return self._blocked(self.K(rpm))
+
+    def damping(self, rpm=None, frequency=None):
+        """Damping block on `dofs` at the speed `rpm` (N s/m); independent of `frequency`."""
+        return self._blocked(self.C(rpm))
+
+    def mass(self):
+        """Mass block on `dofs` (a bearing has none)."""
+        d = 4 if self.housing else 2
+        return jnp.zeros((d, d))
+
+
 @pytree_dataclass
-class Bearing(SupportElement):
+class Bearing(NodeBearingBlocks, SupportElement):
     """A linear bearing at a shaft node: springs and dampers to the ground or to a housing.
 
     Stiffness `k..` in N/m, damping `c..` in N s/m; `kxy` is the force in x per unit y. Each
@@ -280,31 +309,6 @@ class Bearing(SupportElement):
             return self
         vals = {f: self.coefficient(f, rpm) for f in COEFFICIENTS}
         return Bearing(**vals, node=self.node, name=self.name, housing=self.housing)
-
-    # ---- support element interface ---------------------------------------------------
-    def dofs(self, rotor) -> tuple:
-        """Global DOFs: (x, y) of the shaft node, or (x_node, x_housing, y_node, y_housing)."""
-        n1 = rotor.plane_size
-        if not self.housing:
-            return (2 * self.node, n1 + 2 * self.node)
-        hx, hy = rotor.housing_dofs(self.housing)
-        return (2 * self.node, hx, n1 + 2 * self.node, hy)
-
-    def _blocked(self, k2):
-        return _link(k2) if self.housing else k2
-
-    def stiffness(self, rpm=None, frequency=None):
-        """Stiffness block on `dofs` at the speed `rpm` (N/m); independent of `frequency`."""
-        return self._blocked(self.K(rpm))
-
-    def damping(self, rpm=None, frequency=None):
-        """Damping block on `dofs` at the speed `rpm` (N s/m); independent of `frequency`."""
-        return self._blocked(self.C(rpm))
-
-    def mass(self):
-        """Mass block on `dofs` (a bearing has none)."""
-        d = 4 if self.housing else 2
-        return jnp.zeros((d, d))
 
     # ---- model file ---------------------------------------------------------------------
     @classmethod
