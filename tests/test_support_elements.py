@@ -3,6 +3,7 @@ model-file table. The type here (`Mount`, an orthotropic spring with isotropic d
 shaft node to the ground) lives in this file only: reading, assembly, value paths, the solver
 path, identification's parameters and its x/y mirror all find it through the registry."""
 
+import dataclasses
 import tomllib
 
 import jax
@@ -231,3 +232,46 @@ def test_an_incomplete_type_fails_when_built_and_registry_checks():
     with pytest.raises(TypeError, match="'disk' is a model group"):
         register_support(type("Disky", (Half,), {"table": "disk"}))
     assert support_type("half") is None
+
+
+def test_x_y_twin_is_a_symmetry_at_the_same_speed_and_covers_housings():
+    """The twin `mirror` names (kxx <-> kyy, cxx <-> cyy on bearings and housings, mx <-> my, the
+    cross terms kept) has the natural frequencies of the anisotropic, cross-coupled housing
+    machine at 1000 rpm (measured 6e-13); the plain reflection that also swaps kxy <-> kyx is
+    the machine at -1000 rpm (3.5e-3 off at +1000 rpm, 8e-13 at -1000 rpm); the bearings'
+    housing's twin without mx <-> my is not one; identification's permutation maps a housing's
+    fields."""
+    from test_machines import model as machines_model
+
+    tab = machines_model("housing")
+    rotor = tab.replace(bearings=tuple(b.at_speed(1000.0) if b.rpm else b for b in tab.bearings))
+    h = rotor.housings[0]
+    assert rotor.bearings[0].kxy != -rotor.bearings[0].kyx or rotor.bearings[0].kxy != 0.0  # cross-coupled
+    aniso = dataclasses.replace(h, kxx=2.0 * h.kxx, cyy=3.0 * h.cyy + 50.0, my=1.5 * h.my, kxy=0.1 * h.kxx)
+    rotor = rotor.replace(housings=(aniso, *rotor.housings[1:]))
+    cross = {"kxy": "kyx", "kyx": "kxy", "cxy": "cyx", "cyx": "cxy"}
+
+    def mirrored(s, extra=None):
+        m = {**type(s).mirror, **(extra or {})}
+        return dataclasses.replace(s, **{f: getattr(s, g) for f, g in m.items()})
+
+    def freqs(r, rpm=1000.0):
+        return np.sort(np.asarray(rj.modes(r, rpm).frequency_hz))[:8]
+
+    def both(r, extra=None):
+        return r.replace(
+            bearings=tuple(mirrored(b, extra) for b in r.bearings),
+            housings=tuple(mirrored(x, extra) for x in r.housings),
+        )
+
+    f0 = freqs(rotor)
+    np.testing.assert_allclose(freqs(both(rotor)), f0, rtol=1e-10)
+    reflected = both(rotor, cross)
+    assert np.max(np.abs(freqs(reflected) / f0 - 1.0)) > 1e-3
+    np.testing.assert_allclose(freqs(reflected, -1000.0), f0, rtol=1e-10)
+    # the housing's masses belong to its twin: without mx <-> my it is not one
+    massless = rotor.replace(housings=tuple(mirrored(x, {"mx": "mx", "my": "my"}) for x in rotor.housings))
+    assert np.max(np.abs(freqs(massless) / f0 - 1.0)) > 3e-4  # measured 7.1e-4
+    name = h.name
+    params = [rid.Parameter(f"housing.{name}.{f}", 1.0, 1e10) for f in ("kxx", "kyy", "mx", "my", "kxy")]
+    np.testing.assert_array_equal(rid.mirror_permutation(rid.parameterise(params, rotor)), [1, 0, 3, 2, 4])

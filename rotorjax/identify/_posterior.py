@@ -435,7 +435,7 @@ def posterior(
         mirror = (
             f"x/y mirror folded: the likelihood and priors are mirror-symmetric, so the draws are shown on the half "
             f"{paths[i0]} >= {paths[j0]} ({np.mean(flip):.0%} of the draws were mirrored onto it); the other half "
-            "is its mirror image (kxx <-> kyy, kxy <-> kyx, cxx <-> cyy) and equally probable"
+            "is its mirror image (kxx <-> kyy, cxx <-> cyy, cross terms kept) and equally probable"
         )
     X = np.asarray(param.values_from_natural(jnp.asarray(Z)))
     flat_z, flat_x = Z.reshape(-1, param.size), X.reshape(-1, param.size)

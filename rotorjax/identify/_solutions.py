@@ -17,8 +17,9 @@ from .kinds.spectral import PairingError
 
 
 def _mirror_path(path: str) -> str:
-    """The path's image under x <-> y: its support type's `mirror` (a bearing's kxx <-> kyy,
-    kxy <-> kyx, cxx <-> cyy, cxy <-> cyx); other paths map to themselves."""
+    """The path's image under the x/y twin: its support type's `mirror` (a bearing's or
+    housing's kxx <-> kyy, cxx <-> cyy, the cross terms kept: `rotorjax.model._supports.MIRROR`
+    says why); other paths map to themselves."""
     parts = path.split(".")
     support = support_type(parts[0])
     if support is not None and parts[-1] in support.mirror:
@@ -47,10 +48,11 @@ def mirror_permutation(parameterisation: Parameterisation) -> np.ndarray | None:
 
 
 MIRROR_NOTE = (
-    "the x/y mirror of solution 1 (kxx <-> kyy, kxy <-> kyx, cxx <-> cyy on every bearing): it mirrors "
-    "the rotor, so natural frequencies, critical speeds and orbit-major peaks are identical; to separate "
-    "the twins, measure in one direction (a y-only sensor, a mode shape or response read in x or y), a "
-    "phase, or a cross-coupled term"
+    "the x/y mirror of solution 1 (kxx <-> kyy and cxx <-> cyy on every bearing and housing, a "
+    "housing's mx <-> my, cross-coupled terms kept): it mirrors the rotor at the same spin, so natural "
+    "frequencies, critical speeds and orbit-major peaks are identical; to separate the twins, measure in "
+    "one direction (a y-only sensor, a mode shape or response read in x or y), a phase, or a cross-coupled "
+    "term"
 )
 
 

@@ -59,10 +59,14 @@ INTERPOLATIONS = ("pchip", "linear")
 #: outside a speed table: "hold" the end values (rotorjax's default) or continue "linear"ly with the
 #: interpolant's end slope (ROSS 3.x's `_AxisInterpolator`, written into converted ROSS models)
 EXTRAPOLATIONS = ("hold", "linear")
-#: x <-> y swaps kxx with kyy, kxy with kyx, and the damping terms alike
-MIRROR = MappingProxyType(
-    {"kxx": "kyy", "kyy": "kxx", "kxy": "kyx", "kyx": "kxy", "cxx": "cyy", "cyy": "cxx", "cxy": "cyx", "cyx": "cxy"}
-)
+#: the x/y twin of a support: kxx <-> kyy and cxx <-> cyy, the cross terms kept. Reflecting the
+#: machine in the plane x = y swaps every xx with yy and xy with yx, but it also reverses the
+#: spin (the rotations are a pseudo-vector); the machine spinning the other way has the
+#: eigenvalues of the one with transposed supports (det D(-W) = det D(W)^T, G skew), which
+#: swaps xy with yx back. So the twin with the same natural frequencies, critical speeds and
+#: stability at the same spin swaps the direct terms only (the reflection with the cross
+#: terms swapped too is the machine at minus the speed: tests/test_support_elements.py)
+MIRROR = MappingProxyType({"kxx": "kyy", "kyy": "kxx", "cxx": "cyy", "cyy": "cxx"})
 #: pairs whose equality keeps a support isotropic (x and y) or Hermitian (cross terms)
 PAIRS = (("kxx", "kyy"), ("kxy", "kyx"))
 
@@ -400,8 +404,8 @@ class Housing(SupportElement):
 
     table = "housing"
     fields = HOUSING_FIELD_TABLE
-    #: no x/y mirror in identification's mirror twin (the twin mirrors bearings only)
-    mirror = MappingProxyType({})
+    #: the x/y mirror: a bearing's, and the housing's masses in x and y
+    mirror = MappingProxyType({**MIRROR, "mx": "my", "my": "mx"})
     pairs = (*PAIRS, ("mx", "my"))
     aliases = MappingProxyType({"mass": ("mx", "my")})
     own_dofs = ("x", "y")
