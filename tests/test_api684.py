@@ -13,7 +13,7 @@ from test_cli import one_line_error, run
 from test_stability import write
 
 import rotorjax as rj
-from rotorjax.analyses._response import required_margin_pct
+from rotorjax.analyses._margins import required_margin_pct
 
 REF = DATA["api684"]["two_disk_soft"]
 UNB = [(REF["unbalance"]["at"], REF["unbalance"]["kg_m"], REF["unbalance"]["phase_deg"])]

@@ -29,9 +29,9 @@ from test_identify import model_toml, small_model_dict
 
 import rotorjax as rj
 import rotorjax.identify as rid
+from rotorjax import forced
 from rotorjax.cli import main
 from rotorjax.identify._parameters import parameterise
-from rotorjax.identify.kinds import _solve
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "identify" / "data"))
@@ -92,17 +92,17 @@ def test_block_tridiagonal_solve_matches_dense():
             "bearing.lower.cxy": 7e2,
         },
     )
-    assert _solve.is_block_tridiagonal(rotor)
+    assert forced.is_block_tridiagonal(rotor)
     w = np.linspace(5.0, 300.0, 7)
     _check_against_numpy(rotor, w, 0.5 * w, seed=1)  # reached 2e-10
 
 
 def _check_against_numpy(rotor, w, spin, seed):
-    """`_solve.solve` (node-by-node path) against numpy's dense solve of K - w^2 M + i w C +
+    """`forced.solve` (node-by-node path) against numpy's dense solve of K - w^2 M + i w C +
     i spin w G at every frequency, for random loads (2 right-hand sides); returns the loads."""
     rng = np.random.default_rng(seed)
     F = rng.standard_normal((len(w), rotor.n_dof, 2)) + 1j * rng.standard_normal((len(w), rotor.n_dof, 2))
-    Q = np.asarray(_solve.solve(rotor, jnp.asarray(w), jnp.asarray(spin), jnp.asarray(F)))
+    Q = np.asarray(forced.solve(rotor, jnp.asarray(w), jnp.asarray(spin), jnp.asarray(F), banded=True))
     s = rj.assemble(rotor)
     K, M, C, G = (np.asarray(x) for x in (s.K, s.M, s.C, s.G))
     for k in range(len(w)):
@@ -121,14 +121,14 @@ def test_bordered_solve_with_a_housing_matches_dense():
 
     tabulated = machines_model("housing")
     rotor = tabulated.replace(bearings=(tabulated.bearings[0].at_speed(1000.0), *tabulated.bearings[1:]))
-    assert rotor.n_housings == 1 and _solve.is_bordered(rotor) and not _solve.is_block_tridiagonal(rotor)
-    assert _solve.is_bordered(tabulated)  # its speed table sits on a grounded bearing
+    assert rotor.n_housings == 1 and forced.is_bordered(rotor) and not forced.is_block_tridiagonal(rotor)
+    assert forced.is_bordered(tabulated)  # its speed table sits on a grounded bearing
     w = np.linspace(5.0, 600.0, 7)
     spin = 0.7 * w
     F = _check_against_numpy(rotor, w, spin, seed=2)
     # with the speed table: the bordered path against the dense path (tables at each spin speed)
     args = (tabulated, jnp.asarray(w), jnp.asarray(spin), jnp.asarray(F))
-    Qb, Qd = (np.asarray(_solve.solve(*args, banded=b)) for b in (True, False))
+    Qb, Qd = (np.asarray(forced.solve(*args, banded=b)) for b in (True, False))
     np.testing.assert_allclose(Qb, Qd, rtol=0, atol=1e-9 * np.max(np.abs(Qd)))
 
 
@@ -504,7 +504,7 @@ def test_curve_kinds_on_machines_with_tables_and_housings(tmp_path, case):
     )
     study = rid.load_study(tmp_path / "s.toml")
     param, prob, pairing = problem_of(study)
-    assert prob.plan.response.banded  # node by node, the housing's DOFs as a border (`_solve.is_bordered`)
+    assert prob.plan.response.banded  # node by node, the housing's DOFs as a border (`forced.is_bordered`)
     rows, _, _ = prob.evaluate_z(jnp.asarray(param.natural_from_values([0.01])), prob.data(pairing))
     rows = np.asarray(rows)
     got = {mm.name: rows[s] for mm, s in zip(prob.plan.measurements, prob.plan.slices)}

@@ -28,8 +28,8 @@ import pytest
 
 import rotorjax as rj
 import rotorjax.identify as rid
+from rotorjax import forced
 from rotorjax.assembly import assemble
-from rotorjax.identify.kinds import _solve
 from rotorjax.ross_import import model_toml
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -80,17 +80,19 @@ def test_frequency_domain_equals_the_viscous_equivalent_at_each_frequency():
     rpm = np.array([400.0, 1300.0, 2600.0])
     U = [(1.2, 0.01, 30.0)]
     q = np.asarray(rj.unbalance_response(rotor, U, rpm).q)
-    assert _solve.is_bordered(rotor)
+    assert forced.is_bordered(rotor)
     w_id = 2 * np.pi * hz
     F = np.zeros((hz.size, rotor.n_dof, 1), complex)
     F[:, 2 * int(rotor.disks[1].node), 0] = 1.0
-    Q = np.asarray(_solve.solve(rotor, jnp.asarray(w_id), jnp.asarray(0.5 * w_id), jnp.asarray(F)))
+    Q = np.asarray(forced.solve(rotor, jnp.asarray(w_id), jnp.asarray(0.5 * w_id), jnp.asarray(F), banded=True))
     for i, f in enumerate(hz):
         w = 2 * np.pi * f
         twin = viscous_twin(rotor, w)
         ref = np.asarray(rj.frf(twin, 1000.0, [f], inputs=[(1.2, "x")], outputs=[(0.15, "y"), (0.45, "x")]).receptance)
         np.testing.assert_allclose(H[i], ref[0], rtol=1e-11)
-        ref_q = np.asarray(_solve.solve(twin, jnp.asarray([w]), jnp.asarray([0.5 * w]), jnp.asarray(F[i : i + 1]))[0])
+        ref_q = np.asarray(
+            forced.solve(twin, jnp.asarray([w]), jnp.asarray([0.5 * w]), jnp.asarray(F[i : i + 1]), banded=True)[0]
+        )
         np.testing.assert_allclose(Q[i], ref_q, rtol=0, atol=1e-11 * np.max(np.abs(ref_q)))
     for i, r in enumerate(rpm):
         twin = viscous_twin(rotor, r * np.pi / 30.0)

@@ -14,12 +14,12 @@ from ._campbell import Campbell, campbell, track
 from ._common import WHIRL_LABELS, rad_s_to_rpm, rpm_to_rad_s, whirl_labels
 from ._critical import CriticalSpeeds, critical_speeds
 from ._frf import FRF, frf
+from ._margins import SeparationMargins, separation_margins
 from ._modes import Modes, modes
 from ._response import (
     CIRCLE_TOLERANCE,
     Orbit,
     Peaks,
-    SeparationMargins,
     Unbalance,
     UnbalanceResponse,
     complex_magnitude,
@@ -28,7 +28,6 @@ from ._response import (
     node_index,
     orbit_of,
     response_to_unbalance_arrays,
-    separation_margins,
     unbalance_force,
     unbalance_response,
 )

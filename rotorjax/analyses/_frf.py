@@ -8,7 +8,8 @@ state q(t) = Re(H(w) F e^{i w t}) with the receptance
 the same dynamic stiffness as the unbalance response (`rotorjax.analyses._response`) with the
 excitation frequency w decoupled from the spin; speed-dependent bearing coefficients are taken
 at the spin speed (as ROSS does for a speed axis). Inputs and outputs are lateral displacements
-`x` or `y` at nodes; every frequency is one linear solve, all of them one vmapped call.
+`x` or `y` at nodes; every frequency is one linear solve, all of them one call of the
+forced-response kernel (`rotorjax.forced`).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import numpy as np
 
 from .._errors import AnalysisError
 from .._pytree import pytree_dataclass, static
-from ..assembly import assemble, complex_stiffness
+from ..forced import forced_system
 from ..model import Rotor
 from ._common import ArrayLike, is_concrete, rpm_to_rad_s
 from ._response import DIRECTIONS, _abs, _angle, node_index
@@ -93,16 +94,12 @@ def _dofs(rotor: Rotor, points, name: str):
 
 @partial(jax.jit, static_argnames=("in_dir", "out_dir"))
 def _frf(rotor, rpm, hz, in_at, out_at, in_dofs, out_dofs, in_dir, out_dir):
-    s = assemble(rotor, rpm)  # speed-dependent bearings at the spin speed
-    M, C, G, K = (x.astype(complex) for x in (s.M, s.C, s.G, complex_stiffness(s)))
-    spin = rpm_to_rad_s(rpm)
-    B = jnp.zeros((K.shape[0], in_dofs.shape[0]), dtype=complex).at[in_dofs, jnp.arange(in_dofs.shape[0])].set(1.0)
-
-    def one(w):
-        D = K - w**2 * M + 1j * w * (C + spin * G)
-        return jnp.linalg.solve(D, B)[out_dofs, :]
-
-    H = jax.vmap(one)(2 * jnp.pi * hz)
+    w = 2 * jnp.pi * hz
+    spin = jnp.full(w.shape, rpm_to_rad_s(rpm))  # speed-dependent supports at the spin speed
+    n = rotor.n_dof
+    B = jnp.zeros((1, n, in_dofs.shape[0]), dtype=complex).at[0, in_dofs, jnp.arange(in_dofs.shape[0])].set(1.0)
+    # every frequency in one call of the forced-response kernel (node by node where it pays)
+    H = forced_system(rotor).operator(w, spin).solve(B)[:, out_dofs, :]
     return FRF(
         rpm=jnp.asarray(rpm, dtype=float),
         hz=hz,
@@ -119,7 +116,7 @@ def frf(rotor: Rotor, rpm: ArrayLike, hz: ArrayLike, *, inputs: Sequence, output
 
     Non-synchronous: the spin (gyroscopic term and the model's supports) stays at `rpm` while
     the excitation frequency sweeps `hz`; x(t) = Re(H F e^{i w t}) as in ROSS's
-    `run_freq_response(..., speed=...)`. One compiled call, vmapped over frequencies; works
+    `run_freq_response(..., speed=...)`. One compiled call, all frequencies at once; works
     under jit, vmap and grad (with respect to any model value, the speed and the
     frequencies; positions pick nodes and have no derivative).
 

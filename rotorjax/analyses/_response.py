@@ -1,4 +1,4 @@
-"""Steady-state synchronous unbalance response over a speed grid (one compiled, vmapped call).
+"""Steady-state synchronous unbalance response over a speed grid (one compiled call).
 
 Conventions (see `rotorjax.assembly` for the DOF ordering and `rotorjax.model` for the axes):
 spin is +Omega about +z; the rotor's angle at time t is Omega t from +x towards +y. An
@@ -17,9 +17,8 @@ moment: a static unbalance). The steady state solves
 at every speed. Amplitudes are zero-to-peak; a phase phi means x(t) = |X| cos(Omega t + phi),
 measured like the unbalance phase (the response lags the unbalance by phase - phi).
 
-Over 600 lines because it holds the unbalance response with its own solves, its result type
-(run-up curves, peaks, orbits, phase) and the separation margins; one forced-response kernel
-shared with `frf` and the identification (issue 20) takes the solves out.
+The solve is the forced-response kernel's (`rotorjax.forced`); the API 684 separation margins
+of the peaks are in `rotorjax.analyses._margins`.
 """
 
 from __future__ import annotations
@@ -35,10 +34,9 @@ import numpy as np
 from .._errors import AnalysisError
 from .._pytree import pytree_dataclass
 from .._validate import node_on_shaft
-from ..assembly import assemble, complex_stiffness
-from ..eigen import speed_dependent_factors
+from ..forced import forced_system
 from ..model import Rotor, warn_outside_tables
-from ._common import ArrayLike, is_concrete, rad_s_to_rpm, rpm_to_rad_s
+from ._common import ArrayLike, is_concrete, rpm_to_rad_s
 
 #: relative size below which one circular component of an orbit is roundoff (set to zero)
 CIRCLE_TOLERANCE = 1e-8
@@ -393,23 +391,9 @@ def response_to_unbalance_arrays(
     """`unbalance_response` with the unbalances as arrays (positions `at` in m, amounts `kg_m` in
     kg m, phases in degrees, each (U,)) so that amounts and phases can be traced (fitted)."""
     U = unbalance_force(rotor, at, kg_m, phase_deg)
-    if rotor.speed_dependent:
-        sd = speed_dependent_factors(rotor, "general")  # matrices without the tables, once
-
-        def matrices(w):
-            s = sd.matrices(w * (30.0 / jnp.pi))
-            return (x.astype(complex) for x in (s.M, s.C, s.G, complex_stiffness(s)))
-    else:
-        s = assemble(rotor)
-        fixed = tuple(x.astype(complex) for x in (s.M, s.C, s.G, complex_stiffness(s)))
-        matrices = lambda w: fixed
-
-    def one(w):
-        M, C, G, K = matrices(w)
-        D = K - w**2 * M + 1j * w * (C + w * G)
-        return jnp.linalg.solve(D, w**2 * U)
-
-    q = jax.vmap(one)(rpm_to_rad_s(rpm))
+    w = rpm_to_rad_s(rpm)
+    # every speed in one call of the forced-response kernel (node by node where it pays)
+    q = forced_system(rotor).operator(w, w).solve((w**2)[:, None, None] * U[None, :, None])[..., 0]
     return UnbalanceResponse(
         rpm=rpm,
         q=q,
@@ -428,7 +412,8 @@ def unbalance_response(
     """Steady-state synchronous response of `rotor` to one or more unbalances over `rpm`.
 
     Solves (K - Omega^2 M + i Omega (C + Omega G)) Q = Omega^2 U at every speed in one
-    compiled, vmapped call (no loop over speeds; speed-dependent bearings with their
+    compiled call of the forced-response kernel (`rotorjax.forced`: node by node where the
+    supports allow it and it pays, no loop over speeds; speed-dependent bearings with their
     coefficients at each speed); see the module docstring for the sign conventions.
     Works under jit, vmap and grad (with respect to any model value, the
     unbalance amounts and phases; positions pick nodes and have no derivative).
@@ -474,291 +459,14 @@ def unbalance_response(
     return response_to_unbalance_arrays(rotor, stack("at"), stack("kg_m"), stack("phase_deg"), rpm)
 
 
-# ---------------------------------------------------------------------------------------
-# API 684 amplification factors and separation margins
-#: below this amplification factor a resonance needs no separation margin (critically damped)
-AF_NO_MARGIN = 2.5
-#: gradient-stopped Newton steps refining a peak from the grid (then one traced step)
-PEAK_NEWTON_STEPS = 8
-#: bisection steps refining a half-power speed inside its grid interval (then one traced step)
-HALF_POWER_BISECTIONS = 60
-POSITIONS = {-1: "below", 0: "inside", 1: "above"}
-
-
-def required_margin_pct(af, position):
-    """Required separation margin (%) of a resonance with amplification factor `af`.
-
-    API 684 (SP6.8.2.10; API 617), as ROSS's report implemented it: none for AF < 2.5;
-    otherwise min(16, 17 (1 - 1 / (AF - 1.5))) for a resonance below the operating range and
-    min(26, 10 + 17 (1 - 1 / (AF - 1.5))) above it (`position` -1 below, +1 above; inside
-    the range the rule of the nearer end applies, given as -1 or +1 by the caller).
-    """
-    af = jnp.asarray(af, dtype=float)
-    base = 17.0 * (1.0 - 1.0 / jnp.where(af > AF_NO_MARGIN, af - 1.5, 1.0))
-    req = jnp.where(position > 0, jnp.minimum(26.0, 10.0 + base), jnp.minimum(16.0, base))
-    return jnp.where(af < AF_NO_MARGIN, 0.0, req)
-
-
-@pytree_dataclass
-class SeparationMargins:
-    """Resonance peaks of an unbalance run-up with their API 684 amplification factors and
-    separation margins against an operating speed range (each array (P,), padded; `valid`
-    marks the peaks).
-
-    Fields:
-        rpm: peak (resonance) speed Nc (rpm).
-        amplitude: peak value of the run-up curve (m, zero-to-peak).
-        n1_rpm, n2_rpm: half-power speeds (amplitude = peak / sqrt 2) below and above the peak.
-        amplification_factor: AF = Nc / (N2 - N1) (half-power method).
-        position: -1 below, 0 inside, +1 above the operating range.
-        required_margin_pct: required separation margin (%), see `required_margin_pct`.
-        actual_margin_pct: (Nmin - Nc) / Nc below, (Nc - Nmax) / Nmax above (x 100); inside
-            the range minus the distance to the nearer end in the same measure.
-        passes: actual >= required.
-        valid: which entries are peaks with both half-power speeds inside the grid.
-        operating_rpm: (Nmin, Nmax).
-    """
-
-    rpm: jax.Array
-    amplitude: jax.Array
-    n1_rpm: jax.Array
-    n2_rpm: jax.Array
-    amplification_factor: jax.Array
-    position: jax.Array
-    required_margin_pct: jax.Array
-    actual_margin_pct: jax.Array
-    passes: jax.Array
-    valid: jax.Array
-    operating_rpm: jax.Array
-
-    def listed(self):
-        """One dict per valid peak (concrete only)."""
-        out = []
-        for i, ok in enumerate(np.asarray(self.valid)):
-            if ok:
-                g = lambda a, i=i: float(np.asarray(a)[i])
-                out.append(
-                    dict(
-                        rpm=g(self.rpm),
-                        amplitude_m=g(self.amplitude),
-                        n1_rpm=g(self.n1_rpm),
-                        n2_rpm=g(self.n2_rpm),
-                        amplification_factor=g(self.amplification_factor),
-                        position=POSITIONS[int(np.asarray(self.position)[i])],
-                        required_margin_pct=g(self.required_margin_pct),
-                        actual_margin_pct=g(self.actual_margin_pct),
-                        passes=bool(np.asarray(self.passes)[i]),
-                    )
-                )
-        return out
-
-
-def _curve_fn(rotor, U, probe_node, of):
-    """p(Omega): the squared run-up curve at the probe (|X|^2, |Y|^2 or major^2)."""
-    if rotor.speed_dependent:
-        sd = speed_dependent_factors(rotor, "general")  # matrices without the tables, once
-
-        def matrices(w):
-            s = sd.matrices(rad_s_to_rpm(w))
-            return (x.astype(complex) for x in (s.M, s.C, s.G, complex_stiffness(s)))
-    else:
-        s = assemble(rotor)
-        fixed = tuple(x.astype(complex) for x in (s.M, s.C, s.G, complex_stiffness(s)))
-        matrices = lambda w: fixed
-    n1 = rotor.plane_size
-
-    def p(w):
-        M, C, G, K = matrices(w)
-        Q = jnp.linalg.solve(K - w**2 * M + 1j * w * (C + w * G), w**2 * U)
-        X, Y = Q[2 * probe_node], Q[n1 + 2 * probe_node]
-        if of == "x":
-            return jnp.real(X * jnp.conj(X))
-        if of == "y":
-            return jnp.real(Y * jnp.conj(Y))
-        return orbit_of(X, Y).major ** 2
-
-    return p
-
-
-def _derivs(p, w):
-    d1 = jax.grad(p)
-    return p(w), d1(w), jax.grad(d1)(w)
-
-
-@partial(jax.jit, static_argnames=("of", "count"))
-def _margins(rotor, at, kg_m, phase_deg, rpm, probe_node, operating, of, count):
-    fixed = jax.lax.stop_gradient(rotor)
-    U = unbalance_force(rotor, at, kg_m, phase_deg)
-    Uf = jax.lax.stop_gradient(U)
-    pf = _curve_fn(fixed, Uf, probe_node, of)
-    pt = _curve_fn(rotor, U, probe_node, of)
-    w_grid = rpm_to_rad_s(rpm)
-    curve = jnp.sqrt(jax.vmap(pf)(w_grid))
-    pk = _find_peaks(rpm, curve, count, 0.0)
-    S = rpm.shape[0]
-    h = jnp.max(jnp.diff(w_grid))
-
-    def one(idx, valid, r0):
-        # refine the peak: Newton on (1/p)' = 0 (gradient stopped), one traced step
-        def newton(w, pfun):
-            q, q1, q2 = _derivs(pfun, w)
-            q = jnp.maximum(q, 1e-300)
-            h1 = -q1 / q**2
-            h2 = -q2 / q**2 + 2.0 * q1**2 / q**3
-            ok = h2 > 0
-            return jnp.where(ok, -h1 / jnp.where(ok, h2, 1.0), 0.0), ok
-
-        def body(_, w):
-            step, _ = newton(w, pf)
-            return w + jnp.clip(step, -2 * h, 2 * h)
-
-        w = jax.lax.stop_gradient(jax.lax.fori_loop(0, PEAK_NEWTON_STEPS, body, rpm_to_rad_s(r0)))
-        step_f, maximum = newton(w, pf)
-        conv = jnp.abs(step_f) <= 1e-9 * w
-        # the traced step: d1, d2 of h = 1/p at w with the model traced
-        q, q1, q2 = _derivs(pt, w)
-        qf, q1f, q2f = jax.lax.stop_gradient((q, q1, q2))
-        h2f = -q2f / qf**2 + 2.0 * q1f**2 / qf**3
-        h1 = -q1 / q**2
-        wc = w - h1 / jnp.where(maximum, h2f, 1.0)
-        peak = pt(jax.lax.stop_gradient(wc))  # a maximum: its total derivative is the partial one
-        target = 0.5 * peak  # half power: amplitude / sqrt 2
-
-        def half(side):
-            # grid interval bracketing the crossing nearest the peak on this side
-            below = curve**2 < 0.5 * jax.lax.stop_gradient(peak)
-            ids = jnp.arange(S)
-            wcf = jax.lax.stop_gradient(wc)
-            if side < 0:  # [last grid speed below half power left of the peak, the peak]
-                j = jnp.max(jnp.where(below & (w_grid < wcf), ids, -1))
-                ok = j >= 0
-                ends = (w_grid[jnp.maximum(j, 0)], wcf)
-            else:  # [the peak, first grid speed below half power right of it]
-                j = jnp.min(jnp.where(below & (w_grid > wcf), ids, S))
-                ok = j < S
-                ends = (wcf, w_grid[jnp.minimum(j, S - 1)])
-            tf = jax.lax.stop_gradient(target)
-            g = lambda x: pf(x) - tf
-
-            def bis(_, ab):
-                a, b = ab
-                m = 0.5 * (a + b)
-                inside_above = g(m) > 0  # above half power: toward the peak
-                if side < 0:
-                    return jnp.where(inside_above, a, m), jnp.where(inside_above, m, b)
-                return jnp.where(inside_above, m, a), jnp.where(inside_above, b, m)
-
-            a, b = jax.lax.fori_loop(0, HALF_POWER_BISECTIONS, bis, ends)
-            x0 = jax.lax.stop_gradient(0.5 * (a + b))
-            slope = jax.lax.stop_gradient(jax.grad(pf)(x0))
-            ok = ok & (jnp.abs(slope) > 0)
-            return x0 - (pt(x0) - target) / jnp.where(ok, slope, 1.0), ok
-
-        w1, ok1 = half(-1)
-        w2, ok2 = half(1)
-        good = valid & maximum & conv & ok1 & ok2
-        return wc, jnp.sqrt(peak), w1, w2, good
-
-    # padding slots start from a finite speed: their (discarded) values stay finite, so that
-    # reverse-mode derivatives do not meet 0 x NaN
-    start = jnp.where(pk.valid, pk.rpm, rpm[S // 2])
-    wc, amp, w1, w2, good = jax.vmap(one)(jnp.where(pk.valid, pk.index, S // 2), pk.valid, start)
-    nc, n1, n2 = rad_s_to_rpm(wc), rad_s_to_rpm(w1), rad_s_to_rpm(w2)
-    af = nc / jnp.where(good, n2 - n1, 1.0)
-    lo, hi = operating[0], operating[1]
-    position = jnp.where(nc < lo, -1, jnp.where(nc > hi, 1, 0)).astype(jnp.int32)
-    d_below, d_above = (lo - nc) / nc, (nc - hi) / hi
-    nearer = jnp.where(position != 0, position, jnp.where(-d_below < -d_above, -1, 1))
-    actual = 100.0 * jnp.where(position < 0, d_below, jnp.where(position > 0, d_above, jnp.maximum(d_below, d_above)))
-    required = required_margin_pct(af, nearer)
-    nan = jnp.nan
-    return SeparationMargins(
-        rpm=jnp.where(good, nc, nan),
-        amplitude=jnp.where(good, amp, nan),
-        n1_rpm=jnp.where(good, n1, nan),
-        n2_rpm=jnp.where(good, n2, nan),
-        amplification_factor=jnp.where(good, af, nan),
-        position=position,
-        required_margin_pct=jnp.where(good, required, nan),
-        actual_margin_pct=jnp.where(good, actual, nan),
-        passes=good & (actual >= required),
-        valid=good,
-        operating_rpm=operating,
-    )
-
-
-def separation_margins(
-    rotor: Rotor,
-    unbalance: Unbalance | tuple | Sequence[Unbalance | tuple],
-    rpm: ArrayLike,
-    *,
-    probe: float,
-    operating: tuple[float, float],
-    of: str = "major",
-    count: int = 8,
-) -> SeparationMargins:
-    """API 684 amplification factors and separation margins of the unbalance response peaks.
-
-    The run-up curve at `probe` (orbit major semi-axis, or the x or y amplitude) on the grid
-    `rpm` locates the peaks; each is refined by Newton's method on the reciprocal of the
-    squared curve, and its half-power speeds (amplitude = peak / sqrt 2) by bisection in
-    their grid interval; one last traced Newton step of each makes the peak speed, the
-    half-power speeds and AF = Nc / (N2 - N1) differentiable (implicit-function
-    derivatives; jit, vmap and grad work). A peak whose half-power speed is not inside the
-    grid is not valid.
-
-    Arguments:
-        rotor: the model (it needs damping for finite peaks).
-        unbalance: as for `unbalance_response`.
-        rpm: increasing speed grid (rpm), fine enough to separate the peaks.
-        probe: axial position of the probed node (m).
-        operating: (min, max) operating speed range (rpm), 0 < min <= max.
-        of: "major", "x" or "y" (static).
-        count: peak slots returned (static).
-
-    Returns:
-        A `SeparationMargins`.
-    """
-    if of not in ("major", *DIRECTIONS):
-        raise AnalysisError(f"of: must be one of major, x, y, got {of!r}")
-    r = unbalance_response(rotor, unbalance, rpm)  # validates the unbalance and the grid
-    if r.rpm.shape[0] < 3:
-        raise AnalysisError(f"rpm: need at least 3 speeds to find peaks, got {r.rpm.shape[0]}")
-    if is_concrete(r.rpm) and not np.all(np.diff(np.asarray(r.rpm)) > 0):
-        raise AnalysisError("rpm: the speed grid must be strictly increasing for peak finding")
-    try:
-        lo, hi = (float(v) for v in operating)
-    except (TypeError, ValueError):
-        raise AnalysisError(f"operating: expected (min rpm, max rpm), got {operating!r}") from None
-    if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo <= hi):
-        raise AnalysisError(f"operating: expected 0 < min <= max finite (rpm), got {operating!r}")
-    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
-        raise AnalysisError(f"count: must be a positive integer, got {count!r}")
-    probe_node = node_index(rotor.node_positions(), probe, "probe")
-    return _margins(
-        rotor,
-        r.unbalance_at,
-        r.unbalance_kg_m,
-        r.unbalance_phase_deg,
-        r.rpm,
-        jnp.asarray(probe_node),
-        jnp.asarray([lo, hi]),
-        of,
-        int(count),
-    )
-
-
 __all__ = [
     "Orbit",
     "Peaks",
-    "SeparationMargins",
     "Unbalance",
     "UnbalanceResponse",
     "find_peaks",
     "node_index",
     "orbit_of",
-    "required_margin_pct",
-    "separation_margins",
     "unbalance_force",
     "unbalance_response",
 ]

@@ -21,10 +21,11 @@ Method (`peak_speed`):
    h = 1 / p, p = |X|^2 (or major^2, times Omega^(2 power)): the reciprocal of a resonance
    curve is close to a polynomial in Omega, so Newton converges from anywhere on the peak,
    not only from its concave top (each step is clipped to two grid steps). p, p', p'' come
-   from one LU factorisation of D(Omega) = K - Omega^2 M + i Omega (C + Omega G) per step
-   and the derivatives of D Q = Omega^2 U: Q' = D^-1 (F' - D' Q), Q'' = D^-1 (F'' - 2 D' Q'
-   - D'' Q); on the reduced model first, then one step on the full model (which removes the
-   reduction's error: Newton's convergence is quadratic).
+   from one factorisation of D(Omega) = K - Omega^2 M + i Omega (C + Omega G) per step and
+   the derivatives of D Q = Omega^2 U: Q' = D^-1 (F' - D' Q), Q'' = D^-1 (F'' - 2 D' Q'
+   - D'' Q) (on the full model by the forced-response kernel,
+   `rotorjax.forced.synchronous_derivatives`); on the reduced model first, then one step on
+   the full model (which removes the reduction's error: Newton's convergence is quadratic).
 3. differentiate: one last Newton step Omega* = Omega0 - h'(Omega0) / h''(Omega0) on the
    full model from the converged Omega0 (gradient stopped) with the model values traced.
    Its value is Omega0 to rounding; its derivative is exactly the implicit-function
@@ -49,13 +50,12 @@ from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
-import jax.scipy.linalg as jsl
 import numpy as np
 
 from .._compile import compile_bound_jit
 from ..analyses import CIRCLE_TOLERANCE, find_peaks, node_index, orbit_of, unbalance_force
 from ..assembly import assemble, complex_stiffness
-from ..eigen import speed_dependent_factors
+from ..forced import forced_system, synchronous_derivatives
 from ..model import Rotor
 from ..reduction import bearing_dofs, max_size, system_basis
 
@@ -115,17 +115,19 @@ def _unbalance_arrays(spec: PeakSpec, unbalance):
 
 
 class _Curve(NamedTuple):
-    """The run-up curve's system: D(w) = K - w^2 M + i w (C + w G), force w^2 U, probe rows
-    rx, ry (X = rx . Q, Y = ry . Q); M None for speed-dependent bearings (`dynamic` then)."""
+    """The run-up curve's system D(w) Q = w^2 U, D(w) = K - w^2 M + i w (C + w G), probe rows
+    rx, ry (X = rx . Q, Y = ry . Q): the full model's forced-response kernel (`forced`, a
+    `rotorjax.forced.ForcedSystem`, speed tables included), or the matrices of a reduced
+    model (M, C, G, K; `_poles` puts them in pole-residue form)."""
 
-    M: Any
-    C: Any
-    G: Any
-    K: Any
     U: Any
     rx: Any
     ry: Any
-    dynamic: Any = None
+    forced: Any = None
+    M: Any = None
+    C: Any = None
+    G: Any = None
+    K: Any = None
 
 
 def _curve(rotor, spec: PeakSpec, unbalance=None, V=None, system=None) -> _Curve:
@@ -137,20 +139,12 @@ def _curve(rotor, spec: PeakSpec, unbalance=None, V=None, system=None) -> _Curve
     n = rotor.n_dof
     rx = jnp.zeros(n).at[2 * i].set(1.0)
     ry = jnp.zeros(n).at[rotor.plane_size + 2 * i].set(1.0)
-    if rotor.speed_dependent:  # K(Omega), C(Omega) from the bearing tables: D', D'' by forward mode
-        sd = speed_dependent_factors(rotor, "general")
-
-        def dynamic(w):
-            s = sd.matrices(w * (30.0 / jnp.pi))
-            return complex_stiffness(s) - w**2 * s.M + 1j * w * (s.C + w * s.G)
-
-        return _Curve(None, None, None, None, U, rx, ry, dynamic)
+    if V is None:
+        return _Curve(U, rx.astype(complex), ry.astype(complex), forced=forced_system(rotor, system=system))
     s = assemble(rotor) if system is None else system
-    mats = (s.M, s.C, s.G, complex_stiffness(s))
-    if V is not None:
-        mats = tuple(V.T @ x @ V for x in mats)
-        U, rx, ry = V.T @ U, V.T @ rx, V.T @ ry
-    return _Curve(*(x.astype(complex) for x in mats), U, rx.astype(complex), ry.astype(complex))
+    M, C, G, K = ((V.T @ x @ V).astype(complex) for x in (s.M, s.C, s.G, complex_stiffness(s)))
+    U, rx, ry = V.T @ U, V.T @ rx, V.T @ ry
+    return _Curve(U, rx.astype(complex), ry.astype(complex), M=M, C=C, G=G, K=K)
 
 
 def locating_basis(rotor: Rotor, specs: Sequence[PeakSpec], unbalance=None, *, system=None):
@@ -209,20 +203,9 @@ def _pole_xy(P: _Poles, w):
 
 
 def _system_xy(c: _Curve, w):
-    """(X, X', X'', Y, Y', Y'') at the speed w (rad/s): one LU factorisation of D(w)."""
-    if c.dynamic is not None:
-        D = c.dynamic(w)
-        D1 = jax.jacfwd(c.dynamic)(w)
-        D2 = jax.jacfwd(jax.jacfwd(c.dynamic))(w)
-    else:
-        D = c.K - w**2 * c.M + 1j * w * (c.C + w * c.G)
-        D1 = -2.0 * w * c.M + 1j * c.C + 2j * w * c.G
-        D2 = -2.0 * c.M + 2j * c.G
-    U = c.U
-    lu = jsl.lu_factor(D)
-    Q = jsl.lu_solve(lu, w**2 * U)
-    Q1 = jsl.lu_solve(lu, 2.0 * w * U - D1 @ Q)
-    Q2 = jsl.lu_solve(lu, 2.0 * U - 2.0 * (D1 @ Q1) - D2 @ Q)
+    """(X, X', X'', Y, Y', Y'') at the speed w (rad/s): one factorisation of D(w) by the
+    forced-response kernel (`rotorjax.forced.synchronous_derivatives`)."""
+    Q, Q1, Q2 = (q[0] for q in synchronous_derivatives(c.forced, w, c.U))
     return c.rx @ Q, c.rx @ Q1, c.rx @ Q2, c.ry @ Q, c.ry @ Q1, c.ry @ Q2
 
 
@@ -287,14 +270,9 @@ def _grid_curve(c, spec: PeakSpec, omega):
     if isinstance(c, _Poles):
         d = 1.0 / (1j * omega[:, None] - c.lam[None, :])
         X, Y = omega**2 * (d @ c.ax), omega**2 * (d @ c.ay)
-    else:
-
-        def one(w):
-            D = c.dynamic(w) if c.dynamic is not None else c.K - w**2 * c.M + 1j * w * (c.C + w * c.G)
-            Q = jnp.linalg.solve(D, w**2 * c.U)
-            return c.rx @ Q, c.ry @ Q
-
-        X, Y = jax.vmap(one)(omega)
+    else:  # the full model: every speed in one call of the forced-response kernel
+        Q = c.forced.operator(omega, omega).solve((omega**2)[:, None, None] * c.U[None, :, None])[..., 0]
+        X, Y = Q @ c.rx, Q @ c.ry
     f = omega**spec.power
     if spec.of == "x":
         return f * jnp.abs(X)

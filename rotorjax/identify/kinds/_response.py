@@ -23,7 +23,7 @@ import numpy as np
 
 from ...analyses import complex_magnitude as _abs
 from ...analyses import complex_phase as _angle
-from ._solve import is_bordered, solve
+from ...forced import is_bordered, solve
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -37,7 +37,8 @@ class ResponsePlan:
         index: per curve, its points' positions in `omega`.
         probe_node: per curve, the probed node.
         unbalance_node: per study unbalance, its node, (U,).
-        banded: the node-by-node solve applies (`_solve.is_bordered`).
+        banded: the node-by-node solve applies (`rotorjax.forced.is_bordered`; the kernel
+            takes it where it pays, `ForcedSystem.uses_banded`).
     """
 
     curves: tuple
@@ -118,7 +119,7 @@ def bases(rotor, p: ResponsePlan):
     unit = jnp.zeros((rotor.n_dof, at.shape[0]), complex).at[2 * at, cols].set(1.0)
     unit = unit.at[n1 + 2 * at, cols].set(-1j)
     F = (w**2)[:, None, None] * unit[None]
-    Q = solve(rotor, w, w, F, banded=p.banded)  # (S, N, U [+ trial nodes])
+    Q = solve(rotor, w, w, F)  # (S, N, U [+ trial nodes])
     out = []
     for k, (c, idx, node) in enumerate(zip(p.curves, p.index, p.probe_node)):
         f = (1j * w[idx]) ** c.power
@@ -141,7 +142,7 @@ def frf_rows(rotor, p: ResponsePlan, f, dofs):
     w = jnp.asarray(f.omega)
     F = jnp.zeros((w.shape[0], rotor.n_dof, 1), complex).at[:, dofs[0], 0].set(1.0)
     spin = jnp.full(w.shape, f.rpm * np.pi / 30.0)
-    Q = solve(rotor, w, spin, F, banded=p.banded)
+    Q = solve(rotor, w, spin, F)
     H = (1j * w) ** f.power * Q[:, dofs[1], 0]
     return rows(f, H)
 

@@ -5,8 +5,8 @@ speed (default 0, the stopped rotor), read from a CSV file with the header `hz,r
 The prediction is the transfer function from a unit force at `input = {at, direction}` to the
 motion at `output = {at, direction}`: the receptance H(w) = [(K - w^2 M + i w (C + Omega G))^-1]
 (m/N), times i w for mobility (m/s per N) or -w^2 for accelerance (m/s^2 per N), computed
-directly from the assembled matrices by the block-tridiagonal solve of `_solve` (all
-frequencies at once; exact, no modal truncation).
+directly from the assembled matrices by the forced-response kernel `rotorjax.forced` (all
+frequencies at once, node by node; exact, no modal truncation).
 
 Residuals, per frequency: the complex logarithm of predicted / measured, as for run-up curves
 (`rotorjax.identify.kinds.response_curve`, where the reasons are given): ln|H_p| - ln|H_m|
