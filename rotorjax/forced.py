@@ -467,6 +467,11 @@ def synchronous_derivatives(fs: ForcedSystem, omega: ArrayLike, U: ArrayLike) ->
     D'' = -2 M + 2 i G in closed form (the speed-dependent supports' blocks by forward mode).
     """
     w = jnp.atleast_1d(jnp.asarray(omega, dtype=float))
+    if not fs.tables and not fs.uses_banded(w.shape[0]):
+        # dense without tables: per point, unbatched (at one point, the run-up peaks' Newton
+        # steps, the very operations and rounding the solve had before this kernel)
+        one = lambda x: _dense_derivatives(*fs.parts, x, jnp.asarray(U, dtype=complex))
+        return tuple(q[None] for q in one(w[0])) if w.shape[0] == 1 else jax.vmap(one)(w)
     one = jnp.ones_like(w)
     D = fs.combine(one, -(w**2), 1j * w, 1j * w**2)
     D1 = fs.combine(None, -2.0 * w, 1j * one, 2j * w)
@@ -483,6 +488,18 @@ def synchronous_derivatives(fs: ForcedSystem, omega: ArrayLike, U: ArrayLike) ->
     Q1 = lu.solve(2.0 * ws * U - D1.matvec(Q))
     Q2 = lu.solve(2.0 * U - 2.0 * D1.matvec(Q1) - D2.matvec(Q))
     return Q[..., 0], Q1[..., 0], Q2[..., 0]
+
+
+def _dense_derivatives(K, M, C, G, w, U):
+    """`synchronous_derivatives` at one speed w of dense matrices (N, N): (Q, Q', Q''), each (N,)."""
+    D = dynamic_stiffness(K, M, C, G, w, w)
+    D1 = -2.0 * w * M + 1j * C + 2j * w * G
+    D2 = -2.0 * M + 2j * G
+    lu = jsl.lu_factor(D)
+    Q = jsl.lu_solve(lu, w**2 * U)
+    Q1 = jsl.lu_solve(lu, 2.0 * w * U - D1 @ Q)
+    Q2 = jsl.lu_solve(lu, 2.0 * U - 2.0 * (D1 @ Q1) - D2 @ Q)
+    return Q, Q1, Q2
 
 
 __all__ = [

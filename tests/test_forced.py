@@ -168,7 +168,7 @@ def test_factor_and_matvec(name):
         assert np.max(np.linalg.norm(np.asarray(op.matvec(Q)) - DQ, axis=(1, 2)) / norm) < 1e-15
 
 
-@pytest.mark.parametrize("name", ["speed table", "loss factor"])
+@pytest.mark.parametrize("name", ["bearings", "speed table", "loss factor"])
 def test_synchronous_derivatives_match_central_differences(name):
     """Q' and Q'' of D(w, w) Q = w^2 U (closed-form D', D''; the tables' blocks by forward
     mode) against central differences of Q and Q' (h = 1e-5 w: truncation ~1e-10, roundoff
