@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from .._errors import RotorjaxError
 
 #: subcommand modules, each with `register(subparsers)`; a module's commands set `func`
-COMMAND_MODULES = ["._core", "._response", "._identify", "._design", "._scale", "._frf", "._convert"]
+COMMAND_MODULES = ["._core", "._response", "._identify", "._design", "._fleet", "._scale", "._frf", "._convert"]
 
 
 class _Parser(argparse.ArgumentParser):

@@ -21,6 +21,8 @@ Pieces (each usable alone):
 * the posterior: `posterior` (NUTS in the fit's coordinates, numpyro; `Posterior`, `RESULTS`),
   `posterior_log_density`, `PosteriorOptions` (the study's `[posterior]` table);
 * studies: `load_study` (TOML config), `identify`, reports `text`, `to_json`, `plots`;
+* fleets: `fleet` (many machines of one design from their records, batched; drift between
+  records; `Fleet`, `MachineFit`, `RecordFit`, `Drift`, `FleetError`; docs/fleet.md);
 * test design: `load_candidates` (a candidate file), `design` (greedy D-optimal choice of
   what to measure next), `verify` (the chosen design checked by simulation).
 
@@ -52,6 +54,10 @@ from ._fit import (
     levenberg_marquardt,
     starting_points,
 )
+from ._fleet import fleet
+from ._fleet_fit import RecordFit
+from ._fleet_manifest import FleetError
+from ._fleet_report import Drift, Fleet, MachineFit
 from ._global import (
     EDGE,
     chi2_quantile,
@@ -119,11 +125,15 @@ __all__ = [
     "Candidate",
     "ConfigError",
     "Design",
+    "Drift",
     "FitOptions",
     "FitResult",
+    "Fleet",
+    "FleetError",
     "Identification",
     "Layout",
     "LevenbergMarquardtState",
+    "MachineFit",
     "Measurement",
     "PairingError",
     "Parameter",
@@ -132,6 +142,7 @@ __all__ = [
     "Posterior",
     "PosteriorOptions",
     "Problem",
+    "RecordFit",
     "Step",
     "Study",
     "Transform",
@@ -156,6 +167,7 @@ __all__ = [
     "exp_transform",
     "fit",
     "fit_basis",
+    "fleet",
     "identify",
     "interval",
     "jacobian",
