@@ -203,54 +203,144 @@ def reference(template: Template, key, rec, measurements, quiet=True):
     return template.references[key]
 
 
-_PROGRAMS = {}  # Problem -> compiled helpers (vmapped starts, Jacobians)
+_PROGRAMS = {}  # Problem -> compiled helpers (the batched search, Jacobians)
+
+#: (record, candidate) pairs per call of the compiled screening programs
+SCREEN_BATCH = 256
+#: coordinate scans: points per scan, half-width in the bound fraction q (each fitted value
+#: between its bounds as q in (0, 1)), and sweeps over the coordinates
+SCAN_POINTS = 41
+SCAN_HALF_WIDTH = 0.08
+SCAN_SWEEPS = 2
+
+
+def _logit(q):
+    return np.log(q) - np.log1p(-q)
+
+
+def _sigmoid(u):
+    return 1.0 / (1.0 + np.exp(-u))
+
+
+class _Search:
+    """The run-up search of `kinds._search` batched over records, with the unbalances
+    eliminated by variable projection (the projected problem has only the support values).
+
+    A run-up curve's loss has a basin a few percent wide around each peak's true speed (a
+    predicted peak beside the measured one sees a wrong minimum across a ridge), narrower
+    than a fleet's machine-to-machine scatter; neither the shape's reference optimum nor a
+    Latin hypercube over the bounds lands in it reliably. Per record therefore:
+
+    1. two centres: the reference's optimum, and the best of the search's Latin hypercube over
+       the bounds for this record (one compiled program over records x candidates);
+    2. around each centre, coordinate scans: `SCAN_SWEEPS` sweeps over the values, each a
+       grid of `SCAN_POINTS` points within +-`SCAN_HALF_WIDTH` of the bound fraction,
+       moving to the grid's best (every record and centre in one program per coordinate);
+       the basins of the peaks are nearly separate coordinates, which is what makes this work;
+    3. a projected Levenberg-Marquardt fit from both (thinned curves), the better per record;
+    4. the full-curve start with its unbalances solved linearly.
+    """
+
+    def __init__(self, problem, found):
+        _gone, kept, cols = found
+        self.kept, self.cols = np.asarray(kept), cols
+        self.thin = _search._thinned(problem, make_problem)
+        ev, res = _search._projected(self.thin, cols, kept)
+        self.residuals = res
+
+        def loss(u_kept, data):
+            r = res(u_kept, data)
+            return r @ r
+
+        per_record = {"hz": 0, "pairing": None}
+        # shared (C, k) candidates x (N records) -> (N, C) losses
+        self.screen = jax.jit(jax.vmap(jax.vmap(loss, in_axes=(0, None)), in_axes=(None, per_record)))
+        # per-record (N, C, k) candidates -> (N, C) losses
+        self.screen_each = jax.jit(jax.vmap(jax.vmap(loss, in_axes=(0, None)), in_axes=(0, per_record)))
+        self.values = jax.jit(jax.vmap(lambda u, d: ev(u, d)[1:], in_axes=(0, per_record)))
+
+    def thin_rows(self, measurements, rotor, unbalances):
+        return np.asarray(make_plan(_search.thinned_measurements(measurements), rotor, unbalances).measured)
+
+    def _losses(self, fn, cands, data, n, shared):
+        """fn over candidates in slices of about SCREEN_BATCH (record, candidate) pairs."""
+        c = cands.shape[0] if shared else cands.shape[1]
+        step = max(1, SCREEN_BATCH // n)
+        axis = 0 if shared else 1
+        pad = np.concatenate([cands, np.repeat(np.take(cands, [-1], axis=axis), (-c) % step, axis=axis)], axis=axis)
+        parts = [
+            np.asarray(fn(jnp.asarray(np.take(pad, np.arange(i, i + step), axis=axis)), data))
+            for i in range(0, pad.shape[axis], step)
+        ]
+        loss = np.concatenate(parts, axis=1)[:, :c]
+        return np.where(np.isfinite(loss), loss, np.inf)
+
+    def starts(self, problem, u_ref, thin_hz, pairing, seed=0):
+        """(N, P) starts of the full fit, one per record (thinned rows `thin_hz` (N, rows))."""
+        par = problem.parameterisation
+        k = len(self.kept)
+        n = thin_hz.shape[0]
+        tpair = jax.tree_util.tree_map(jnp.asarray, pairing)
+        data = {"hz": jnp.asarray(thin_hz), "pairing": tpair}
+        if k:
+            rng = np.random.default_rng(seed)
+            q = _search._latin_hypercube(_search.screen_size(problem), k, rng)
+            lhs = _logit(q)
+            loss = self._losses(self.screen, lhs, data, n, shared=True)
+            ref = np.asarray(u_ref)[self.kept]
+            centres = np.stack([np.broadcast_to(ref, (n, k)), lhs[np.argmin(loss, axis=1)]], axis=1)  # (N, 2, k)
+            centres = centres.reshape(2 * n, k)
+            data2 = {"hz": jnp.asarray(np.repeat(thin_hz, 2, axis=0)), "pairing": tpair}
+            offsets = np.linspace(-SCAN_HALF_WIDTH, SCAN_HALF_WIDTH, SCAN_POINTS)
+            for _ in range(SCAN_SWEEPS):
+                for j in range(k):
+                    qc = _sigmoid(centres[:, j])
+                    grid = np.clip(qc[:, None] + offsets[None], 1e-4, 1 - 1e-4)  # (2N, G)
+                    cands = np.repeat(centres[:, None], SCAN_POINTS, axis=1)
+                    cands[:, :, j] = _logit(grid)
+                    loss = self._losses(self.screen_each, cands, data2, 2 * n, shared=False)
+                    centres = cands[np.arange(2 * n), np.argmin(loss, axis=1)]
+            batch = {
+                "hz": data2["hz"],
+                "pairing": jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (2 * n, *a.shape)), tpair),
+            }
+            opts = FitOptions(tolerance=1e-8, max_iterations=100, quiet=True)
+            res = fit(self.residuals, jnp.asarray(centres), batch, self.thin.n_data, options=opts)
+            u_loc = np.asarray(res.u).reshape(n, 2, k)
+            l_loc = np.asarray(res.loss).reshape(n, 2)
+            best = np.argmin(np.where(np.isfinite(l_loc), l_loc, np.inf), axis=1)
+            u_kept = u_loc[np.arange(n), best]
+        else:
+            u_kept = np.zeros((n, 0))
+        got = self.values(jnp.asarray(u_kept), data)
+        xs, kgs, phs = (np.asarray(a) for a in got)
+        U = np.repeat(np.asarray(u_ref)[None], n, axis=0)
+        for i in range(n):
+            x = np.array(xs[i])
+            ok = np.all(np.isfinite(x))
+            for (a, b), g, p in zip(self.cols, kgs[i], phs[i]):
+                lo, hi = par.parameters[b].lower, par.parameters[b].upper
+                p = p + 360.0 * max(np.ceil((lo - p) / 360.0), 0.0) - 360.0 * max(np.ceil((p - hi) / 360.0), 0.0)
+                x[a], x[b] = g, min(max(p, lo + 1e-9 * (hi - lo)), hi - 1e-9 * (hi - lo))
+                ok = ok and np.isfinite(g) and np.isfinite(p)
+            if ok:
+                U[i] = np.asarray(par.init(x))
+        return U
 
 
 def _programs(problem):
     if problem in _PROGRAMS:
         return _PROGRAMS[problem]
-    par = problem.parameterisation
     found = _search._unbalance_columns(problem)
-    starts = None
+    search = None
     if found is not None and problem.plan.response is not None and problem.plan.response.phased:
-        _, kept, cols = found
-        ev, _ = _search._projected(problem, cols, kept)
-        kept = np.asarray(kept)
-
-        def one(u_ref, data):
-            _, x, kg, ph = ev(u_ref[kept], data)
-            return x, kg, ph
-
-        starts = (jax.jit(jax.vmap(one, in_axes=(None, 0))), cols)
+        search = _Search(problem, found)
     full = problem.full_model
     jac = jax.jit(jax.vmap(jax.jacfwd(full.residuals_z)))
     res = jax.jit(jax.vmap(full.residuals_z))
-    nat = jax.jit(jax.vmap(par.natural_from_u))
-    _PROGRAMS[problem] = (starts, jac, res, nat)
+    nat = jax.jit(jax.vmap(problem.parameterisation.natural_from_u))
+    _PROGRAMS[problem] = (search, jac, res, nat)
     return _PROGRAMS[problem]
-
-
-def _start_points(problem, u_ref, data):
-    """(N, P) starts: the reference with each record's unbalances solved linearly."""
-    starts, *_ = _programs(problem)
-    n = data["hz"].shape[0]
-    U = np.repeat(np.asarray(u_ref)[None], n, axis=0)
-    if starts is None:
-        return U
-    fn, cols = starts
-    xs, kgs, phs = (np.asarray(a) for a in fn(jnp.asarray(u_ref), data))
-    par = problem.parameterisation
-    for i in range(n):
-        x = np.array(xs[i])
-        ok = np.all(np.isfinite(x))
-        for (a, b), g, p in zip(cols, kgs[i], phs[i]):
-            lo, hi = par.parameters[b].lower, par.parameters[b].upper
-            p = p + 360.0 * max(np.ceil((lo - p) / 360.0), 0.0) - 360.0 * max(np.ceil((p - hi) / 360.0), 0.0)
-            x[a], x[b] = g, min(max(p, lo + 1e-9 * (hi - lo)), hi - 1e-9 * (hi - lo))
-            ok = ok and np.isfinite(g) and np.isfinite(p)
-        if ok:
-            U[i] = np.asarray(par.init(x))
-    return U
 
 
 def _padded(n):
@@ -275,7 +365,12 @@ def fit_group(template: Template, key, items, options: FitOptions, *, search=Tru
         "hz": jnp.asarray(hz),
         "pairing": jax.tree_util.tree_map(lambda a: jnp.broadcast_to(jnp.asarray(a), (N, *np.shape(a))), pairing),
     }
-    U0 = _start_points(problem, u_ref, data)
+    search_ = _programs(problem)[0]
+    if search_ is None:  # no unbalance to project away: every record from the reference
+        U0 = np.repeat(np.asarray(u_ref)[None], N, axis=0)
+    else:
+        rows = [search_.thin_rows(ms, template.study.rotor, param.unbalances) for _, ms, _ in items]
+        U0 = search_.starts(problem, u_ref, np.stack(rows + [rows[-1]] * (N - n)), pairing)
     res = jax.block_until_ready(
         fit(
             problem.residuals_u, jnp.asarray(U0), data, problem.n_data, options=dataclasses.replace(options, quiet=True)

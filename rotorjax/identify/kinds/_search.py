@@ -74,10 +74,10 @@ def _unbalance_columns(problem):
     return gone, kept, cols
 
 
-def _thinned(problem, make_problem):
-    """The problem on every THIN-th point of each curve (the spectral measurements kept)."""
+def thinned_measurements(measurements) -> list:
+    """The measurements with every THIN-th point of each run-up curve (the others as they are)."""
     ms = []
-    for m in problem.measurements:
+    for m in measurements:
         if getattr(m, "excitation", None) == "unbalance" and m.points >= 3 * THIN:
             keep = slice(None, None, THIN)
             m = dataclasses.replace(
@@ -88,7 +88,12 @@ def _thinned(problem, make_problem):
                 sigma_log=m.sigma_log[keep],
             )
         ms.append(m)
-    return make_problem(problem.rotor, problem.parameterisation, ms)
+    return ms
+
+
+def _thinned(problem, make_problem):
+    """The problem on every THIN-th point of each curve (the spectral measurements kept)."""
+    return make_problem(problem.rotor, problem.parameterisation, thinned_measurements(problem.measurements))
 
 
 def _projected(problem, cols, kept):
