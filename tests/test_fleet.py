@@ -161,7 +161,9 @@ def test_resume_fits_only_the_missing_machines(synth, fitted, tmp_path):
         assert a.name == b.name and a.flagged == b.flagged
         for ra, rb in zip(a.records, b.records):
             assert rb.values == pytest.approx(ra.values, rel=1e-9)
-    assert len(list((again / "chunks").glob("*.json"))) == 3
+    # the refitted chunk is written after the kept ones, which stay as they were
+    assert sorted(f.name for f in (again / "chunks").glob("*.json")) == ["0000.json", "0002.json", "0003.json"]
+    assert (again / "chunks" / "0002.json").read_text() == (out / "chunks" / "0002.json").read_text()
 
 
 def _write(p: Path, text: str) -> Path:

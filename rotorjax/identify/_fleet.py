@@ -180,7 +180,8 @@ def fleet(
     todo = [(n, rs) for n, rs in man.machines if n not in done]
     chunks = [todo[i : i + chunk] for i in range(0, len(todo), chunk)]
     pad = max((sum(len(rs) for _, rs in ch) for ch in chunks), default=1)  # one batch shape per run
-    first = len(_chunk_files(out)) if out is not None else 0
+    # new chunks after the highest number there (a resumed run never overwrites a kept chunk)
+    first = max((int(f.stem) + 1 for f in _chunk_files(out)), default=0) if out is not None else 0
     progress = _Progress(len(man.machines), quiet)
     progress.add([r for rs in done.values() for r in rs])
     results = dict(done)
