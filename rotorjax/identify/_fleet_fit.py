@@ -7,10 +7,9 @@ multi-start puts starts there, a fleet puts records there. Per shape:
 
 1. a reference: the full single-machine identification (`identify`: the global search) of
    the first record of that shape, done once;
-2. per record, a start at the reference's optimum with the unbalances solved linearly for the
-   record's own curves (the variable projection of `rotorjax.identify.kinds._search`, one
-   vmapped call): a machine's unbalance (amount and phase) is its own, its supports near
-   the design's;
+2. per record, its own start by the run-up search batched over the records (`_Search`:
+   the unbalances eliminated by variable projection, a shared screening, coordinate scans
+   around two centres, a projected fit), every step one vmapped program;
 3. one compiled Levenberg-Marquardt loop over all records of a chunk (padded to a power of
    two, so that chunks share the program), then one vmapped Jacobian for the Laplace
    covariance of every record;
