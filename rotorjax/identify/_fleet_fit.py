@@ -207,10 +207,16 @@ _PROGRAMS = {}  # Problem -> compiled helpers (the batched search, Jacobians)
 #: (record, candidate) pairs per call of the compiled screening programs
 SCREEN_BATCH = 256
 #: coordinate scans: points per scan, half-width in the bound fraction q (each fitted value
-#: between its bounds as q in (0, 1)), and sweeps over the coordinates
+#: between its bounds as q in (0, 1)), and sweeps over the coordinates of a record's own scans
 SCAN_POINTS = 41
 SCAN_HALF_WIDTH = 0.08
 SCAN_SWEEPS = 2
+#: a record's projected fit is a start when its chi-square per row is at most this (a record in
+#: a false minimum of a run-up curve has tens to hundreds)
+PROJECTED_ACCEPT = 2.0
+#: iterations of a projected fit (from a start in its basin it takes 5-15; the vmapped loop
+#: runs until its slowest member stops)
+PROJECTED_ITERATIONS = 40
 
 
 def _logit(q):
@@ -226,17 +232,22 @@ class _Search:
     eliminated by variable projection (the projected problem has only the support values).
 
     A run-up curve's loss has a basin a few percent wide around each peak's true speed (a
-    predicted peak beside the measured one sees a wrong minimum across a ridge), narrower
-    than a fleet's machine-to-machine scatter; neither the shape's reference optimum nor a
-    Latin hypercube over the bounds lands in it reliably. Per record therefore:
+    predicted peak beside the measured one sees a false minimum across a ridge), narrower
+    than a fleet's machine-to-machine scatter: neither the shape's reference optimum nor a
+    Latin hypercube over the bounds lands in it reliably. Per chunk of records:
 
-    1. two centres: the reference's optimum, and the best of the search's Latin hypercube over
-       the bounds for this record (one compiled program over records x candidates);
-    2. around each centre, coordinate scans: `SCAN_SWEEPS` sweeps over the values, each a
-       grid of `SCAN_POINTS` points within +-`SCAN_HALF_WIDTH` of the bound fraction,
-       moving to the grid's best (every record and centre in one program per coordinate);
-       the basins of the peaks are nearly separate coordinates, which is what makes this work;
-    3. a projected Levenberg-Marquardt fit from both (thinned curves), the better per record;
+    1. shared designs (their models do not depend on the record, so each costs one forced
+       response per candidate for the whole chunk, vmap batching only what depends on the
+       data): the search's Latin hypercube over the bounds, and a coordinate scan around the
+       reference's optimum (`SCAN_POINTS` points within +-`SCAN_HALF_WIDTH` of each value's
+       bound fraction, the others held);
+    2. per record a start: the reference with every coordinate moved to its own scan's best
+       for this record (the peaks' basins are nearly separate coordinates: a stiffness per
+       peak), and a projected Levenberg-Marquardt fit from it on the thinned curves;
+    3. a record whose projected chi-square per row is above `PROJECTED_ACCEPT`: a projected fit
+       from its best Latin-hypercube point; if still above, its own coordinate scans
+       (`SCAN_SWEEPS` sweeps from the better point, moving to each scan's best) and another
+       projected fit;
     4. the full-curve start with its unbalances solved linearly.
     """
 
@@ -262,9 +273,10 @@ class _Search:
         return np.asarray(make_plan(_search.thinned_measurements(measurements), rotor, unbalances).measured)
 
     def _losses(self, fn, cands, data, n, shared):
-        """fn over candidates in slices of about SCREEN_BATCH (record, candidate) pairs."""
+        """fn over candidates in slices of about SCREEN_BATCH (record, candidate) pairs (shared
+        candidates: SCREEN_BATCH candidates a call)."""
         c = cands.shape[0] if shared else cands.shape[1]
-        step = max(1, SCREEN_BATCH // n)
+        step = min(c, SCREEN_BATCH if shared else max(1, SCREEN_BATCH // n))
         axis = 0 if shared else 1
         pad = np.concatenate([cands, np.repeat(np.take(cands, [-1], axis=axis), (-c) % step, axis=axis)], axis=axis)
         parts = [
@@ -274,41 +286,70 @@ class _Search:
         loss = np.concatenate(parts, axis=1)[:, :c]
         return np.where(np.isfinite(loss), loss, np.inf)
 
+    def _projected_fit(self, u0, hz, tpair):
+        """Projected fits from u0 (M, k) on rows hz (M, rows): (u (M, k), loss (M,))."""
+        m = u0.shape[0]
+        batch = {
+            "hz": jnp.asarray(hz),
+            "pairing": jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (m, *a.shape)), tpair),
+        }
+        opts = FitOptions(tolerance=1e-8, max_iterations=PROJECTED_ITERATIONS, quiet=True)
+        res = fit(self.residuals, jnp.asarray(u0), batch, self.thin.n_data, options=opts)
+        loss = np.asarray(res.loss)
+        return np.asarray(res.u), np.where(np.isfinite(loss), loss, np.inf)
+
+    def _grid(self, centres, j, offsets):
+        """(M, G, k): each centre with coordinate j on the grid (bound fraction +- offsets)."""
+        grid = np.clip(_sigmoid(centres[:, j])[:, None] + offsets[None], 1e-4, 1 - 1e-4)
+        cands = np.repeat(centres[:, None], len(offsets), axis=1)
+        cands[:, :, j] = _logit(grid)
+        return cands
+
     def starts(self, problem, u_ref, thin_hz, pairing, seed=0):
-        """(N, P) starts of the full fit, one per record (thinned rows `thin_hz` (N, rows))."""
+        """(N, P) starts of the full fit, one per record (thinned rows `thin_hz` (N, rows)), and
+        the number of records that needed their own scans."""
         par = problem.parameterisation
         k = len(self.kept)
         n = thin_hz.shape[0]
         tpair = jax.tree_util.tree_map(jnp.asarray, pairing)
         data = {"hz": jnp.asarray(thin_hz), "pairing": tpair}
+        scanned = 0
         if k:
-            rng = np.random.default_rng(seed)
-            q = _search._latin_hypercube(_search.screen_size(problem), k, rng)
-            lhs = _logit(q)
-            loss = self._losses(self.screen, lhs, data, n, shared=True)
             ref = np.asarray(u_ref)[self.kept]
-            centres = np.stack([np.broadcast_to(ref, (n, k)), lhs[np.argmin(loss, axis=1)]], axis=1)  # (N, 2, k)
-            centres = centres.reshape(2 * n, k)
-            data2 = {"hz": jnp.asarray(np.repeat(thin_hz, 2, axis=0)), "pairing": tpair}
             offsets = np.linspace(-SCAN_HALF_WIDTH, SCAN_HALF_WIDTH, SCAN_POINTS)
-            for _ in range(SCAN_SWEEPS):
-                for j in range(k):
-                    qc = _sigmoid(centres[:, j])
-                    grid = np.clip(qc[:, None] + offsets[None], 1e-4, 1 - 1e-4)  # (2N, G)
-                    cands = np.repeat(centres[:, None], SCAN_POINTS, axis=1)
-                    cands[:, :, j] = _logit(grid)
-                    loss = self._losses(self.screen_each, cands, data2, 2 * n, shared=False)
-                    centres = cands[np.arange(2 * n), np.argmin(loss, axis=1)]
-            batch = {
-                "hz": data2["hz"],
-                "pairing": jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (2 * n, *a.shape)), tpair),
-            }
-            opts = FitOptions(tolerance=1e-8, max_iterations=100, quiet=True)
-            res = fit(self.residuals, jnp.asarray(centres), batch, self.thin.n_data, options=opts)
-            u_loc = np.asarray(res.u).reshape(n, 2, k)
-            l_loc = np.asarray(res.loss).reshape(n, 2)
-            best = np.argmin(np.where(np.isfinite(l_loc), l_loc, np.inf), axis=1)
-            u_kept = u_loc[np.arange(n), best]
+            # 1. shared designs: the Latin hypercube, and the scans around the reference
+            q = _search._latin_hypercube(_search.screen_size(problem), k, np.random.default_rng(seed))
+            lhs = _logit(q)
+            scans = [self._grid(ref[None], j, offsets)[0] for j in range(k)]  # k x (G, k)
+            loss = self._losses(self.screen, np.concatenate([lhs, *scans]), data, n, shared=True)
+            best_lhs = lhs[np.argmin(loss[:, : len(lhs)], axis=1)]
+            moved = np.repeat(ref[None], n, axis=0)
+            for j in range(k):
+                part = loss[:, len(lhs) + j * SCAN_POINTS : len(lhs) + (j + 1) * SCAN_POINTS]
+                moved[:, j] = scans[j][np.argmin(part, axis=1), j]
+            # 2. a projected fit from the scans' start
+            u_kept, l_kept = self._projected_fit(moved, thin_hz, tpair)
+            limit = PROJECTED_ACCEPT * self.thin.n_data
+            # 3. the records still in a false minimum: from their best Latin-hypercube point,
+            # then their own coordinate scans from the better of the two
+            bad = np.nonzero(l_kept > limit)[0]
+            if len(bad):
+                u3, l3 = self._projected_fit(best_lhs[bad], thin_hz[bad], tpair)
+                better = l3 < l_kept[bad]
+                u_kept[bad[better]], l_kept[bad[better]] = u3[better], l3[better]
+                bad = np.nonzero(l_kept > limit)[0]
+            scanned = len(bad)
+            if scanned:
+                centres = u_kept[bad]
+                sub = {"hz": jnp.asarray(thin_hz[bad]), "pairing": tpair}
+                for _ in range(SCAN_SWEEPS):
+                    for j in range(k):
+                        cands = self._grid(centres, j, offsets)
+                        ls = self._losses(self.screen_each, cands, sub, len(bad), shared=False)
+                        centres = cands[np.arange(len(bad)), np.argmin(ls, axis=1)]
+                u3, l3 = self._projected_fit(centres, thin_hz[bad], tpair)
+                better = l3 < l_kept[bad]
+                u_kept[bad[better]] = u3[better]
         else:
             u_kept = np.zeros((n, 0))
         got = self.values(jnp.asarray(u_kept), data)
@@ -324,7 +365,7 @@ class _Search:
                 ok = ok and np.isfinite(g) and np.isfinite(p)
             if ok:
                 U[i] = np.asarray(par.init(x))
-        return U
+        return U, scanned
 
 
 def _programs(problem):
@@ -369,7 +410,7 @@ def fit_group(template: Template, key, items, options: FitOptions, *, search=Tru
         U0 = np.repeat(np.asarray(u_ref)[None], N, axis=0)
     else:
         rows = [search_.thin_rows(ms, template.study.rotor, param.unbalances) for _, ms, _ in items]
-        U0 = search_.starts(problem, u_ref, np.stack(rows + [rows[-1]] * (N - n)), pairing)
+        U0, _scanned = search_.starts(problem, u_ref, np.stack(rows + [rows[-1]] * (N - n)), pairing)
     res = jax.block_until_ready(
         fit(
             problem.residuals_u, jnp.asarray(U0), data, problem.n_data, options=dataclasses.replace(options, quiet=True)

@@ -1,0 +1,7 @@
+"""`python -m rotorjax ...`: the `rotorjax` command."""
+
+import sys
+
+from rotorjax.cli import main
+
+sys.exit(main())
