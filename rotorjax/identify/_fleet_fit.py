@@ -389,8 +389,10 @@ def _padded(n):
 
 def fit_group(template: Template, key, items, options: FitOptions, *, search=True, pad_to=1) -> list:
     """RecordFits of records of one shape, `items` [(RecordSpec, measurements, rows)], fitted
-    as one vmapped batch from the shape's reference (padded to a power of two, at least
-    `pad_to`: chunks of one run share the compiled loop)."""
+    as one vmapped batch (padded to a power of two, at least `pad_to`: chunks of one run share
+    the compiled loop), each record from its own start (`_Search.starts`; the shape's
+    reference where no unbalance is fitted with a phased curve: the spectral kinds' losses are
+    smooth in the supports)."""
     problem = template.problem(key, items[0][1])
     param = problem.parameterisation
     u_ref, ref, ref_rec = reference(template, key, items[0][0], items[0][1])
