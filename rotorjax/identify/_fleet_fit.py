@@ -296,7 +296,7 @@ class _Search:
         opts = FitOptions(tolerance=1e-8, max_iterations=PROJECTED_ITERATIONS, quiet=True)
         res = fit(self.residuals, jnp.asarray(u0), batch, self.thin.n_data, options=opts)
         loss = np.asarray(res.loss)
-        return np.asarray(res.u), np.where(np.isfinite(loss), loss, np.inf)
+        return np.array(res.u), np.where(np.isfinite(loss), loss, np.inf)  # writable copies
 
     def _grid(self, centres, j, offsets):
         """(M, G, k): each centre with coordinate j on the grid (bound fraction +- offsets)."""
