@@ -8,6 +8,7 @@ Ray is not installed: it is an optional extra)."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 import shutil
@@ -109,6 +110,14 @@ def test_drift_test_numbers():
     assert not d[0].significant  # 2.4 < z_crit(0.01, 2) = 2.807
     assert d[1].change == pytest.approx(20.0)  # -170 - 170 wrapped: +20 degrees
     assert d[1].z == pytest.approx(20.0 / math.hypot(2.0, 2.0)) and d[1].significant
+    # a record at its optimum that missed its acceptance test by a little noise: tested, its
+    # std widened by its Birge ratio sqrt(chi2 / dof) = sqrt(12 / 8); a false minimum (chi2 /
+    # dof 10) and a record not at an optimum are not tested
+    edge = dataclasses.replace(b, converged=False, at_optimum=True, loss=12.0)
+    d = drift([a, edge], ("k", "u.phase_deg"), 0.01)
+    assert d[1].std == pytest.approx(math.hypot(2.0, 2.0 * math.sqrt(1.5))) and d[1].significant
+    for bad in (dataclasses.replace(edge, loss=80.0), dataclasses.replace(edge, at_optimum=False)):
+        assert not any(x.significant for x in drift([a, bad], ("k", "u.phase_deg"), 0.01))
 
 
 def test_cli_outputs_and_refusals(synth, fitted, tmp_path, capsys):

@@ -34,6 +34,8 @@ from ._problem import make_problem
 from ._uncertainty import analyse
 from .kinds import _search, make_plan, within
 
+#: the optimiser's stop reasons that mean an optimum (text, as `Identification.reason`)
+OPTIMUM_REASONS = frozenset(REASONS[c] for c in CONVERGED_REASONS)
 #: z of a two-sided 90 % interval
 Z90 = 1.6448536269514722
 #: measured-value fields of a measurement (they differ between records of one shape)
@@ -56,6 +58,10 @@ class RecordFit:
             multiplicative).
         iterations: Levenberg-Marquardt iterations; searched: fitted by the full
             single-machine search (the reference, or a record the batched fit missed).
+        at_optimum: the optimiser stopped at an optimum (a convergence reason), whether or
+            not every measurement passed its acceptance test (`converged` needs both): a
+            record whose noise is a little above its sigmas is at its optimum but not
+            accepted, and the drift test still uses it (`_fleet_report`).
     """
 
     machine: str
@@ -71,6 +77,7 @@ class RecordFit:
     upper: tuple = ()
     iterations: int = 0
     searched: bool = False
+    at_optimum: bool = False
 
     @property
     def failed(self) -> bool:
@@ -184,6 +191,7 @@ def from_identification(rec: RecordSpec, res) -> RecordFit:
         hi,
         int(res.iterations),
         True,
+        res.reason in OPTIMUM_REASONS,
     )
 
 
@@ -452,6 +460,7 @@ def fit_group(template: Template, key, items, options: FitOptions, *, search=Tru
                 hi,
                 int(np.asarray(res.iterations)[i]),
                 False,
+                int(reasons[i]) in CONVERGED_REASONS,
             )
         )
     return out

@@ -9,7 +9,15 @@ covariances add (first order, in the parameters' units). z = d / s is tested two
 against N(0, 1) with a Bonferroni correction over the machine's m = P x (pairs) tests: a
 change is significant when |z| > z_crit = Phi^-1(1 - alpha / (2 m)), which keeps the
 probability that a machine that did not drift is flagged at all at or below alpha (the
-family-wise level, `ALPHA` = 1 % by default). Only pairs of converged records are tested.
+family-wise level, `ALPHA` = 1 % by default).
+
+Which records are tested: those whose optimiser stopped at an optimum with a chi-square per
+degree of freedom chi2 / (rows - P) of at most `DRIFT_CHI2_LIMIT` (a record in a false
+minimum has tens); their stds are widened by the Birge ratio sqrt(max(1, chi2 / (rows - P))),
+so noise a little above the stated sigmas widens the test instead of dropping the record. A
+record accepted by every measurement's test (`converged`) and one that just misses it
+(a curve's chi-square above 1 + accept_sigma sqrt(2 / n): about one curve in a thousand by
+chance at accept_sigma = 3) are tested alike.
 """
 
 from __future__ import annotations
@@ -27,6 +35,21 @@ from ._fleet_fit import RecordFit
 
 #: family-wise level of the drift test per machine (Bonferroni over parameters and pairs)
 ALPHA = 0.01
+#: largest chi-square per degree of freedom of a record the drift test uses
+DRIFT_CHI2_LIMIT = 2.0
+
+
+def birge(r: RecordFit) -> float:
+    """sqrt(max(1, chi2 / dof)) of a record (inf where it has no degrees of freedom)."""
+    dof = r.n_data - len(r.values)
+    if dof <= 0 or not math.isfinite(r.loss):
+        return math.inf
+    return math.sqrt(max(1.0, r.loss / dof))
+
+
+def testable(r: RecordFit) -> bool:
+    """Does the drift test use this record (module docstring)?"""
+    return (not r.failed) and (r.converged or r.at_optimum) and birge(r) ** 2 <= DRIFT_CHI2_LIMIT
 
 
 @dataclasses.dataclass(frozen=True)
@@ -137,16 +160,17 @@ def drift(records, paths, alpha: float = ALPHA) -> tuple:
     """`Drift`s of one machine's records (time order), tested as the module says."""
     good = [r for r in records if not r.failed]
     pairs = list(itertools.pairwise(good))
-    tested = [(a, b) for a, b in pairs if a.converged and b.converged]
+    tested = [(a, b) for a, b in pairs if testable(a) and testable(b)]
     zc = z_critical(alpha, len(paths) * len(tested))
     out = []
     for a, b in pairs:
+        ok = testable(a) and testable(b)
+        wa, wb = (birge(r) if ok else 1.0 for r in (a, b))
         for k, path in enumerate(paths):
             d = _wrapped(path, b.values[k] - a.values[k])
-            s = math.hypot(a.std[k], b.std[k])
+            s = math.hypot(wa * a.std[k], wb * b.std[k])
             z = d / s if s > 0 else (math.inf if d else 0.0)
-            ok = a.converged and b.converged and math.isfinite(s)
-            out.append(Drift(path, a.index, b.index, d, s, z, zc, bool(ok and abs(z) > zc)))
+            out.append(Drift(path, a.index, b.index, d, s, z, zc, bool(ok and math.isfinite(s) and abs(z) > zc)))
     return tuple(out)
 
 
@@ -156,7 +180,7 @@ def machines(names_records, paths, alpha=ALPHA) -> tuple:
 
 # --- the table -----------------------------------------------------------------------------
 def columns(paths) -> list:
-    cols = ["machine", "record", "file", "converged", "searched", "chi_square", "rows", "iterations"]
+    cols = ["machine", "record", "file", "converged", "at_optimum", "searched", "chi_square", "rows", "iterations"]
     for p in paths:
         cols += [p, f"{p}.std", f"{p}.lower90", f"{p}.upper90"]
     return [*cols, "reason"]
@@ -171,6 +195,7 @@ def rows(fleet: Fleet) -> list:
             "record": r.index,
             "file": "+".join(r.files),
             "converged": r.converged,
+            "at_optimum": r.at_optimum,
             "searched": r.searched,
             "chi_square": r.loss,
             "rows": r.n_data,
@@ -225,6 +250,7 @@ def record_json(r: RecordFit, paths) -> dict:
         "files": list(r.files),
         "converged": r.converged,
         "searched": r.searched,
+        "at_optimum": r.at_optimum,
         "reason": r.reason,
         "loss": r.loss,
         "rows": r.n_data,
@@ -255,6 +281,7 @@ def record_from_json(machine: str, d: dict, paths) -> RecordFit:
         get("upper90"),
         int(d["iterations"]),
         bool(d["searched"]),
+        bool(d.get("at_optimum", d["converged"])),
     )
 
 
