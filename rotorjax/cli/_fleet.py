@@ -62,8 +62,7 @@ def _summary(fl) -> str:
 
 
 def run_fleet(args):
-    from ..identify._fleet import fleet
-    from ..identify._fleet_report import plot, to_json, write_csv, write_parquet
+    from ..identify import fleet, fleet_json, plot_fleet, write_fleet_csv, write_fleet_parquet
 
     check_writable(args.json, args.force, "--json")
     check_writable(args.plot, args.force, "--plot")
@@ -90,17 +89,17 @@ def run_fleet(args):
         force=args.force,
         quiet=args.quiet,
     )
-    doc = to_json(fl)
+    doc = fleet_json(fl)
     if args.json:
         write_json(doc, args.json)
     if args.out:
         d = Path(args.out)
-        write_csv(fl, d / "fleet.csv")
+        write_fleet_csv(fl, d / "fleet.csv")
         write_json(doc, str(d / "fleet.json"))
-        if not write_parquet(fl, d / "fleet.parquet"):
+        if not write_fleet_parquet(fl, d / "fleet.parquet"):
             print("rotorjax fleet: no Parquet table (pyarrow is not installed: pip install pyarrow)", file=sys.stderr)
     if args.plot:
-        plot(fl, args.plot)
+        plot_fleet(fl, args.plot)
     if args.json != "-":
         out(_summary(fl))
     return 0 if all(r.converged for r in fl.records) else 1

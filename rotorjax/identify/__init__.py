@@ -22,7 +22,8 @@ Pieces (each usable alone):
   `posterior_log_density`, `PosteriorOptions` (the study's `[posterior]` table);
 * studies: `load_study` (TOML config), `identify`, reports `text`, `to_json`, `plots`;
 * fleets: `fleet` (many machines of one design from their records, batched; drift between
-  records; `Fleet`, `MachineFit`, `RecordFit`, `Drift`, `FleetError`; docs/fleet.md);
+  records; `Fleet`, `MachineFit`, `RecordFit`, `Drift`, `FleetError`; its outputs `fleet_json`,
+  `write_fleet_csv`, `write_fleet_parquet`, `plot_fleet`; docs/fleet.md);
 * test design: `load_candidates` (a candidate file), `design` (greedy D-optimal choice of
   what to measure next), `verify` (the chosen design checked by simulation).
 
@@ -58,7 +59,7 @@ from ._fit import (
 from ._fleet import fleet
 from ._fleet_fit import RecordFit
 from ._fleet_manifest import FleetError
-from ._fleet_report import Drift, Fleet, MachineFit
+from ._fleet_report import Drift, Fleet, MachineFit, fleet_json, plot_fleet, write_fleet_csv, write_fleet_parquet
 from ._global import (
     EDGE,
     chi2_quantile,
@@ -169,6 +170,7 @@ __all__ = [
     "fit",
     "fit_basis",
     "fleet",
+    "fleet_json",
     "identify",
     "interval",
     "jacobian",
@@ -188,6 +190,7 @@ __all__ = [
     "peak_speed",
     "plot_design",
     "plot_files",
+    "plot_fleet",
     "plots",
     "posterior",
     "posterior_draws",
@@ -203,6 +206,8 @@ __all__ = [
     "to_json",
     "verify",
     "with_budget",
+    "write_fleet_csv",
+    "write_fleet_parquet",
 ]
 
 _export(globals(), __all__)  # float64 whatever jax_enable_x64 (rotorjax._float64)

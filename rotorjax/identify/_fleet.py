@@ -12,6 +12,7 @@ import json
 import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from ._fit import FitOptions
@@ -104,21 +105,21 @@ def check_out(out, resume, force):
 
 
 def fleet(
-    manifest,
+    manifest: str | os.PathLike,
     *,
-    study=None,
+    study: str | os.PathLike | None = None,
     engine: str = "local",
     address: str | None = None,
     workers: int | None = None,
     chunk: int = CHUNK,
-    out=None,
+    out: str | os.PathLike | None = None,
     resume: bool = False,
     force: bool = False,
     alpha: float = ALPHA,
     search: bool = True,
     quiet: bool = True,
     options: FitOptions | None = None,
-    _hook=None,
+    _hook: Callable[[int], None] | None = None,
 ) -> Fleet:
     """Identify every machine and record of a fleet manifest, and the drift between records.
 

@@ -26,6 +26,7 @@ import csv
 import dataclasses
 import itertools
 import math
+import os
 from pathlib import Path
 from statistics import NormalDist
 
@@ -212,7 +213,7 @@ def rows(fleet: Fleet) -> list:
     return out
 
 
-def write_csv(fleet: Fleet, path) -> None:
+def write_fleet_csv(fleet: Fleet, path: str | os.PathLike) -> None:
     with open(path, "w", newline="", encoding="utf-8") as f:
         w = csv.DictWriter(f, fieldnames=columns(fleet.paths))
         w.writeheader()
@@ -229,7 +230,7 @@ def parquet_available() -> bool:
     return True
 
 
-def write_parquet(fleet: Fleet, path) -> bool:
+def write_fleet_parquet(fleet: Fleet, path: str | os.PathLike) -> bool:
     """The table as Parquet (pyarrow); False (nothing written) without pyarrow."""
     if not parquet_available():
         return False
@@ -285,7 +286,7 @@ def record_from_json(machine: str, d: dict, paths) -> RecordFit:
     )
 
 
-def to_json(fleet: Fleet) -> dict:
+def fleet_json(fleet: Fleet) -> dict:
     return {
         "parameters": list(fleet.paths),
         "machines": [
@@ -314,7 +315,7 @@ def to_json(fleet: Fleet) -> dict:
 
 
 # --- the plot --------------------------------------------------------------------------------
-def plot(fleet: Fleet, path, *, most: int = 12) -> int:
+def plot_fleet(fleet: Fleet, path: str | os.PathLike, *, most: int = 12) -> int:
     """Each flagged machine's history (up to `most`, largest drift first): one panel per
     parameter that changed significantly somewhere, value with its 90 % interval per record.
     Returns the number of machines drawn."""
@@ -357,11 +358,11 @@ __all__ = [
     "Fleet",
     "MachineFit",
     "drift",
+    "fleet_json",
     "parquet_available",
-    "plot",
+    "plot_fleet",
     "rows",
-    "to_json",
-    "write_csv",
-    "write_parquet",
+    "write_fleet_csv",
+    "write_fleet_parquet",
     "z_critical",
 ]
