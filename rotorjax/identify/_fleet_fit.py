@@ -364,15 +364,9 @@ class _Search:
         xs, kgs, phs = (np.asarray(a) for a in got)
         U = np.repeat(np.asarray(u_ref)[None], n, axis=0)
         for i in range(n):
-            x = np.array(xs[i])
-            ok = np.all(np.isfinite(x))
-            for (a, b), g, p in zip(self.cols, kgs[i], phs[i]):
-                lo, hi = par.parameters[b].lower, par.parameters[b].upper
-                p = p + 360.0 * max(np.ceil((lo - p) / 360.0), 0.0) - 360.0 * max(np.ceil((p - hi) / 360.0), 0.0)
-                x[a], x[b] = g, min(max(p, lo + 1e-9 * (hi - lo)), hi - 1e-9 * (hi - lo))
-                ok = ok and np.isfinite(g) and np.isfinite(p)
-            if ok:
-                U[i] = np.asarray(par.init(x))
+            u = _search.with_unbalances(par, self.cols, xs[i], kgs[i], phs[i])
+            if np.all(np.isfinite(u)) and np.all(np.isfinite(xs[i])):
+                U[i] = u
         return U, scanned
 
 

@@ -205,16 +205,19 @@ def starts(problem, data, make_problem, *, seed=0, quiet=True, tolerance=1e-8):
             picked.append(i)
             break
     _, xs, kgs, phs = evaluate(u_loc[np.array(picked)])
-    out = []
-    for x, kg, ph in zip(xs, kgs, phs):
-        x = np.array(x)
-        for (a, b), g, p in zip(cols, kg, ph):
-            lo, hi = par.parameters[b].lower, par.parameters[b].upper
-            turns = np.ceil((lo - p) / 360.0)  # the phase moved by whole turns into its bounds
-            p = p + 360.0 * max(turns, 0.0) - 360.0 * max(np.ceil((p - hi) / 360.0), 0.0)
-            x[a], x[b] = g, min(max(p, lo + 1e-9 * (hi - lo)), hi - 1e-9 * (hi - lo))
-        out.append(np.asarray(par.init(x)))
-    return np.stack(out)
+    return np.stack([with_unbalances(par, cols, x, kg, ph) for x, kg, ph in zip(xs, kgs, phs)])
 
 
-__all__ = ["starts"]
+def with_unbalances(par, cols, x, kg, ph):
+    """The unconstrained start u of values x with the projected unbalances (kg_m, phase_deg per
+    unbalance, `cols` their parameter indices) put in, each phase moved by whole turns into its
+    bounds (not finite where a value is not)."""
+    x = np.array(x)
+    for (a, b), g, p in zip(cols, kg, ph):
+        lo, hi = par.parameters[b].lower, par.parameters[b].upper
+        p = p + 360.0 * max(np.ceil((lo - p) / 360.0), 0.0) - 360.0 * max(np.ceil((p - hi) / 360.0), 0.0)
+        x[a], x[b] = g, min(max(p, lo + 1e-9 * (hi - lo)), hi - 1e-9 * (hi - lo))
+    return np.asarray(par.init(x))
+
+
+__all__ = ["starts", "with_unbalances"]
